@@ -1,0 +1,43 @@
+# 6-MVP toolkit. Two commands set up everything on a fresh clone:
+#   make simulate SCENARIO=trial2     the main job
+#   make test                         the test suite
+# Both create the virtual environment (.venv), install the pinned
+# dependencies and compile the FMUs first.
+
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+SCENARIO ?= trial2
+PLANT  ?=
+MASTER ?=
+
+.PHONY: venv fmus export test simulate bench clean
+
+venv: $(VENV)/.installed
+
+$(VENV)/.installed: python/requirements.txt python/pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r python/requirements.txt
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e python
+	touch $@
+
+# Compile the committed source FMUs (fmus/*.fmu) into fmus/build/ (fmpy + CMake).
+fmus: venv
+	$(PY) -m mvp.build
+
+# Regenerate the source FMUs from modelica/ (needs the FMI-enabled Rumoca,
+# which this target builds once and caches outside the checkout).
+export: venv
+	$(PY) -m mvp.export
+
+test: fmus
+	$(PY) -m pytest -q tests
+
+simulate: fmus
+	$(PY) -m mvp simulate $(SCENARIO) $(if $(PLANT),--plant $(PLANT)) $(if $(MASTER),--master $(MASTER))
+
+bench: fmus
+	$(PY) -m mvp.bench
+
+clean:
+	rm -rf fmus/build results

@@ -1,0 +1,71 @@
+"""Compile the committed source FMUs into binary FMUs (``make fmus``).
+
+Every ``fmus/<Model>.fmu`` is a standards-valid FMI 2.0 *source* FMU. This
+module unpacks each one, compiles its sources with fmpy's CMake build
+(``fmpy.build.build_platform_binary``) and writes ``fmus/build/<Model>.fmu``
+with the binary for this platform added. A built FMU newer than its source
+FMU is left alone.
+"""
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+
+from fmpy.build import build_platform_binary
+
+from .paths import BUILD_DIR, FMUS_DIR
+
+
+def _zip_dir(directory: Path, target: Path) -> None:
+    """Write ``directory``'s tree to the zip ``target`` atomically."""
+    tmp = target.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        for path in sorted(directory.rglob("*")):
+            if path.is_file():
+                zf.write(path, path.relative_to(directory).as_posix())
+    tmp.replace(target)
+
+
+def build_fmu(source_fmu: Path, target: Path) -> Path:
+    """Compile ``source_fmu`` into the binary FMU ``target``; returns ``target``."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        unzipdir = Path(tmp) / "fmu"
+        with zipfile.ZipFile(source_fmu) as zf:
+            zf.extractall(unzipdir)
+        build_dir = Path(tmp) / "cmake"
+        build_dir.mkdir()
+        build_platform_binary(unzipdir.resolve(), build_dir.resolve())
+        _zip_dir(unzipdir, target)
+    return target
+
+
+def source_fmus() -> list[Path]:
+    """The committed source FMUs, sorted by name."""
+    return sorted(FMUS_DIR.glob("*.fmu"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m mvp.build", description=__doc__.splitlines()[0])
+    parser.add_argument("models", nargs="*", help="model names (default: every fmus/*.fmu)")
+    parser.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    args = parser.parse_args(argv)
+    sources = [FMUS_DIR / f"{m}.fmu" for m in args.models] or source_fmus()
+    for src in sources:
+        if not src.exists():
+            print(f"mvp.build: no source FMU {src}", file=sys.stderr)
+            return 2
+        dst = BUILD_DIR / src.name
+        if not args.force and dst.exists() and dst.stat().st_mtime >= src.stat().st_mtime:
+            continue
+        print(f"mvp.build: compiling {src.relative_to(FMUS_DIR.parent)} -> {dst.relative_to(FMUS_DIR.parent)}")
+        build_fmu(src, dst)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

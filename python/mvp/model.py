@@ -1,0 +1,255 @@
+"""The 6-MVP's linear model in float64: J, M, K, C, H(w) and the sensor matrix.
+
+The parameter values are not typed here: they are read from the
+``modelDescription.xml`` of the exported plant FMU (``fmus/SimplifiedPlant.fmu``),
+which Rumoca generated from ``modelica/MVP/PlatformParameters.mo``. The
+formulas mirror ``modelica/MVP/Functions.mo`` (same names, same frames; see the
+comments there for the derivation):
+
+- generalised coordinates q = [x, y, z, rx, ry, rz] of the {P} origin O, in {B};
+- ``jacobian`` J (6x6): leg length rates = J @ qdot (eq. 2);
+- ``mass_matrix`` M (6x6, kg / kg m / kg m^2), ``stiffness_matrix`` K = k J'J,
+  ``damping_matrix`` C = c J'J (eqs. 3, 5, 6);
+- ``frf_force_per_accel(platform, f_hz)`` H (6x6 complex, N per m/s^2 or per
+  rad/s^2): leg forces = H @ accelerations (eq. 11);
+- ``sensor_matrix`` S (6x6): accelerometer signals = S @ 6-DOF acceleration.
+
+Usage::
+
+    p = load_platform(payloadMass=10.0)
+    H = frf_force_per_accel(p, 60.0)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+from fmpy import read_model_description
+
+from .paths import source_fmu
+
+#: parameters a scenario may set (the same names on the plant FMU and on the
+#: controller FMU, for its own model)
+SCENARIO_PARAMETERS = (
+    "payloadMass", "payloadInertia", "payloadComHeight",
+    "massScale", "inertiaScale", "legStiffness", "legDamping",
+)
+
+
+@lru_cache(maxsize=None)
+def _read_start_values(fmu_path: str) -> dict[str, float]:
+    """Start values of the independent parameters in an FMU's model description, by name.
+
+    Calculated parameters (J, M, ... as Modelica computes them) have no start
+    value; an instantiated FMU reports them (see the tests).
+    """
+    md = read_model_description(fmu_path)
+    values = {}
+    for v in md.modelVariables:
+        if v.causality == "parameter" and v.start is not None:
+            values[v.name] = float(v.start)
+    return values
+
+
+def parameter_defaults(fmu: str | Path | None = None) -> dict[str, float | np.ndarray]:
+    """The platform's parameters as defined in Modelica, read from ``fmu``.
+
+    Scalarised array entries (``payloadInertia[2]``, ``sensorPosition[3,1]``)
+    are gathered back into numpy arrays under their base name.
+    """
+    flat = _read_start_values(str(fmu or source_fmu("SimplifiedPlant")))
+    scalars: dict[str, float] = {}
+    arrays: dict[str, dict[tuple[int, ...], float]] = {}
+    for name, value in flat.items():
+        if "[" in name:
+            base, idx = name[:-1].split("[")
+            arrays.setdefault(base, {})[tuple(int(i) - 1 for i in idx.split(","))] = value
+        else:
+            scalars[name] = value
+    result: dict[str, float | np.ndarray] = dict(scalars)
+    for base, entries in arrays.items():
+        shape = tuple(max(ix[d] for ix in entries) + 1 for d in range(len(next(iter(entries)))))
+        a = np.zeros(shape)
+        for ix, value in entries.items():
+            a[ix] = value
+        result[base] = a
+    return result
+
+
+def skew(a: np.ndarray) -> np.ndarray:
+    """3x3 matrix with skew(a) @ b == cross(a, b)."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def joint_points(radius_m: float, pair_angle_rad: float, z_m: float) -> np.ndarray:
+    """Joint points (6x3, m): pairs centred on 0, 120, 240 deg at -+pair_angle/2."""
+    rows = []
+    for k in range(3):
+        for s in (-1, 1):
+            az = 2 * np.pi * k / 3 + s * pair_angle_rad / 2
+            rows.append([radius_m * np.cos(az), radius_m * np.sin(az), z_m])
+    return np.array(rows)
+
+
+@dataclass(frozen=True)
+class Platform:
+    """Parameter values of one platform (plant or controller model), SI units."""
+    values: dict = field(repr=False)
+
+    def __getattr__(self, name):
+        try:
+            return self.values[name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    # ---- geometry -----------------------------------------------------------
+    @property
+    def upper_joints(self) -> np.ndarray:
+        """Upper joints relative to O, in {P} (6x3, m)."""
+        return joint_points(self.upperRadius, np.radians(self.upperPairAngle), 0.0)
+
+    @property
+    def base_joints(self) -> np.ndarray:
+        """Base joints relative to O at equilibrium, in {B} (6x3, m)."""
+        return joint_points(self.baseRadius, np.radians(self.basePairAngle), -self.height)
+
+    @property
+    def sensor_positions(self) -> np.ndarray:
+        """Accelerometers relative to O, in {P} (6x3, m): pairs at 0, 120, 240 deg."""
+        return joint_points(self.sensorRadius, 0.0, self.sensorHeight)
+
+    @property
+    def sensor_directions(self) -> np.ndarray:
+        """Sensitive axes (6x3): the first of each pair tangential, the second vertical."""
+        az = 2 * np.pi * np.repeat(np.arange(3), 2) / 3
+        tangential = np.stack([-np.sin(az), np.cos(az), np.zeros(6)], axis=1)
+        vertical = np.tile([0.0, 0.0, 1.0], (6, 1))
+        return np.where((np.arange(6) % 2 == 0)[:, None], tangential, vertical)
+
+    @property
+    def leg_vectors(self) -> np.ndarray:
+        """Leg vectors from base to upper joint at q = 0 (6x3, m)."""
+        return self.upper_joints - self.base_joints
+
+    # ---- the moving body ------------------------------------------------------
+    @property
+    def body_mass(self) -> float:
+        """Platform + payload (kg), times massScale."""
+        return self.massScale * (self.platformMass + self.payloadMass)
+
+    @property
+    def body_com_height(self) -> float:
+        """Centre of mass of platform + payload above O (m)."""
+        m_p, m_l = self.platformMass, self.payloadMass
+        return (m_p * self.platformComHeight + m_l * self.payloadComHeight) / (m_p + m_l)
+
+    @property
+    def body_inertia(self) -> np.ndarray:
+        """Inertia of platform + payload about its centre of mass (3x3, kg m^2), times inertiaScale."""
+        zc = self.body_com_height
+        offsets = (self.platformMass * (self.platformComHeight - zc) ** 2
+                   + self.payloadMass * (self.payloadComHeight - zc) ** 2)
+        return self.inertiaScale * (np.diag(self.platformInertia + self.payloadInertia)
+                                    + np.diag([1.0, 1.0, 0.0]) * offsets)
+
+
+def jacobian(p: Platform) -> np.ndarray:
+    """J at q = 0 (6x6): row i = [n_i, r_i x n_i] (eq. 2)."""
+    r = p.upper_joints
+    n = p.leg_vectors / np.linalg.norm(p.leg_vectors, axis=1, keepdims=True)
+    return np.hstack([n, np.cross(r, n)])
+
+
+def leg_effective_mass(p: Platform, leg_vector: np.ndarray) -> np.ndarray:
+    """3x3 effective mass (kg) of one leg at its upper joint (see Functions.legMassMatrix)."""
+    length = np.linalg.norm(leg_vector)
+    n = leg_vector / length
+    axial = np.outer(n, n)
+    transverse_mass = (p.rodMass * ((length - p.rodCentreDistance) / length) ** 2
+                       + p.actuatorMass * (p.actuatorCentreDistance / length) ** 2
+                       + (p.rodInertia + p.actuatorInertia) / length ** 2)
+    return p.rodMass * axial + transverse_mass * (np.eye(3) - axial)
+
+
+def mass_matrix(p: Platform) -> np.ndarray:
+    """M at q = 0 (6x6): rigid body about O plus the six legs (eq. 3)."""
+    S = skew(np.array([0.0, 0.0, p.body_com_height]))
+    m = p.body_mass
+    M = np.block([[m * np.eye(3), -m * S], [m * S, p.body_inertia + m * S.T @ S]])
+    for r, leg in zip(p.upper_joints, p.leg_vectors):
+        Jq = np.hstack([np.eye(3), -skew(r)])
+        M += Jq.T @ leg_effective_mass(p, leg) @ Jq
+    return M
+
+
+def stiffness_matrix(p: Platform) -> np.ndarray:
+    """K = k J'J (eq. 5), N/m and N m/rad."""
+    J = jacobian(p)
+    return p.legStiffness * J.T @ J
+
+
+def damping_matrix(p: Platform) -> np.ndarray:
+    """C = c J'J (eq. 6)."""
+    J = jacobian(p)
+    return p.legDamping * J.T @ J
+
+
+def sensor_matrix(p: Platform) -> np.ndarray:
+    """S (6x6): accelerometer signals (m/s^2) = S @ [a_O; alpha]."""
+    d = p.sensor_directions
+    return np.hstack([d, np.cross(p.sensor_positions, d)])
+
+
+def frf_force_per_accel(p: Platform, f_hz: float) -> np.ndarray:
+    """H(w) of eq. (11), 6x6 complex: leg force phasors = H @ acceleration phasors."""
+    w = 2 * np.pi * f_hz
+    J = jacobian(p)
+    dynamic_stiffness = -mass_matrix(p) * w**2 + 1j * w * damping_matrix(p) + stiffness_matrix(p)
+    return -np.linalg.solve(J.T, dynamic_stiffness) / w**2
+
+
+def frf_accel_per_force(p: Platform, f_hz: float) -> np.ndarray:
+    """H(w)^-1: acceleration phasors of O per leg-force phasor (6x6 complex)."""
+    return np.linalg.inv(frf_force_per_accel(p, f_hz))
+
+
+def modal_frequencies_hz(p: Platform) -> np.ndarray:
+    """Undamped natural frequencies sqrt(eig(K, M)) / 2 pi, ascending (Hz)."""
+    from scipy.linalg import eigh
+    w2 = eigh(stiffness_matrix(p), mass_matrix(p), eigvals_only=True)
+    return np.sqrt(w2) / (2 * np.pi)
+
+
+def state_space(p: Platform):
+    """Continuous state space of eq. (1) as a python-control ``StateSpace``.
+
+    States [q, qdot] (12); inputs the six leg forces (N); outputs the six
+    platform accelerations followed by the six accelerometer signals.
+    """
+    import control
+    M_inv = np.linalg.inv(mass_matrix(p))
+    K, C, J = stiffness_matrix(p), damping_matrix(p), jacobian(p)
+    accel_state = np.hstack([-M_inv @ K, -M_inv @ C])
+    accel_input = M_inv @ J.T
+    S = sensor_matrix(p)
+    A = np.block([[np.zeros((6, 6)), np.eye(6)], [accel_state]])
+    B = np.vstack([np.zeros((6, 6)), accel_input])
+    Cout = np.vstack([accel_state, S @ accel_state])
+    D = np.vstack([accel_input, S @ accel_input])
+    return control.ss(A, B, Cout, D)
+
+
+def load_platform(fmu: str | Path | None = None, **overrides) -> Platform:
+    """The platform as defined in Modelica, with scenario ``overrides`` (SI units).
+
+    ``overrides`` take the FMU parameter names (``payloadMass=10.0``,
+    ``payloadInertia=[0.1, 0.1, 0.2]``, ``massScale=1.05``, ...).
+    """
+    values = parameter_defaults(fmu)
+    for name, value in overrides.items():
+        if name not in values:
+            raise KeyError(f"unknown platform parameter {name!r}; known: {sorted(values)}")
+        values[name] = np.asarray(value, dtype=float) if np.ndim(value) else float(value)
+    return Platform(values)

@@ -1,0 +1,26 @@
+"""Shared fixtures: the compiled FMUs (``make fmus`` builds them before pytest)."""
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+
+from mvp.paths import built_fmu  # noqa: E402
+
+
+def _require(model: str) -> Path:
+    path = built_fmu(model)
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run `make fmus` (make test does)")
+    return path
+
+
+@pytest.fixture(scope="session")
+def simplified_fmu() -> Path:
+    return _require("SimplifiedPlant")
+
+
+@pytest.fixture(scope="session")
+def prototype_fmu() -> Path:
+    return _require("VirtualPrototype")
