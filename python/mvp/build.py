@@ -9,7 +9,8 @@ FMU is left alone.
 from __future__ import annotations
 
 import argparse
-import shutil
+import contextlib
+import os
 import sys
 import tempfile
 import zipfile
@@ -30,8 +31,29 @@ def _zip_dir(directory: Path, target: Path) -> None:
     tmp.replace(target)
 
 
+@contextlib.contextmanager
+def _compiler_output_to(log_path: Path):
+    """Send this process's stdout/stderr (and CMake's, a child) to ``log_path``."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    with open(log_path, "w") as log:
+        os.dup2(log.fileno(), 1)
+        os.dup2(log.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            os.close(saved[0])
+            os.close(saved[1])
+
+
 def build_fmu(source_fmu: Path, target: Path) -> Path:
-    """Compile ``source_fmu`` into the binary FMU ``target``; returns ``target``."""
+    """Compile ``source_fmu`` into the binary FMU ``target``; returns ``target``.
+
+    The compiler's output is shown only when the build fails.
+    """
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         unzipdir = Path(tmp) / "fmu"
@@ -39,7 +61,13 @@ def build_fmu(source_fmu: Path, target: Path) -> Path:
             zf.extractall(unzipdir)
         build_dir = Path(tmp) / "cmake"
         build_dir.mkdir()
-        build_platform_binary(unzipdir.resolve(), build_dir.resolve())
+        log = Path(tmp) / "build.log"
+        try:
+            with _compiler_output_to(log):
+                build_platform_binary(unzipdir.resolve(), build_dir.resolve())
+        except Exception:
+            sys.stderr.write(log.read_text())
+            raise
         _zip_dir(unzipdir, target)
     return target
 

@@ -28,7 +28,8 @@ from .paths import FMUS_DIR, MODELICA_DIR
 PACKAGE_DIR = MODELICA_DIR / "MVP"
 #: files every plant model is made from, besides its own file
 PLATFORM_SOURCES = ("package.mo", "Functions.mo", "PlatformParameters.mo")
-PLANT_MODELS = ("SimplifiedPlant", "VirtualPrototype")
+#: Modelica models exported with Rumoca's fmi2 target, each to fmus/<name>.fmu
+MODELICA_MODELS = ("SimplifiedPlant", "VirtualPrototype")
 
 # Runs inside the FMI-enabled Rumoca's interpreter: argv = roots, file, model, out.
 # Prints the version, then the declared unit of every variable (JSON).
@@ -200,7 +201,7 @@ def _fmu_root(out: Path) -> Path:
 
 def all_sources() -> dict[str, list[Path]]:
     """Every exported FMU and the files it is made from."""
-    sources = {m: plant_sources(m) for m in PLANT_MODELS}
+    sources = {m: plant_sources(m) for m in MODELICA_MODELS}
     for module, name in (("controller_export", "Controller"), ("adapter_export", "HardwareAdapter")):
         mod = _optional(module)
         if mod is not None and hasattr(mod, "sources"):
@@ -232,10 +233,10 @@ def main(argv: list[str] | None = None) -> int:
         problems = check()
         print("\n".join(problems) or "all source FMUs are in step with their sources")
         return 1 if problems else 0
-    wanted = args.models or [*PLANT_MODELS, "Controller", "HardwareAdapter"]
+    wanted = args.models or [*MODELICA_MODELS, "Controller", "HardwareAdapter"]
     for model in wanted:
         print(f"mvp.export: {model}", flush=True)
-        if model in PLANT_MODELS:
+        if model in MODELICA_MODELS:
             export_plant(model)
         elif model == "Controller":
             _optional("controller_export").export_controller()
