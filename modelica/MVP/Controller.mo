@@ -1,0 +1,328 @@
+within MVP;
+model Controller "Iterative frequency-response controller of the 6-MVP (paper Sec. 4.2, eq. 12), one sample per clock tick"
+  // What a rig's real-time controller runs, as one fixed-sample block:
+  //  - synthesises the six leg forces as a sum of up to 8 lines (sine convention
+  //    A sin(w t + phi) <-> phasor A e^(j phi)), from an integer phase clock;
+  //  - reconstructs the 6-DOF acceleration from the six accelerometers;
+  //  - after a raised-cosine ramp and a settling time, measures every line's
+  //    phasor over a window of whole periods (compensated sums);
+  //  - converts the phasors to the paper's relative phase, compares them with
+  //    the targets and updates the drive by eq. (12):
+  //      F_0 = H A,   F_(j+1) = F_j - K_j H (A_j - A),
+  //    with H(w) of eq. (11) computed from the controller's OWN model of the
+  //    plant (parameters named as the plant's, so a scenario can make them differ);
+  //  - stops at convergence, after maxIterations, or safely (ramp to zero) when
+  //    the next drive level could exceed forceLimit or a measurement is not finite.
+  //
+  // Timing: the first tick (at the start time, run by the FMU at
+  // fmi2ExitInitializationMode) only configures: it computes H, the phase
+  // clock and parameterProblem, and outputs zero force. Every later tick reads
+  // sensorAccel and writes legForce for the next sample period. A level F_j
+  // is ramped in (initialRampTime for F_0, rampTime after), held settleTime,
+  // measured over windowTime; the window is evaluated at the next tick (which
+  // still drives F_j): acquisitions counts up and measAmp ... maxPhaseErrDeg
+  // change at that tick; iteration counts up at the first tick of the ramp to
+  // F_(j+1). In states 4 and 5 windows follow back to back (monitoring).
+  //
+  // Stacking: line i, component c (DOF for accelerations, leg for forces) is
+  // element k = (i - 1)*6 + c of the 48-vectors (see ControlFunctions).
+  //
+  // Exported through Rumoca's GALEC C target, which computes in single
+  // precision: phases come from integer indices that wrap at a whole window
+  // (never an accumulated float phase) and the phasor sums are compensated
+  // (Kahan), so float costs far less than the errors being controlled.
+
+  constant Real pi = 3.14159265358979323846;
+
+  // ---- state codes (output `state`) ------------------------------------------
+  constant Integer configured = 0 "configuration tick only (at the start time)";
+  constant Integer ramping = 1 "raised-cosine ramp from the previous drive level to the current one";
+  constant Integer settling = 2 "constant drive, waiting for transients to decay";
+  constant Integer acquiring = 3 "measuring the phasors over one window";
+  constant Integer converged = 4 "every error below the tolerances: drive held, monitoring continues";
+  constant Integer finishedIterations = 5 "maxIterations updates done: drive held, monitoring continues";
+  constant Integer stoppedForceLimit = 6 "the next drive would exceed forceLimit: ramped down to zero";
+  constant Integer stoppedOther = 7 "a measurement was not finite (or parameters were invalid): ramped down to zero";
+
+  // ---- timing -------------------------------------------------------------------
+  parameter Real samplePeriod(unit = "s") = 1e-4 "sample period: every doStep advances whole samples";
+  parameter Real settleTime(unit = "s") = 1.0 "constant drive after each ramp before measuring";
+  parameter Real windowTime(unit = "s") = 0.2 "measurement window: whole samples and whole periods of every line";
+  parameter Real rampTime(unit = "s") = 0.5 "raised-cosine ramp between drive levels (and down to zero on a stop)";
+  parameter Real initialRampTime(unit = "s") = 1.0 "raised-cosine ramp from zero to F_0";
+
+  // ---- lines and targets (paper Sec. 4.3, sim-table4, as defaults) -----------
+  parameter Integer nLines = 2 "active lines, 1..8";
+  parameter Real lineFreq[8](each unit = "Hz") = {50, 80, 0, 0, 0, 0, 0, 0} "line frequencies (active: 0 < f < Nyquist)";
+  parameter Real targetAmp[48] = {0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.06, 0.05, 0.04, 0.03, 0.02, 0.01,
+    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0}
+    "target amplitudes, k = (line-1)*6 + dof (m/s2 for x y z, rad/s2 for rx ry rz); targetAmp[1] > 0";
+  parameter Real targetPhase[48](each unit = "deg") = {10, 20, 30, 40, 50, 60, 30, 20, 10, 40, 50, 60,
+    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0}
+    "target phases, the paper's relative phase (Ax at line 1 is the reference)";
+
+  // ---- the iteration --------------------------------------------------------------
+  parameter Real gain = 1.0 "K_j of eq. (12), 0 < gain <= 2";
+  parameter Real lineGain[8] = {1, 1, 1, 1, 1, 1, 1, 1} "per-line factor on gain, 0..2";
+  parameter Integer maxIterations = 8 "updates of eq. (12) after F_0 (0: measure F_0 only)";
+  parameter Real ampTolPct(unit = "%") = 0.1 "stop early when every |amplitude error| is below (0: never)";
+  parameter Real phaseTolDeg(unit = "deg") = 0.02 "... and every |phase error| is below (0: never)";
+  parameter Real forceLimit(unit = "N") = 50 "peak force per leg that the drive never exceeds";
+
+  // ---- sensors --------------------------------------------------------------------
+  parameter Real sensorToDof[36] = {
+    0.0, 0.13333333333333333, -0.57735026918962573, -0.066666666666666666, 0.57735026918962573, -0.066666666666666666,
+    0.66666666666666667, 0.0, -0.33333333333333333, 0.11547005383792515, -0.33333333333333333, -0.11547005383792515,
+    0.0, 0.33333333333333333, 0.0, 0.33333333333333333, 0.0, 0.33333333333333333,
+    0.0, 0.0, 0.0, 5.7735026918962573, 0.0, -5.7735026918962573,
+    0.0, -6.6666666666666667, 0.0, 3.3333333333333333, 0.0, 3.3333333333333333,
+    3.3333333333333333, 0.0, 3.3333333333333333, 0.0, 3.3333333333333333, 0.0}
+    "6-DOF acceleration = sensorToDof * sensorAccel, row-major (default: inverse of the default MVP.PlatformParameters.sensorMatrix)";
+
+  // ---- the controller's model of the plant (names and defaults as MVP.PlatformParameters) ----
+  parameter Real upperRadius(unit = "m") = 0.120 "R_p, radius of the upper joint circle";
+  parameter Real baseRadius(unit = "m") = 0.18 "R_b, radius of the base joint circle";
+  parameter Real height(unit = "m") = 0.22 "H, height of the {P} origin above {B}";
+  parameter Real upperPairAngle(unit = "deg") = 30 "phi, angle between the two upper joints of a pair";
+  parameter Real basePairAngle(unit = "deg") = 90 "theta, angle between the two base joints of a pair";
+  parameter Real rodCentreDistance(unit = "m") = 0.081431 "r_rci, upper leg (rod) centre to upper joint";
+  parameter Real actuatorCentreDistance(unit = "m") = 0.072314 "r_tci, lower leg (actuator) centre to base joint";
+  parameter Real platformComHeight(unit = "m") = 0.026789 "z_cm, centre of mass of the upper platform above O";
+  parameter Real legStiffness(unit = "N/m") = 45221.5 "k, axial stiffness of a leg";
+  parameter Real legDamping(unit = "N.s/m") = 300 "c, axial damping of a leg";
+  parameter Real platformMass(unit = "kg") = 6.778 "M, upper platform";
+  parameter Real platformInertia[3](each unit = "kg.m2") = {4.111e-2, 4.111e-2, 8.484e-2}
+    "Ixx, Iyy, Izz of the upper platform about its centre of mass";
+  parameter Real rodMass(unit = "kg") = 0.651 "m_rci, upper leg (rod)";
+  parameter Real actuatorMass(unit = "kg") = 2.263 "m_tci, lower leg (voice-coil actuator)";
+  parameter Real rodInertia(unit = "kg.m2") = 2.105e-3 "I_r, transverse principal moment of the rod";
+  parameter Real actuatorInertia(unit = "kg.m2") = 5.593e-3 "I_t, transverse principal moment of the actuator";
+  parameter Real payloadMass(unit = "kg") = 0 "payload fixed to the upper platform";
+  parameter Real payloadInertia[3](each unit = "kg.m2") = {0, 0, 0}
+    "payload principal moments about its own centre of mass, axes of {P}";
+  parameter Real payloadComHeight(unit = "m") = 0 "payload centre of mass above O";
+  parameter Real massScale = 1 "factor on the moving body's mass (platform + payload)";
+  parameter Real inertiaScale = 1 "factor on the moving body's inertia about its centre of mass";
+
+  // ---- inputs and outputs ---------------------------------------------------------
+  input Real sensorAccel[6](each unit = "m/s2") "the six accelerometer signals";
+  output Real legForce[6](each unit = "N", each start = 0) "actuator force of each leg, held over the next sample";
+  output Integer state(start = configured) "state code: 0 configured, 1 ramping, 2 settling, 3 acquiring, 4 converged, 5 finished iterations, 6 stopped: force limit, 7 stopped: other";
+  output Integer iteration(start = 0) "index j of the drive level F_j being applied or ramped to (0: F_0 = H A)";
+  output Integer acquisitions(start = 0) "evaluated measurement windows (counts up when new results are out)";
+  output Integer parameterProblem(start = 0) "0, or the code of the first invalid parameter (see ControlFunctions.parameterProblem)";
+  output Real dofAccel[6](each start = 0) "6-DOF acceleration reconstructed from the sensors (m/s2, rad/s2)";
+  output Real measAmp[48](each start = 0) "measured amplitudes of the last window, stacked like targetAmp";
+  output Real measPhase[48](each unit = "deg", each start = 0) "measured relative phases of the last window";
+  output Real ampErrPct[48](each unit = "%", each start = 0) "amplitude errors of the last window, signed";
+  output Real phaseErrDeg[48](each unit = "deg", each start = 0) "phase errors of the last window, signed, wrapped to [-180, 180)";
+  output Real maxAmpErrPct(unit = "%", start = 0) "largest |ampErrPct| of the last window";
+  output Real maxPhaseErrDeg(unit = "deg", start = 0) "largest |phaseErrDeg| of the last window";
+
+protected
+  // ---- the controller's model, packed for ControlFunctions (as MVP.PlatformParameters) ----
+  final parameter Real geometry[5] = {upperRadius, upperPairAngle, baseRadius, basePairAngle, height};
+  final parameter Real legProperties[6] = {rodMass, actuatorMass, rodCentreDistance, actuatorCentreDistance,
+    rodInertia, actuatorInertia};
+  final parameter Real mass[12] = {platformMass, platformInertia[1], platformInertia[2], platformInertia[3],
+    platformComHeight, payloadMass, payloadInertia[1], payloadInertia[2], payloadInertia[3], payloadComHeight,
+    massScale, inertiaScale};
+  final parameter Real modelParameters[9] = {payloadMass, payloadInertia[1], payloadInertia[2],
+    payloadInertia[3], payloadComHeight, massScale, inertiaScale, legStiffness, legDamping};
+
+
+  // Two rules of Rumoca's GALEC target shape the equations below. (1) Within one
+  // tick, an Integer or Boolean may not depend on a Real that itself depends on
+  // an Integer or Boolean of the same tick. (2) In the Integer/Boolean
+  // equations, if-expressions and function calls may read only pre() values,
+  // parameters and Reals computed from those (Rumoca evaluates them ahead of
+  // the other Integer/Boolean equations); chains within a tick are plain
+  // Boolean expressions. Hence a window that completes at one tick is evaluated
+  // (eq. 12, stop rules) at the next, and the state of a tick is the successor
+  // of the previous tick's state machine.
+
+  // ---- configuration: computed at the first tick from parameters, then held ---------
+  discrete Boolean isConfigured(start = false);
+  Boolean configuring "this is the configuration tick";
+  discrete Real Hre[48, 6](each start = 0) "Re H(w_i), stacked per line (N per m/s2, rad/s2)";
+  discrete Real Him[48, 6](each start = 0) "Im H(w_i)";
+  discrete Real dofPerSensor[6, 6](each start = 0) "sensorToDof as a matrix";
+  discrete Real targetRe[48](each start = 0) "target phasors";
+  discrete Real targetIm[48](each start = 0);
+  discrete Real gainPerLine[48](each start = 0) "K_j of each line, stacked";
+  discrete Integer windowSamples(start = 1);
+  discrete Integer cycles[8](each start = 0) "periods of each line in one window";
+  discrete Integer settleSamples(start = 1);
+  discrete Integer rampSamples(start = 1);
+  discrete Integer initialRampSamples(start = 1);
+
+  // ---- the phase clock ----------------------------------------------------------------
+  discrete Integer phaseIndex[8](each start = 0) "phase of line i = 2 pi phaseIndex[i]/windowSamples";
+  Real sinPhase[8];
+  Real cosPhase[8];
+
+  // ---- the state machine ----------------------------------------------------------------
+  discrete Integer tick(start = 0) "1-based sample index within the current phase";
+  discrete Boolean phaseEnded(start = true) "this tick is the last of the current phase";
+  discrete Boolean evaluating(start = false) "the window completed at the previous tick is evaluated now";
+  discrete Integer decision(start = configured) "state after the evaluated window";
+  discrete Boolean update(start = false) "apply eq. (12) and ramp to the next level";
+  Boolean stopNow "ramp down to zero from this tick on";
+  Boolean rampingDrive "the drive moves from the previous level to the current one";
+  Boolean measuring;
+  discrete Boolean windowDone(start = false) "this tick completed a measurement window";
+
+  // ---- drive levels (phasors of the leg forces, N) --------------------------------------
+  discrete Real currentRe[48](each start = 0) "F_j, the level being ramped to or held";
+  discrete Real currentIm[48](each start = 0);
+  discrete Real previousRe[48](each start = 0) "the level the current ramp starts from";
+  discrete Real previousIm[48](each start = 0);
+  Real rampFactor;
+  Real driveRe[48];
+  Real driveIm[48];
+
+  // ---- measurement (compensated sums over the window) ---------------------------------
+  Real termSin[48];
+  Real termCos[48];
+  Real ySin[48];
+  Real yCos[48];
+  discrete Real sumSin[48](each start = 0);
+  discrete Real sumCos[48](each start = 0);
+  discrete Real compSin[48](each start = 0) "Kahan compensation of sumSin";
+  discrete Real compCos[48](each start = 0);
+
+  // ---- evaluation of the previous tick's completed window -----------------------------
+  Real referenceAngle(unit = "rad") "phase of Ax at line 1 minus its target phase";
+  Real relRe[48] "measured phasors in the relative-phase convention";
+  Real relIm[48];
+  Real newAmp[48];
+  Real newPhase[48];
+  Real newAmpErr[48];
+  Real newPhaseErr[48];
+  Real newMaxAmpErr;
+  Real newMaxPhaseErr;
+  Real nonFinite "number of measured phasor parts that are NaN or infinite";
+  Real nextRe[48] "F_(j+1) of eq. (12)";
+  Real nextIm[48];
+  Real nextPeakForce(unit = "N") "peak-force bound of F_(j+1)";
+
+equation
+  when sample(0, samplePeriod) then
+    // ---- configuration (first tick) ----------------------------------------------
+    isConfigured = true;
+    configuring = not pre(isConfigured);
+    parameterProblem = if not pre(isConfigured) then ControlFunctions.parameterProblem(samplePeriod, nLines,
+      lineFreq, windowTime, targetAmp, targetPhase, sensorToDof, gain, lineGain, settleTime, rampTime,
+      initialRampTime, maxIterations, ampTolPct, phaseTolDeg, forceLimit,
+      ControlFunctions.initialPeakForce(ControlFunctions.modelJacobian(geometry),
+        ControlFunctions.modelMassMatrix(geometry, mass, legProperties),
+        legStiffness, legDamping, lineFreq, nLines, targetAmp, targetPhase),
+      modelParameters) else pre(parameterProblem);
+    Hre = if configuring then ControlFunctions.forcePerAccelRe(ControlFunctions.modelJacobian(geometry),
+      ControlFunctions.modelMassMatrix(geometry, mass, legProperties),
+      legStiffness, lineFreq, nLines) else pre(Hre);
+    Him = if configuring then ControlFunctions.forcePerAccelIm(ControlFunctions.modelJacobian(geometry),
+      legDamping, lineFreq, nLines) else pre(Him);
+    dofPerSensor = if configuring then ControlFunctions.rowMajor(sensorToDof) else pre(dofPerSensor);
+    targetRe = if configuring then ControlFunctions.targetRe(targetAmp, targetPhase, nLines) else pre(targetRe);
+    targetIm = if configuring then ControlFunctions.targetIm(targetAmp, targetPhase, nLines) else pre(targetIm);
+    gainPerLine = if configuring then gain*ControlFunctions.perLine(lineGain) else pre(gainPerLine);
+    windowSamples = if not pre(isConfigured) then max(1, ControlFunctions.roundToInteger(windowTime/samplePeriod))
+      else pre(windowSamples);
+    cycles = if not pre(isConfigured) then ControlFunctions.cyclesPerWindow(lineFreq, windowTime, nLines)
+      else pre(cycles);
+    settleSamples = if not pre(isConfigured) then max(1, ControlFunctions.roundToInteger(settleTime/samplePeriod))
+      else pre(settleSamples);
+    rampSamples = if not pre(isConfigured) then max(1, ControlFunctions.roundToInteger(rampTime/samplePeriod))
+      else pre(rampSamples);
+    initialRampSamples = if not pre(isConfigured)
+      then max(1, ControlFunctions.roundToInteger(initialRampTime/samplePeriod)) else pre(initialRampSamples);
+
+    // ---- phase clock: exact integer phases, wrapped at a whole window --------------
+    phaseIndex = if not pre(isConfigured) then pre(phaseIndex)
+      else ControlFunctions.advancePhase(pre(phaseIndex), pre(cycles), pre(windowSamples));
+    sinPhase = ControlFunctions.sinOfPhase(phaseIndex, windowSamples);
+    cosPhase = ControlFunctions.cosOfPhase(phaseIndex, windowSamples);
+
+    // ---- evaluation of the window completed at the previous tick (pre() values only) ----
+    // x(t) = A sin(phi_t + phi) over whole periods: sum x sin(phi_t) = N/2 A cos(phi),
+    // sum x cos(phi_t) = N/2 A sin(phi). The relative phase (paper Sec. 4.3) rotates
+    // every phasor by -(phase of Ax at line 1 - its target phase).
+    referenceAngle = atan2(pre(sumCos[1]), pre(sumSin[1])) - targetPhase[1]*pi/180;
+    relRe = (2.0/pre(windowSamples))*(pre(sumSin)*cos(referenceAngle) + pre(sumCos)*sin(referenceAngle));
+    relIm = (2.0/pre(windowSamples))*(pre(sumCos)*cos(referenceAngle) - pre(sumSin)*sin(referenceAngle));
+    newAmp = ControlFunctions.magnitudes(relRe, relIm);
+    newPhase = ControlFunctions.phasesDeg(relRe, relIm);
+    newAmpErr = ControlFunctions.amplitudeErrorsPct(newAmp, targetAmp, nLines);
+    newPhaseErr = ControlFunctions.phaseErrorsDeg(newPhase, targetPhase, targetAmp, nLines);
+    newMaxAmpErr = ControlFunctions.maxAbs(newAmpErr);
+    newMaxPhaseErr = ControlFunctions.maxAbs(newPhaseErr);
+    nonFinite = ControlFunctions.nonFiniteCount(relRe) + ControlFunctions.nonFiniteCount(relIm);
+    // eq. (12): F_(j+1) = F_j - K_j H (A_j - A)
+    nextRe = pre(currentRe) - pre(gainPerLine) .* ControlFunctions.applyRe(pre(Hre), pre(Him),
+      relRe - pre(targetRe), relIm - pre(targetIm));
+    nextIm = pre(currentIm) - pre(gainPerLine) .* ControlFunctions.applyIm(pre(Hre), pre(Him),
+      relRe - pre(targetRe), relIm - pre(targetIm));
+    nextPeakForce = ControlFunctions.peakForceBound(nextRe, nextIm);
+
+    // ---- state machine (state codes: the constants above) --------------------------------
+    state = if not pre(isConfigured) then configured else ControlFunctions.successor(pre(state),
+      pre(parameterProblem), pre(evaluating), pre(decision), pre(phaseEnded));
+    iteration = if not pre(isConfigured) then 0 elseif pre(update) then pre(iteration) + 1 else pre(iteration);
+    tick = if pre(phaseEnded) then 1 else pre(tick) + 1;
+    evaluating = pre(windowDone);
+    // at an evaluation tick the state is still the one the window was measured in: pre(state)
+    decision = ControlFunctions.decide(pre(state), nonFinite < 0.5,
+      newMaxAmpErr < ampTolPct and newMaxPhaseErr < phaseTolDeg,
+      pre(iteration) >= maxIterations, nextPeakForce <= forceLimit);
+    rampingDrive = state == ramping or state == stoppedForceLimit or state == stoppedOther;
+    measuring = state == acquiring or state == converged or state == finishedIterations;
+    windowDone = measuring and tick >= windowSamples;
+    update = evaluating and state == acquiring and decision == ramping;
+    stopNow = evaluating and (decision == stoppedOther or decision == stoppedForceLimit);
+    phaseEnded = configuring
+      or (state == ramping and iteration == 0 and tick >= initialRampSamples)
+      or ((state == ramping and iteration > 0 or state == stoppedForceLimit or state == stoppedOther)
+          and tick >= rampSamples)
+      or (state == settling and tick >= settleSamples)
+      or windowDone
+      or (evaluating and decision <> state);
+    acquisitions = if pre(windowDone) then pre(acquisitions) + 1 else pre(acquisitions);
+
+    // ---- drive: raised-cosine ramp from the previous level to the current one -------
+    rampFactor = if rampingDrive then ControlFunctions.raisedCosine(tick,
+      if state == ramping and iteration == 0 then initialRampSamples else rampSamples) else 1.0;
+    driveRe = pre(previousRe) + rampFactor*(pre(currentRe) - pre(previousRe));
+    driveIm = pre(previousIm) + rampFactor*(pre(currentIm) - pre(previousIm));
+    legForce = ControlFunctions.synthesize(driveRe, driveIm, sinPhase, cosPhase);
+    currentRe = if configuring then (if parameterProblem == 0 then ControlFunctions.applyRe(Hre, Him,
+        targetRe, targetIm) else zeros(48))
+      elseif update then nextRe elseif stopNow then zeros(48) else pre(currentRe);
+    currentIm = if configuring then (if parameterProblem == 0 then ControlFunctions.applyIm(Hre, Him,
+        targetRe, targetIm) else zeros(48))
+      elseif update then nextIm elseif stopNow then zeros(48) else pre(currentIm);
+    previousRe = if configuring then zeros(48)
+      elseif update or stopNow or (phaseEnded and rampingDrive) then pre(currentRe) else pre(previousRe);
+    previousIm = if configuring then zeros(48)
+      elseif update or stopNow or (phaseEnded and rampingDrive) then pre(currentIm) else pre(previousIm);
+
+    // ---- measurement: 6-DOF acceleration and compensated (Kahan) phasor sums ----------
+    dofAccel = dofPerSensor*sensorAccel;
+    termSin = ControlFunctions.lineProducts(sinPhase, dofAccel);
+    termCos = ControlFunctions.lineProducts(cosPhase, dofAccel);
+    ySin = termSin - (if tick == 1 then zeros(48) else pre(compSin));
+    yCos = termCos - (if tick == 1 then zeros(48) else pre(compCos));
+    sumSin = (if tick == 1 then zeros(48) else pre(sumSin)) + ySin;
+    sumCos = (if tick == 1 then zeros(48) else pre(sumCos)) + yCos;
+    compSin = (sumSin - (if tick == 1 then zeros(48) else pre(sumSin))) - ySin;
+    compCos = (sumCos - (if tick == 1 then zeros(48) else pre(sumCos))) - yCos;
+
+    // ---- reported results of the last evaluated window ---------------------------------
+    measAmp = if evaluating then newAmp else pre(measAmp);
+    measPhase = if evaluating then newPhase else pre(measPhase);
+    ampErrPct = if evaluating then newAmpErr else pre(ampErrPct);
+    phaseErrDeg = if evaluating then newPhaseErr else pre(phaseErrDeg);
+    maxAmpErrPct = if evaluating then newMaxAmpErr else pre(maxAmpErrPct);
+    maxPhaseErrDeg = if evaluating then newMaxPhaseErr else pre(maxPhaseErrDeg);
+  end when;
+end Controller;

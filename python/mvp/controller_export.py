@@ -1,0 +1,313 @@
+"""Export the controller FMU ``fmus/Controller.fmu`` from ``modelica/MVP/Controller.mo``.
+
+The steps, top-down (``export_controller`` runs them):
+
+1. Rumoca's ``galec-production`` target turns the Modelica block
+   ``MVP.Controller`` into C99 (``MVP_Controller.c/.h`` and the shared
+   ``rumoca_galec_kernels.c/.h``) plus a manifest of the block's variables
+   (``AlgorithmCode/manifest.xml``: name, block causality, type, dimensions,
+   start values).
+2. Units and descriptions come from the same model flattened by Rumoca.
+3. The FMU's variables are the block's inputs, outputs and tunable parameters,
+   scalarised as ``name[i]`` (``name[i,j]`` for matrices, row-major). The value
+   reference of a variable is its position in that list.
+4. From that one list this module writes both ``modelDescription.xml`` and the
+   runtime's variable table (``controller_interface.c``, with the texts of the
+   parameter problems taken from the ``problem*`` constants of
+   ``MVP.ControlFunctions``), so the two cannot disagree.
+5. It zips a source FMU (FMI 2.0 Co-Simulation, ``<SourceFiles>`` listed for
+   ``fmpy.build``) with the runtime (``fmus/runtime``) and the glue
+   (``fmus/controller``), byte-reproducibly, and writes ``fmus/Controller.stamp``.
+
+Variable names and state codes are those of ``modelica/MVP/Controller.mo``
+(see its header); ``python -m mvp.controller_export`` runs the export.
+"""
+from __future__ import annotations
+
+import hashlib
+import re
+import shutil
+import sys
+import tempfile
+import uuid
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import fmpy
+
+from .paths import FMUS_DIR, MODELICA_DIR, REPO, source_fmu
+from .stamps import write_stamp
+
+MODEL_NAME = "MVP.Controller"
+MODEL_IDENTIFIER = "Controller"
+RUNTIME_DIR = FMUS_DIR / "runtime"
+GLUE_DIR = FMUS_DIR / "controller"
+PACKAGE_DIR = MODELICA_DIR / "MVP"
+FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: the Modelica files the controller is made from (the plant's files are not)
+MODELICA_SOURCES = ("package.mo", "package.order", "Functions.mo", "ControlFunctions.mo", "Controller.mo")
+
+#: SI base-unit exponents (and factor) of every unit the controller uses
+UNITS = {
+    "s": ({"s": 1}, 1.0),
+    "Hz": ({"s": -1}, 1.0),
+    "m": ({"m": 1}, 1.0),
+    "kg": ({"kg": 1}, 1.0),
+    "kg.m2": ({"kg": 1, "m": 2}, 1.0),
+    "m/s2": ({"m": 1, "s": -2}, 1.0),
+    "N": ({"kg": 1, "m": 1, "s": -2}, 1.0),
+    "N/m": ({"kg": 1, "s": -2}, 1.0),
+    "N.s/m": ({"kg": 1, "s": -1}, 1.0),
+    "deg": ({"rad": 1}, 0.017453292519943295),
+    "%": ({}, 0.01),
+}
+
+FMI_CAUSALITY = {"input": "input", "output": "output", "tunableParameter": "parameter"}
+C_TYPES = {"Real": ("VAR_REAL", "STORE_FLOAT32", "float"),
+           "Integer": ("VAR_INTEGER", "STORE_INT32", "int32_t"),
+           "Boolean": ("VAR_BOOLEAN", "STORE_BOOL", "bool")}
+
+
+@dataclass(frozen=True)
+class Scalar:
+    """One FMU variable: a scalar element of a block variable."""
+    name: str            # FMI name, e.g. "targetAmp[7]"
+    block_name: str      # field of ControllerState, e.g. "targetAmp"
+    flat_index: int      # element index in the field (row-major), 0 for scalars
+    type: str            # "Real", "Integer", "Boolean"
+    causality: str       # FMI: "input", "output", "parameter"
+    start: str | None    # start value as text
+    unit: str | None
+    description: str | None
+
+
+# ---- 1. GALEC code generation ------------------------------------------------------
+
+def sources() -> list[Path]:
+    """Every file the controller FMU is made from (what its stamp records)."""
+    files = [PACKAGE_DIR / name for name in MODELICA_SOURCES]
+    files += sorted(RUNTIME_DIR.glob("*.[ch]")) + sorted(GLUE_DIR.glob("*.[ch]"))
+    return files + [Path(__file__).resolve()]
+
+
+def _load_model():
+    import rumoca
+    session = rumoca.Session(roots=[str(MODELICA_DIR)])
+    return rumoca, session.load(str(PACKAGE_DIR / "package.mo"), model=MODEL_NAME)
+
+
+def generate_block(out_dir: Path) -> tuple[Path, Path]:
+    """Run the galec-production target; returns (C code folder, Algorithm Code manifest)."""
+    _, model = _load_model()
+    model.codegen("galec-production").save_all(str(out_dir))
+    return out_dir / "ProductionCode", out_dir / "AlgorithmCode" / "manifest.xml"
+
+
+# ---- 2.-3. the FMU's variables --------------------------------------------------------
+
+def _units_and_descriptions() -> dict[str, tuple[str | None, str | None]]:
+    _, model = _load_model()
+    flat = model.to_dict("flat")["variables"]
+    return {name: (v.get("unit"), v.get("description")) for name, v in flat.items()}
+
+
+def fmu_variables(manifest: Path) -> list[Scalar]:
+    """The block's inputs, outputs and tunable parameters, scalarised, in manifest order."""
+    meta = _units_and_descriptions()
+    scalars: list[Scalar] = []
+    for var in ET.parse(manifest).getroot().find("Variables"):
+        causality = FMI_CAUSALITY.get(var.get("blockCausality"))
+        if causality is None:
+            continue
+        vtype = var.tag.removesuffix("Variable")
+        dims = [int(d.get("size")) for d in var.iter("Dimension")]
+        starts = var.get("start", "").split()
+        unit, description = meta.get(var.get("name"), (None, None))
+        count = 1
+        for d in dims:
+            count *= d
+        if starts and len(starts) != count:
+            raise ValueError(f"{var.get('name')}: {len(starts)} start values for {count} elements")
+        for k in range(count):
+            index, rest = [], k
+            for d in reversed(dims):
+                index.append(rest % d + 1)
+                rest //= d
+            suffix = "[" + ",".join(str(i) for i in reversed(index)) + "]" if dims else ""
+            scalars.append(Scalar(var.get("name") + suffix, var.get("name"), k, vtype, causality,
+                                  starts[k] if starts else None, unit, description))
+    return scalars
+
+
+def problem_texts() -> list[str]:
+    """Texts of ControlFunctions' problem codes 1..N ('name: what is required')."""
+    source = (PACKAGE_DIR / "ControlFunctions.mo").read_text()
+    found = {int(code): text for code, text in
+             re.findall(r'constant Integer problem\w+ = (\d+) "([^"]*)";', source)}
+    if sorted(found) != list(range(1, len(found) + 1)):
+        raise ValueError(f"ControlFunctions problem codes are not 1..N: {sorted(found)}")
+    return [found[k] for k in sorted(found)]
+
+
+# ---- 4. modelDescription.xml and the C variable table -----------------------------------
+
+def _start_text(s: Scalar) -> str:
+    if s.type == "Real":
+        return repr(float(s.start))
+    if s.type == "Integer":
+        return str(int(float(s.start)))
+    return "true" if s.start in ("true", "1") else "false"
+
+
+def model_description(scalars: list[Scalar], guid: str, sources: list[str], sample_period_s: float) -> str:
+    """The FMI 2.0 modelDescription.xml of the controller FMU."""
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": MODEL_NAME, "guid": guid,
+        "description": "Iterative frequency-response controller of the 6-MVP (eq. 12), one sample per tick",
+        "generationTool": "rumoca galec-production + mvp.controller_export",
+        "variableNamingConvention": "structured", "numberOfEventIndicators": "0"})
+    cs = ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": MODEL_IDENTIFIER, "canHandleVariableCommunicationStepSize": "true",
+        "canInterpolateInputs": "false", "maxOutputDerivativeOrder": "0",
+        "canRunAsynchronuously": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canNotUseMemoryManagementFunctions": "false", "canGetAndSetFMUstate": "false",
+        "canSerializeFMUstate": "false", "providesDirectionalDerivative": "false"})
+    files = ET.SubElement(cs, "SourceFiles")
+    for name in sources:
+        ET.SubElement(files, "File", {"name": name})
+    units = ET.SubElement(root, "UnitDefinitions")
+    for name in sorted({s.unit for s in scalars if s.unit}):
+        if name not in UNITS:
+            raise ValueError(f"unit {name!r} is not in controller_export.UNITS")
+        exponents, factor = UNITS[name]
+        attrs = {k: str(v) for k, v in exponents.items()}
+        if factor != 1.0:
+            attrs["factor"] = repr(factor)
+        ET.SubElement(ET.SubElement(units, "Unit", {"name": name}), "BaseUnit", attrs)
+    categories = ET.SubElement(root, "LogCategories")
+    for name, text in (("logStatusError", "errors, e.g. an invalid parameter at initialization"),
+                       ("logStatusWarning", "warnings, e.g. a stop on the force limit"),
+                       ("logEvents", "state changes of the controller")):
+        ET.SubElement(categories, "Category", {"name": name, "description": text})
+    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stepSize": repr(sample_period_s)})
+    variables = ET.SubElement(root, "ModelVariables")
+    for vr, s in enumerate(scalars):
+        attrs = {"name": s.name, "valueReference": str(vr), "causality": s.causality,
+                 "variability": "fixed" if s.causality == "parameter" else "discrete"}
+        if s.description:
+            attrs["description"] = s.description
+        if s.causality == "output":
+            attrs["initial"] = "calculated"
+        elif s.causality == "parameter":
+            attrs["initial"] = "exact"
+        sv = ET.SubElement(variables, "ScalarVariable", attrs)
+        type_attrs = {}
+        if s.type == "Real" and s.unit:
+            type_attrs["unit"] = s.unit
+        if s.causality != "output":
+            type_attrs["start"] = _start_text(s)
+        ET.SubElement(sv, s.type, type_attrs)
+    structure = ET.SubElement(root, "ModelStructure")
+    outputs = ET.SubElement(structure, "Outputs")
+    initial = ET.SubElement(structure, "InitialUnknowns")
+    for index, s in enumerate(scalars, start=1):
+        if s.causality == "output":
+            ET.SubElement(outputs, "Unknown", {"index": str(index)})
+            ET.SubElement(initial, "Unknown", {"index": str(index)})
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _c_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def interface_c(scalars: list[Scalar], guid: str, problems: list[str]) -> str:
+    """controller_interface.c: GUID, variable table and problem texts for the runtime."""
+    causality = {"input": "CAUSALITY_INPUT", "output": "CAUSALITY_OUTPUT", "parameter": "CAUSALITY_PARAMETER"}
+    rows = []
+    for vr, s in enumerate(scalars):
+        vtype, storage, ctype = C_TYPES[s.type]
+        offset = f"offsetof(struct ModelData, block.{s.block_name})"
+        if s.flat_index:
+            offset += f" + {s.flat_index} * sizeof({ctype})"
+        rows.append(f"    /* {vr:3d} */ {{{_c_string(s.name)}, {vtype}, {storage}, {causality[s.causality]}, {offset}, 0}},")
+    texts = "\n".join(f"    {_c_string(t)}," for t in problems)
+    return f"""/* controller_interface.c - GENERATED by python/mvp/controller_export.py; do not edit.
+ *
+ * The Controller FMU's variables for the runtime (value reference = index),
+ * the same list as modelDescription.xml, and the texts of the parameter problems.
+ */
+#include "controller_model.h"
+
+const char MODEL_GUID[] = "{guid}";
+const size_t MODEL_DATA_SIZE = sizeof(struct ModelData);
+
+const ModelVariable MODEL_VARIABLES[] = {{
+{chr(10).join(rows)}
+}};
+const size_t MODEL_N_VARIABLES = sizeof(MODEL_VARIABLES) / sizeof(MODEL_VARIABLES[0]);
+
+const char *const CONTROLLER_PROBLEMS[] = {{
+{texts}
+}};
+const size_t CONTROLLER_N_PROBLEMS = sizeof(CONTROLLER_PROBLEMS) / sizeof(CONTROLLER_PROBLEMS[0]);
+"""
+
+
+# ---- 5. packing -------------------------------------------------------------------------
+
+def _write_zip(files: dict[str, bytes], target: Path) -> None:
+    """Zip ``files`` (archive name -> content) with fixed dates, so equal inputs give equal bytes."""
+    tmp = target.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name in sorted(files):
+            info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+            info.external_attr = 0o644 << 16
+            info.compress_type = zipfile.ZIP_DEFLATED
+            zf.writestr(info, files[name])
+    tmp.replace(target)
+
+
+def export_controller() -> list[Path]:
+    """Generate and pack ``fmus/Controller.fmu``, write its stamp; returns the sources it was made from."""
+    import rumoca
+    with tempfile.TemporaryDirectory() as tmp:
+        code_dir, manifest = generate_block(Path(tmp) / "galec")
+        scalars = fmu_variables(manifest)
+        block_files = {p.name: p.read_bytes() for p in sorted(code_dir.glob("*.[ch]"))}
+    sample_period = next(float(s.start) for s in scalars if s.name == "samplePeriod")
+    runtime_files = {p.name: p.read_bytes() for p in sorted(RUNTIME_DIR.glob("*.[ch]"))}
+    glue_files = {p.name: p.read_bytes() for p in sorted(GLUE_DIR.glob("*.[ch]"))}
+    fmi_dir = Path(fmpy.__file__).parent / "c-code"
+    header_files = {name: (fmi_dir / name).read_bytes() for name in FMI_HEADERS}
+    code = {**block_files, **runtime_files, **glue_files}
+    c_sources = sorted(name for name in code if name.endswith(".c")) + ["controller_interface.c"]
+    # A GUID that changes exactly when the FMU's content does.
+    digest = hashlib.sha256()
+    for name in sorted(code):
+        digest.update(name.encode() + code[name])
+    for s in scalars:
+        digest.update(repr(s).encode())
+    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "mvp-controller:" + digest.hexdigest())) + "}"
+    files = {f"sources/{name}": content for name, content in {**code, **header_files}.items()}
+    files["sources/controller_interface.c"] = interface_c(scalars, guid, problem_texts()).encode()
+    files["modelDescription.xml"] = model_description(scalars, guid, c_sources, sample_period).encode()
+    target = source_fmu(MODEL_IDENTIFIER)
+    _write_zip(files, target)
+    used = sources()
+    write_stamp(MODEL_IDENTIFIER, used, f"rumoca {rumoca.version()} galec-production + mvp.controller_export")
+    return used
+
+
+def main() -> int:
+    used = export_controller()
+    print(f"mvp.controller_export: wrote {source_fmu(MODEL_IDENTIFIER).relative_to(REPO)} "
+          f"from {len(used)} source files")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

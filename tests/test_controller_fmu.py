@@ -1,0 +1,187 @@
+"""The Controller FMU on its own: standards, interface, defaults, parameter checks, other tools.
+
+The FMU is ``fmus/build/Controller.fmu`` (``make fmus``), exported from
+``modelica/MVP/Controller.mo`` by ``python/mvp/controller_export.py``.
+"""
+import itertools
+import math
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from mvp import controller_export, model, stamps
+from mvp.paths import built_fmu
+from test_controller_support import TS, ControllerFMU, controller_parameters
+
+CONTRACT = {  # name: (causality, FMI type); arrays: the first element
+    "samplePeriod": ("parameter", "Real"), "nLines": ("parameter", "Integer"),
+    "lineFreq[8]": ("parameter", "Real"), "targetAmp[48]": ("parameter", "Real"),
+    "targetPhase[48]": ("parameter", "Real"), "gain": ("parameter", "Real"), "lineGain[8]": ("parameter", "Real"),
+    "settleTime": ("parameter", "Real"), "windowTime": ("parameter", "Real"), "rampTime": ("parameter", "Real"),
+    "initialRampTime": ("parameter", "Real"), "maxIterations": ("parameter", "Integer"),
+    "ampTolPct": ("parameter", "Real"), "phaseTolDeg": ("parameter", "Real"), "forceLimit": ("parameter", "Real"),
+    "sensorToDof[36]": ("parameter", "Real"),
+    "sensorAccel[6]": ("input", "Real"), "legForce[6]": ("output", "Real"),
+    "iteration": ("output", "Integer"), "state": ("output", "Integer"), "acquisitions": ("output", "Integer"),
+    "parameterProblem": ("output", "Integer"), "dofAccel[6]": ("output", "Real"),
+    "measAmp[48]": ("output", "Real"), "measPhase[48]": ("output", "Real"), "ampErrPct[48]": ("output", "Real"),
+    "phaseErrDeg[48]": ("output", "Real"), "maxAmpErrPct": ("output", "Real"), "maxPhaseErrDeg": ("output", "Real"),
+}
+
+
+@pytest.fixture(scope="module")
+def controller_fmu():
+    path = built_fmu("Controller")
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run `make fmus` (make test does)")
+    return path
+
+
+def test_fmpy_validation_finds_no_problem(controller_fmu):
+    assert validate_fmu(str(controller_fmu)) == []
+
+
+def test_interface_is_the_documented_contract(controller_fmu):
+    md = read_model_description(str(controller_fmu))
+    variables = {v.name: v for v in md.modelVariables}
+    for name, (causality, vtype) in CONTRACT.items():
+        assert name in variables, name
+        assert (variables[name].causality, variables[name].type) == (causality, vtype), name
+    for name in model.SCENARIO_PARAMETERS:
+        key = f"{name}[1]" if name == "payloadInertia" else name
+        assert variables[key].causality == "parameter", name
+    assert variables["legForce[1]"].unit == "N" and variables["sensorAccel[1]"].unit == "m/s2"
+    assert variables["targetPhase[1]"].unit == "deg" and variables["lineFreq[1]"].unit == "Hz"
+    assert md.coSimulation.modelIdentifier == "Controller"
+    assert md.defaultExperiment.stepSize == str(TS) or float(md.defaultExperiment.stepSize) == TS
+
+
+def test_stamp_is_in_step_with_the_sources():
+    assert stamps.check("Controller", controller_export.sources()) == []
+
+
+def test_model_defaults_are_the_plant_defaults(controller_fmu, simplified_fmu):
+    """The controller's own model of the plant starts from the plant's values (Tables 1-2),
+    and its default sensorToDof is the inverse of the plant's default sensor matrix."""
+    ctrl = model.parameter_defaults(controller_fmu)
+    plant = model.parameter_defaults(simplified_fmu)
+    shared = [k for k in ctrl if k in plant and k not in ("sensorToDof",)]
+    assert len(shared) >= 20
+    for name in shared:
+        np.testing.assert_array_equal(ctrl[name], plant[name], err_msg=name)
+    S = model.sensor_matrix(model.load_platform(simplified_fmu))
+    np.testing.assert_allclose(ctrl["sensorToDof"].reshape(6, 6), np.linalg.inv(S), rtol=0, atol=1e-14)
+
+
+BAD_PARAMETERS = [
+    # (overrides, the parameter the log message must name)
+    (dict(windowTime=0.105), "windowTime"),          # 5.25 periods of 50 Hz
+    (dict(windowTime=0.20005), "windowTime"),        # not whole samples
+    (dict(lineFreq=[0.0, 80.0]), "lineFreq"),        # a line at 0 Hz
+    (dict(lineFreq=[50.0, 6000.0]), "lineFreq"),     # above Nyquist (5 kHz)
+    (dict(lineFreq=[50.0, 50.0]), "lineFreq"),       # two lines at one frequency
+    (dict(targetAmp=[0.01, 0.02, math.nan] + [0.04] * 9), "targetAmp"),
+    (dict(targetPhase=[10.0, math.inf] + [0.0] * 10), "targetPhase"),
+    (dict(sensorToDof=[1.0] * 36), "sensorToDof"),   # singular (rank 1)
+    (dict(nLines=9), "nLines"),
+    (dict(gain=0.0), "gain"),
+    (dict(forceLimit=0.05), "forceLimit"),           # below the peak force of F_0 = H A
+    (dict(massScale=-1.0), "massScale"),
+]
+
+
+@pytest.mark.parametrize("overrides, name", BAD_PARAMETERS, ids=[f"{n}-{i}" for i, (_, n) in enumerate(BAD_PARAMETERS)])
+def test_bad_parameter_fails_initialization_naming_it(controller_fmu, overrides, name):
+    params = controller_parameters(**overrides)
+    ctrl = ControllerFMU(controller_fmu, **params)
+    try:
+        with pytest.raises(Exception):
+            status = ctrl.initialize()
+            assert status == 0  # fmpy raises on fmi2Error; a plain status would land here
+        errors = [m for s, c, m in ctrl.messages if c == "logStatusError"]
+        assert errors, ctrl.messages
+        assert errors[0].startswith(f"invalid parameter {name}:"), errors
+    finally:
+        ctrl.close()
+
+
+def test_good_parameters_initialize_and_report_no_problem(controller_fmu):
+    with ControllerFMU(controller_fmu, **controller_parameters()) as ctrl:
+        assert ctrl.initialize() == 0
+        assert ctrl.status() == (0, 0, 0)
+        np.testing.assert_array_equal(ctrl.force(), np.zeros(6))
+
+
+def test_steps_must_be_whole_samples(controller_fmu):
+    with ControllerFMU(controller_fmu, **controller_parameters()) as ctrl:
+        ctrl.initialize()
+        f = ctrl._fmu
+        assert f.fmi2DoStep(f.component, 0.0, 3 * TS, 1) == 0           # three samples at once
+        with pytest.raises(Exception):
+            f.fmi2DoStep(f.component, 3 * TS, 1.5 * TS, 1)
+        assert any("whole multiple of the sample period" in m for _, _, m in ctrl.messages)
+
+
+def test_runs_in_fmpy_simulate_fmu(controller_fmu):
+    """fmpy's own master, no plant (sensorAccel stays 0): the drive ramps in from zero and the
+    state machine goes configured -> ramping -> settling -> acquiring -> ramping (the next level)."""
+    result = simulate_fmu(str(controller_fmu), stop_time=0.45, step_size=TS, output_interval=TS,
+                          start_values={"initialRampTime": 0.2, "settleTime": 0.1, "windowTime": 0.1,
+                                        "ampTolPct": 0.0, "phaseTolDeg": 0.0},
+                          output=["legForce[1]", "state", "acquisitions"])
+    force, state = result["legForce[1]"], result["state"]
+    assert [int(k) for k, _ in itertools.groupby(state)] == [0, 1, 2, 3, 1], "states in order"
+    peak = np.max(np.abs(force))
+    # raised-cosine onset over 2000 samples: 1 % into the ramp the drive is at 2.5e-4 of its level
+    assert force[0] == 0 and np.max(np.abs(force[:21])) < 1e-3 * peak
+    assert result["acquisitions"][-1] == 1
+
+
+def test_runs_in_libcosim_closed_loop_like_fmpy(controller_fmu, simplified_fmu):
+    """libcosim (another FMI master) closes the controller around the plant FMU: the first
+    measurement equals the one of the same Jacobi coupling run through fmpy."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    from mvp.openloop import Plant
+    params = controller_parameters(initialRampTime=0.2, settleTime=0.1, windowTime=0.1)
+    ticks = 1 + 2000 + 1000 + 1000 + 3      # through the first evaluation
+    cmd = read_model_description(str(controller_fmu))
+    pmd = read_model_description(str(simplified_fmu))
+    cvr = {v.name: v.valueReference for v in cmd.modelVariables}
+    pvr = {v.name: v.valueReference for v in pmd.modelVariables}
+    ex = CosimExecution.from_step_size(step_size=round(TS * 1e9))
+    c = ex.add_local_slave(CosimLocalSlave(fmu_path=str(controller_fmu), instance_name="controller"))
+    p = ex.add_local_slave(CosimLocalSlave(fmu_path=str(simplified_fmu), instance_name="plant"))
+    for name, value in params.items():
+        values = value if isinstance(value, list) else [value]
+        names = [f"{name}[{i + 1}]" for i in range(len(values))] if isinstance(value, list) else [name]
+        for n, v in zip(names, values):
+            if n in ("nLines", "maxIterations"):
+                ex.integer_initial_value(c, cvr[n], int(v))
+            else:
+                ex.real_initial_value(c, cvr[n], float(v))
+    for i in range(1, 7):
+        ex.connect_real_variables(c, cvr[f"legForce[{i}]"], p, pvr[f"legForce[{i}]"])
+        ex.connect_real_variables(p, pvr[f"sensorAccel[{i}]"], c, cvr[f"sensorAccel[{i}]"])
+    observer = CosimObserver.create_last_value()
+    ex.add_observer(observer)
+    assert ex.step(ticks - 1)
+    acq = observer.last_integer_values(c, [cvr["acquisitions"]])[0]
+    amp_libcosim = np.array(observer.last_real_values(c, [cvr[f"measAmp[{k}]"] for k in range(1, 13)]))
+    ex.stop()
+    assert acq == 1
+    # The same Jacobi coupling through fmpy: both read the other's output of the previous step.
+    with ControllerFMU(controller_fmu, **params) as ctrl, Plant(simplified_fmu) as plant:
+        ctrl.initialize()
+        force, sensor = ctrl.force(), np.zeros(6)
+        for _ in range(ticks - 1):
+            out = plant.step(force, TS)
+            force = ctrl.step(sensor)
+            sensor = out[6:]
+        assert ctrl.status()[2] == 1
+        amp_fmpy = ctrl.reals("measAmp", 12)
+    np.testing.assert_allclose(amp_libcosim, amp_fmpy, rtol=1e-9, atol=0)
