@@ -4,12 +4,16 @@ package Functions "Geometry, Jacobian and matrices of the platform at a given po
   // operations and element assignments but not array slices inside functions;
   // outputs are assigned whole before any element, and loop ranges do not
   // depend on an enclosing loop's variable from below (1:i-1): conditions do.
+  // The controller's GALEC target also calls some of them: there, Real array
+  // constructors take Real literals (0.0, not 0), an unqualified skew() means
+  // the built-in operator (so: Functions.skew), and subscripts are loop
+  // iterators or expressions of them.
 
   function skew "Skew-symmetric matrix: skew(a)*b = cross(a, b)"
     input Real a[3];
     output Real S[3, 3];
   algorithm
-    S := {{0, -a[3], a[2]}, {a[3], 0, -a[1]}, {-a[2], a[1], 0}};
+    S := {{0.0, -a[3], a[2]}, {a[3], 0.0, -a[1]}, {-a[2], a[1], 0.0}};
   end skew;
 
   function row3 "Row i of an n x 3 matrix"
@@ -96,7 +100,7 @@ package Functions "Geometry, Jacobian and matrices of the platform at a given po
     input Real r[3];
     output Real Jq[3, 6];
   algorithm
-    Jq := [identity(3), -skew(r)];
+    Jq := [identity(3), -Functions.skew(r)];
   end jointJacobian;
 
   function legMassMatrix "Generalised mass of the six legs (the sum in eq. 3)"
@@ -163,7 +167,7 @@ package Functions "Geometry, Jacobian and matrices of the platform at a given po
   protected
     Real S[3, 3];
   algorithm
-    S := skew(com);
+    S := Functions.skew(com);
     M := [mass*identity(3), -mass*S; mass*S, inertiaAboutCom + mass*transpose(S)*S];
   end bodyMassMatrix;
 
@@ -181,7 +185,7 @@ package Functions "Geometry, Jacobian and matrices of the platform at a given po
   algorithm
     zc := (platformMass*platformComHeight + payloadMass*payloadComHeight)/(platformMass + payloadMass);
     offsets := platformMass*(platformComHeight - zc)^2 + payloadMass*(payloadComHeight - zc)^2;
-    I := diagonal(platformInertia + payloadInertia + {offsets, offsets, 0});
+    I := diagonal(platformInertia + payloadInertia + {offsets, offsets, 0.0});
   end bodyInertia;
 
   function sensorMatrix "Map from the 6-DOF acceleration of O to the six accelerometer signals"

@@ -1,44 +1,8 @@
 within MVP;
-partial model PlatformParameters "The 6-MVP's parameters (Tables 1-2), payload, sensors, and the matrices at q = 0"
-  // Every value of the platform is defined here, once. The Python model
-  // (python/mvp/model.py) reads them back from the exported modelDescription.xml.
-  constant Real pi = 3.14159265358979323846;
+partial model PlatformParameters "The 6-MVP's parameters, sensor geometry and its matrices at q = 0 (eqs. 2-6)"
+  extends PlatformData;
 
-  // ---- Table 1: structure -------------------------------------------------
-  parameter Real upperRadius(unit = "m") = 0.120 "R_p, radius of the upper joint circle";
-  parameter Real baseRadius(unit = "m") = 0.18 "R_b, radius of the base joint circle";
-  parameter Real height(unit = "m") = 0.22 "H, height of the {P} origin above {B}";
-  parameter Real upperPairAngle(unit = "deg") = 30 "phi, angle between the two upper joints of a pair";
-  parameter Real basePairAngle(unit = "deg") = 90 "theta, angle between the two base joints of a pair";
-  parameter Real rodCentreDistance(unit = "m") = 0.081431 "r_rci, upper leg (rod) centre to upper joint";
-  parameter Real actuatorCentreDistance(unit = "m") = 0.072314 "r_tci, lower leg (actuator) centre to base joint";
-  parameter Real platformComHeight(unit = "m") = 0.026789 "z_cm, centre of mass of the upper platform above O";
-  parameter Real legStiffness(unit = "N/m") = 45221.5 "k, axial stiffness of a leg";
-  parameter Real legDamping(unit = "N.s/m") = 300 "c, axial damping of a leg";
-
-  // ---- Table 2: mass properties -------------------------------------------
-  parameter Real platformMass(unit = "kg") = 6.778 "M, upper platform";
-  parameter Real platformInertia[3](each unit = "kg.m2") = {4.111e-2, 4.111e-2, 8.484e-2}
-    "Ixx, Iyy, Izz of the upper platform about its centre of mass";
-  parameter Real rodMass(unit = "kg") = 0.651 "m_rci, upper leg (rod)";
-  parameter Real actuatorMass(unit = "kg") = 2.263 "m_tci, lower leg (voice-coil actuator)";
-  parameter Real rodInertia(unit = "kg.m2") = 2.105e-3 "I_r, transverse principal moment of the rod";
-  parameter Real actuatorInertia(unit = "kg.m2") = 5.593e-3 "I_t, transverse principal moment of the actuator";
-
-  // ---- Payload and model-error factors (varied by scenarios) ---------------
-  parameter Real payloadMass(unit = "kg") = 0 "payload fixed to the upper platform";
-  parameter Real payloadInertia[3](each unit = "kg.m2") = {0, 0, 0}
-    "payload principal moments about its own centre of mass, axes of {P}";
-  parameter Real payloadComHeight(unit = "m") = 0 "payload centre of mass above O";
-  parameter Real massScale = 1 "factor on the moving body's mass (platform + payload)";
-  parameter Real inertiaScale = 1 "factor on the moving body's inertia about its centre of mass";
-
-  // ---- Accelerometers ------------------------------------------------------
-  // Three pairs on a circle of sensorRadius at 0, 120, 240 deg, sensorHeight
-  // above O: one tangential (horizontal) and one vertical sensor per pair. The
-  // tangential ones see x, y and rz, the vertical ones z, rx and ry.
-  parameter Real sensorRadius(unit = "m") = 0.10 "radius of the accelerometer circle";
-  parameter Real sensorHeight(unit = "m") = 0.02 "height of the accelerometers above O";
+  // ---- Accelerometer geometry (from sensorRadius, sensorHeight) -------------
   parameter Real sensorPosition[6, 3](each unit = "m") = Functions.sensorPositions(sensorRadius, sensorHeight)
     "accelerometer positions relative to O, in {P}";
   parameter Real sensorDirection[6, 3] = Functions.sensorDirections()

@@ -47,7 +47,7 @@ GLUE_DIR = FMUS_DIR / "controller"
 PACKAGE_DIR = MODELICA_DIR / "MVP"
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 #: the Modelica files the controller is made from (the plant's files are not)
-MODELICA_SOURCES = ("package.mo", "package.order", "Functions.mo", "ControlFunctions.mo", "Controller.mo")
+MODELICA_SOURCES = ("package.mo", "Functions.mo", "ControlFunctions.mo", "Controller.mo")
 
 #: SI base-unit exponents (and factor) of every unit the controller uses
 UNITS = {

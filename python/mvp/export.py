@@ -27,7 +27,7 @@ from .paths import FMUS_DIR, MODELICA_DIR
 
 PACKAGE_DIR = MODELICA_DIR / "MVP"
 #: files every plant model is made from, besides its own file
-PLATFORM_SOURCES = ("package.mo", "Functions.mo", "PlatformParameters.mo")
+PLATFORM_SOURCES = ("package.mo", "Functions.mo", "PlatformData.mo", "PlatformParameters.mo")
 #: Modelica models exported with Rumoca's fmi2 target, each to fmus/<name>.fmu
 MODELICA_MODELS = ("SimplifiedPlant", "VirtualPrototype")
 
