@@ -1,0 +1,391 @@
+"""The rig emulator: a plant FMU behind the MVP6 protocol (``fmus/adapter/PROTOCOL.md``).
+
+:class:`RigEmulator` serves one session at a time on a UDP socket:
+
+- **lockstep** (``Mode.LOCKSTEP``): each COMMAND frame whose first sample is
+  the rig's next one is applied (the plant is stepped once per sample) and
+  answered with a SENSOR frame for the same samples; a repeated COMMAND is
+  answered with the kept answer, so lost frames cost time, never data.
+- **real time** (``Mode.REALTIME``): the rig's clock starts at the first
+  COMMAND; at the end of each sample period (``sample_period /
+  realtime_factor`` wall-clock seconds) it applies the command stamped for
+  that sample, or holds the previous one if it has not arrived (counted as
+  late), and sends the samples in SENSOR frames of about a millisecond each.
+
+Safety: a watchdog ramps the drive to zero (raised cosine over
+``ramp_down_time`` of rig time) when no valid COMMAND has arrived for
+``watchdog_timeout`` wall-clock seconds; BYE and stopping the emulator ramp
+down the same way. Invalid datagrams are counted by reason and never applied.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import sys
+import time
+from collections import Counter, deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import protocol
+from .faults import FaultyLink
+from .plant import PlantFMU
+from .protocol import Farewell, Frame, FrameError, Kind, Mode, Refuse
+
+#: most SENSOR samples kept for repeats; bounds memory
+_HISTORY_SAMPLES = 4096
+#: watchdog timeout by mode (s): lockstep rigs are frozen while they wait, so a master may pause
+#: (e.g. at the end of an acquisition); a real-time rig's drive runs on, so it must stop soon
+DEFAULT_WATCHDOG_S = {"lockstep": 30.0, "realtime": 2.0}
+#: real time: commands may be stamped at most this many seconds of rig time ahead
+_MAX_COMMAND_LEAD = 10.0
+
+
+@dataclass
+class RigSettings:
+    """How the emulated rig behaves. Times in seconds."""
+    sample_period: float = 1e-4
+    mode: Mode = Mode.LOCKSTEP
+    watchdog_timeout: float = 2.0        # wall clock, without a valid COMMAND
+    ramp_down_time: float = 0.1          # rig time for the drive to reach zero
+    max_samples_per_frame: int = 256     # most samples in one SENSOR frame
+    sensor_frame_samples: int = 0        # real time: new samples per SENSOR frame (0: about 1 ms)
+    sensor_repeat_frames: int = 3        # real time: each SENSOR frame repeats this many earlier frames' samples
+    realtime_factor: float = 1.0         # rig seconds per wall-clock second (real time)
+
+
+@dataclass
+class _Session:
+    id: int
+    peer: tuple
+    start_time: float                    # s, t0 of sample 0
+    welcome: bytes
+    last_command_wall: float             # monotonic s
+    tx_sequence: int = 1                 # WELCOME was 0
+    next_sample: int = 0
+    drive: np.ndarray = field(default_factory=lambda: np.zeros(protocol.COMMAND_CHANNELS))
+    last_reply: bytes | None = None      # lockstep: the SENSOR frame of the last COMMAND
+    last_reply_key: tuple[int, int] = (-1, 0)   # (first sample, count) it answered
+    clock_start: float | None = None     # real time: monotonic s of sample 0's start
+    first_commanded: int | None = None   # real time: first sample a command was stamped for
+    pending: dict[int, np.ndarray] = field(default_factory=dict)
+    history: deque = field(default_factory=lambda: deque(maxlen=_HISTORY_SAMPLES))
+    ramp: tuple[int, int, np.ndarray, Farewell] | None = None   # (first sample, samples, drive0, reason)
+
+
+class RigEmulator:
+    """Serves the protocol on ``link`` with ``plant`` as the rig's physics."""
+
+    def __init__(self, plant: PlantFMU, link: FaultyLink, settings: RigSettings, log=None):
+        self.plant = plant
+        self.link = link
+        self.settings = settings
+        self.log = log or (lambda msg: print(f"mvp.rig: {msg}", file=sys.stderr, flush=True))
+        self.stats: Counter[str] = Counter()
+        self.session: _Session | None = None
+        self.ended: dict[int, Farewell] = {}     # session id -> why it ended
+        self.sessions_done = 0
+        self.drive_log: list[tuple[int, int, np.ndarray]] | None = None   # (session, sample, force)
+        self.stats_path: str | None = None   # JSON file rewritten at each session's end and at exit
+        self._stop_requested = False
+        ts_wall = settings.sample_period / settings.realtime_factor
+        self.block = settings.sensor_frame_samples or max(1, round(1e-3 / ts_wall))
+        self.block = min(self.block, settings.max_samples_per_frame)
+
+    # ---- main loop -------------------------------------------------------
+    def request_stop(self, *_args) -> None:
+        """Ask :meth:`serve` to ramp down and return (also the SIGTERM handler)."""
+        self._stop_requested = True
+
+    def serve(self, max_sessions: int = 1, idle_timeout: float = 60.0, max_runtime: float = 3600.0) -> str:
+        """Serve sessions until ``max_sessions`` ended (0: no limit), ``idle_timeout`` s
+        without a session, ``max_runtime`` s in all, or a stop request. Returns why it stopped."""
+        t_end = time.monotonic() + max_runtime
+        idle_since = time.monotonic()
+        while True:
+            now = time.monotonic()
+            if self._stop_requested:
+                why = "stop requested"
+                break
+            if now >= t_end:
+                why = "maximum run time reached"
+                break
+            if self.session is None:
+                if max_sessions and self.sessions_done >= max_sessions:
+                    why = f"{self.sessions_done} session(s) served"
+                    break
+                if now - idle_since >= idle_timeout:
+                    why = f"no session for {idle_timeout:g} s"
+                    break
+            deadline = min(t_end, self._next_wakeup(now, idle_since + idle_timeout))
+            item = self.link.receive(deadline)
+            had_session = self.session is not None
+            if item is not None:
+                self._on_datagram(*item)
+            self._on_clock(time.monotonic())
+            if had_session and self.session is None:
+                idle_since = time.monotonic()
+        if self.session is not None:
+            self._ramp_down_now(Farewell.RIG_ERROR)
+        self.link.flush_all()
+        self.log(f"stopped: {why}")
+        self.write_stats(stopped=why)
+        return why
+
+    def write_stats(self, stopped: str | None = None) -> None:
+        """Write the counters (and the injected faults) to ``stats_path`` as JSON, atomically."""
+        if not self.stats_path:
+            return
+        record = {"rig": dict(self.stats), "faults": dict(self.link.counts), "sessions": self.sessions_done,
+                  "stopped": stopped}
+        tmp = f"{self.stats_path}.tmp"
+        with open(tmp, "w") as f:
+            json.dump(record, f, indent=1, sort_keys=True)
+        os.replace(tmp, self.stats_path)
+
+    def _next_wakeup(self, now: float, idle_deadline: float) -> float:
+        """When the loop must look at the clock again: watchdog, next real-time block, or at the
+        latest in 0.1 s (a signal does not interrupt the wait: the stop request is seen then)."""
+        s = self.session
+        wake = now + 0.1
+        if s is None:
+            return min(wake, idle_deadline)
+        wake = min(wake, s.last_command_wall + self.settings.watchdog_timeout)
+        if self.settings.mode == Mode.REALTIME and s.clock_start is not None:
+            wake = min(wake, self._block_due(s))
+        return wake
+
+    # ---- datagrams -------------------------------------------------------
+    def _on_datagram(self, data: bytes, addr: tuple) -> None:
+        try:
+            frame = protocol.decode(data)
+        except FrameError as e:
+            self.stats["frames_rejected"] += 1
+            self.stats[f"frames_rejected_{e.reason}"] += 1
+            return
+        self.stats["frames_received"] += 1
+        s = self.session
+        if frame.kind == Kind.HELLO:
+            self._on_hello(frame, addr)
+        elif s is None or frame.session != s.id or addr != s.peer:
+            self._answer_stranger(frame, addr)
+        elif frame.kind == Kind.COMMAND:
+            s.last_command_wall = time.monotonic()
+            if self.settings.mode == Mode.LOCKSTEP:
+                self._on_command_lockstep(s, frame)
+            else:
+                self._on_command_realtime(s, frame)
+        elif frame.kind == Kind.BYE:
+            self._begin_ramp_down(s, Farewell.BYE)
+        else:
+            self.stats["frames_unexpected"] += 1
+
+    def _send(self, s: _Session | None, frame: Frame, addr: tuple) -> bytes:
+        if s is not None:
+            frame.sequence = s.tx_sequence
+            s.tx_sequence += 1
+        data = protocol.encode(frame)
+        self.link.send(data, addr)
+        self.stats["frames_sent"] += 1
+        return data
+
+    def _answer_stranger(self, frame: Frame, addr: tuple) -> None:
+        """A frame of a session that is not the current one: tell its sender it has ended."""
+        self.stats["frames_unknown_session"] += 1
+        if frame.kind in (Kind.COMMAND, Kind.BYE):
+            reason = self.ended.get(frame.session, Farewell.UNKNOWN_SESSION)
+            self._send(None, Frame(Kind.FAREWELL, frame.session, 0, 0, np.zeros((0, 0)), int(reason)), addr)
+
+    def _on_hello(self, frame: Frame, addr: tuple) -> None:
+        s = self.session
+        if s is not None:
+            if frame.session == s.id and addr == s.peer:
+                self.link.send(s.welcome, addr)        # our WELCOME was lost: the same again
+            else:
+                self._refuse(frame, addr, Refuse.BUSY)
+            return
+        config = frame.values[0]
+        st = self.settings
+        C = protocol.Config
+        if frame.session == 0 or config[C.MAX_SAMPLES_PER_FRAME] < 1:
+            return self._refuse(frame, addr, Refuse.CONFIG)
+        if abs(config[C.SAMPLE_PERIOD] - st.sample_period) > 1e-9 * st.sample_period:
+            return self._refuse(frame, addr, Refuse.SAMPLE_PERIOD)
+        if (config[C.COMMAND_CHANNELS] != protocol.COMMAND_CHANNELS
+                or config[C.SENSOR_CHANNELS] != protocol.SENSOR_CHANNELS):
+            return self._refuse(frame, addr, Refuse.CHANNELS)
+        if config[C.MODE] != st.mode:
+            return self._refuse(frame, addr, Refuse.MODE)
+        start_time = float(config[C.START_TIME])
+        reading = self.plant.start(st.sample_period, start_time)
+        values = np.concatenate([
+            protocol.config_vector(st.sample_period, st.mode, st.max_samples_per_frame, start_time,
+                                   st.watchdog_timeout, st.ramp_down_time),
+            reading])[None, :]
+        welcome = protocol.encode(Frame(Kind.WELCOME, frame.session, 0, 0, values))
+        self.session = _Session(frame.session, addr, start_time, welcome, time.monotonic())
+        self.link.send(welcome, addr)
+        self.stats["frames_sent"] += 1
+        self.stats["sessions_started"] += 1
+        self.log(f"session {frame.session:#010x} from {addr[0]}:{addr[1]}: "
+                 f"{st.mode.name.lower()}, Ts = {st.sample_period:g} s, t0 = {start_time:g} s")
+
+    def _refuse(self, frame: Frame, addr: tuple, reason: Refuse) -> None:
+        self.stats[f"hello_refused_{reason.name.lower()}"] += 1
+        self.log(f"refused session {frame.session:#010x}: {reason.name.lower()}")
+        self._send(None, Frame(Kind.REFUSE, frame.session, 0, 0, np.zeros((0, 0)), int(reason)), addr)
+
+    # ---- the plant -------------------------------------------------------
+    def _apply(self, s: _Session, force: np.ndarray, late: bool = False) -> np.ndarray:
+        """Hold ``force`` (N, (6,)) over the next sample; the reading at its end, (12,).
+        ``late``: the sample's command had not arrived (the previous one is held)."""
+        reading = self.plant.step(s.next_sample, force)
+        if self.drive_log is not None:
+            self.drive_log.append((s.id, s.next_sample, np.array(force, dtype=float)))
+        s.history.append((s.next_sample, reading, late))
+        s.next_sample += 1
+        self.stats["samples_stepped"] += 1
+        return reading
+
+    # ---- lockstep --------------------------------------------------------
+    def _on_command_lockstep(self, s: _Session, frame: Frame) -> None:
+        key = (frame.first_sample, frame.sample_count)
+        if s.ramp is not None:
+            return
+        if frame.first_sample == s.next_sample:
+            readings = np.empty((frame.sample_count, protocol.SENSOR_CHANNELS))
+            for i, force in enumerate(frame.values):
+                s.drive = force
+                readings[i] = self._apply(s, force)
+            self.stats["commands_applied"] += frame.sample_count
+            reply = Frame(Kind.SENSOR, s.id, 0, frame.first_sample, readings)
+            s.last_reply, s.last_reply_key = self._send(s, reply, s.peer), key
+        elif key == s.last_reply_key and s.last_reply is not None:
+            self.link.send(s.last_reply, s.peer)          # the adapter missed our answer
+            self.stats["commands_repeated"] += 1
+        else:
+            self.stats["commands_out_of_order"] += 1
+
+    # ---- real time -------------------------------------------------------
+    def _on_command_realtime(self, s: _Session, frame: Frame) -> None:
+        if s.clock_start is None:
+            s.clock_start = time.monotonic()
+            self.log(f"session {s.id:#010x}: clock started at the first command (sample {frame.first_sample})")
+        if s.first_commanded is None or frame.first_sample < s.first_commanded:
+            s.first_commanded = max(frame.first_sample, s.next_sample)
+        if frame.last_sample < s.next_sample:
+            self.stats["command_frames_late"] += 1
+        horizon = s.next_sample + _MAX_COMMAND_LEAD / self.settings.sample_period
+        for i, force in enumerate(frame.values):
+            j = frame.first_sample + i
+            if s.next_sample <= j < horizon and j not in s.pending:
+                s.pending[j] = force
+
+    def _block_due(self, s: _Session) -> float:
+        """Wall-clock time at which the next block of samples ends."""
+        ts_wall = self.settings.sample_period / self.settings.realtime_factor
+        return s.clock_start + (s.next_sample + self.block) * ts_wall
+
+    def _realtime_block(self, s: _Session) -> None:
+        """Step the plant over the next block of samples and send them (with the samples of
+        earlier blocks repeated); the status flags a late command of any sample in the frame."""
+        status = 0
+        first = s.next_sample
+        for _ in range(self.block):
+            j = s.next_sample
+            late = False
+            if s.ramp is not None:
+                force = self._ramp_force(s, j)
+                status |= protocol.SENSOR_STATUS_RAMPING
+            else:
+                command = s.pending.pop(j, None)
+                if command is not None:
+                    s.drive = command
+                elif s.first_commanded is not None and j >= s.first_commanded:
+                    self.stats["samples_command_late"] += 1
+                    late = True
+                force = s.drive
+            self._apply(s, force, late)
+            if s.ramp is not None and j >= s.ramp[0] + s.ramp[1] - 1:
+                break
+        for j in [j for j in s.pending if j < s.next_sample]:
+            del s.pending[j]
+        new = s.next_sample - first
+        total = min(new * (1 + self.settings.sensor_repeat_frames), self.settings.max_samples_per_frame,
+                    len(s.history))
+        recent = list(s.history)[-total:]
+        readings = np.array([r for _, r, _ in recent])
+        if any(late for _, _, late in recent):
+            status |= protocol.SENSOR_STATUS_COMMAND_LATE
+        self._send(s, Frame(Kind.SENSOR, s.id, 0, recent[0][0], readings, status), s.peer)
+
+    # ---- clock: watchdog, real-time blocks, ramps --------------------------
+    def _on_clock(self, now: float) -> None:
+        s = self.session
+        if s is None:
+            return
+        if s.ramp is None and now - s.last_command_wall > self.settings.watchdog_timeout:
+            self.stats["watchdog_trips"] += 1
+            self.log(f"session {s.id:#010x}: watchdog: no command for {self.settings.watchdog_timeout:g} s, "
+                     f"ramping the drive to zero")
+            if self.settings.mode == Mode.REALTIME and s.clock_start is None:
+                return self._end_session(s, Farewell.WATCHDOG)
+            self._begin_ramp_down(s, Farewell.WATCHDOG)
+            if self.session is None:
+                return
+        if self.settings.mode != Mode.REALTIME or s.clock_start is None:
+            return
+        for _ in range(100):      # catch up at most 100 blocks, then serve the socket again
+            if self.session is None or time.monotonic() < self._block_due(s):
+                break
+            lag_us = round((time.monotonic() - self._block_due(s)) * 1e6)
+            self.stats["max_block_lag_us"] = max(self.stats["max_block_lag_us"], lag_us)
+            if lag_us > 50_000:
+                self.stats["blocks_overrun"] += 1
+            self._realtime_block(s)
+            if s.ramp is not None and s.next_sample >= s.ramp[0] + s.ramp[1]:
+                self._end_session(s, s.ramp[3])
+
+    def _ramp_force(self, s: _Session, j: int) -> np.ndarray:
+        first, count, drive0, _ = s.ramp
+        x = min(1.0, (j - first + 1) / count)
+        return drive0 * 0.5 * (1.0 + math.cos(math.pi * x))
+
+    def _begin_ramp_down(self, s: _Session, reason: Farewell) -> None:
+        """Ramp the drive to zero, then end the session (lockstep: at once; real time: on the clock)."""
+        if s.ramp is not None:
+            return
+        samples = max(1, round(self.settings.ramp_down_time / self.settings.sample_period))
+        s.ramp = (s.next_sample, samples, s.drive.copy(), reason)
+        if self.settings.mode == Mode.LOCKSTEP or s.clock_start is None:
+            self._ramp_down_now(reason)
+
+    def _ramp_down_now(self, reason: Farewell) -> None:
+        """Step the plant through the whole ramp at once, then end the session."""
+        s = self.session
+        if s.ramp is None:
+            samples = max(1, round(self.settings.ramp_down_time / self.settings.sample_period))
+            s.ramp = (s.next_sample, samples, s.drive.copy(), reason)
+        if np.any(s.ramp[2] != 0.0):
+            while s.next_sample < s.ramp[0] + s.ramp[1]:
+                self._apply(s, self._ramp_force(s, s.next_sample))
+        self._end_session(s, reason)
+
+    def _end_session(self, s: _Session, reason: Farewell) -> None:
+        self._send(s, Frame(Kind.FAREWELL, s.id, 0, 0, np.zeros((0, 0)), int(reason)), s.peer)
+        self.plant.stop()
+        self.ended[s.id] = reason
+        self.session = None
+        self.sessions_done += 1
+        self.stats[f"sessions_ended_{reason.name.lower()}"] += 1
+        self.log(f"session {s.id:#010x} ended ({reason.name.lower()}) after {s.next_sample} samples")
+        self.write_stats()
+
+
+def install_signal_handlers(emulator: RigEmulator) -> None:
+    """SIGTERM and SIGINT ramp down and stop the emulator instead of killing it."""
+    signal.signal(signal.SIGTERM, emulator.request_stop)
+    signal.signal(signal.SIGINT, emulator.request_stop)

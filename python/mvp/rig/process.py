@@ -1,0 +1,248 @@
+"""Start and stop the rig emulator as a subprocess (for the master and the tests)."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator, Mapping, Sequence
+
+from ..adapter_export import VARIABLES as ADAPTER_VARIABLES
+from .faults import Faults
+
+#: the HardwareAdapter FMU's parameters: name -> "meaning (type, unit; default)", from the FMU's variable list
+ADAPTER_PARAMETERS = {
+    v.name: f"{v.description} ({v.type}{', ' + v.unit if v.unit else ''}; default {v.start!r})"
+    for v in ADAPTER_VARIABLES if v.causality == "parameter"
+}
+
+
+class RigProcess:
+    """A running emulator: ``host``, ``port``, ``stats()``, ``stop()``, ``kill()``."""
+
+    def __init__(self, process: subprocess.Popen, host: str, port: int, mode: str, sample_period: float,
+                 workdir: Path):
+        self.process = process
+        self.host = host
+        self.port = port
+        self.mode = mode
+        self.sample_period = sample_period
+        self.workdir = workdir
+        self.stats_path = workdir / "stats.json"
+        self.log_path = workdir / "rig.log"
+        self.drive_log_path = workdir / "drive.npz"
+        self._final_stats: dict | None = None
+        self._final_log: str | None = None
+
+    def adapter_parameters(self) -> dict[str, object]:
+        """Start values that point a HardwareAdapter FMU at this emulator."""
+        return {"rigAddress": self.host, "rigPort": self.port, "mode": 0 if self.mode == "lockstep" else 1,
+                "samplePeriod": self.sample_period}
+
+    def stats(self) -> dict:
+        """The emulator's counters as last written (after each session and at exit; kept after
+        the ``with`` block): ``{"rig": {...}, "faults": {...}, "sessions": n, "stopped": why}``."""
+        if self._final_stats is not None:
+            return self._final_stats
+        try:
+            return json.loads(self.stats_path.read_text())
+        except (FileNotFoundError, json.JSONDecodeError):
+            return {}
+
+    def log(self) -> str:
+        """What the emulator printed so far (kept after the ``with`` block)."""
+        if self._final_log is not None:
+            return self._final_log
+        try:
+            return self.log_path.read_text()
+        except FileNotFoundError:
+            return ""
+
+    def _keep_final(self) -> None:
+        """Keep the stats and the log once the process has exited (its folder may be removed)."""
+        if self.process.poll() is not None and self._final_stats is None:
+            self._final_stats, self._final_log = self.stats(), self.log()
+
+    def running(self) -> bool:
+        return self.process.poll() is None
+
+    def wait(self, timeout: float = 10.0) -> int:
+        """Wait for the emulator to exit by itself (after its sessions); its exit code."""
+        code = self.process.wait(timeout=timeout)
+        self._keep_final()
+        return code
+
+    def stop(self, timeout: float = 10.0) -> int | None:
+        """Ask the emulator to ramp down and exit (SIGTERM); kill it if it has not after ``timeout`` s."""
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)
+            try:
+                self.process.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(timeout=timeout)
+        self._keep_final()
+        return self.process.returncode
+
+    def kill(self) -> None:
+        """Kill the emulator at once (SIGKILL), as a crashed rig computer would vanish."""
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait(timeout=10.0)
+        self._keep_final()
+
+
+@contextmanager
+def start_emulator(plant_fmu: str | Path, params: Mapping[str, float | Sequence[float]] | None = None, *,
+                   mode: str = "lockstep", sample_period: float = 1e-4, host: str = "127.0.0.1",
+                   port: int = 0, faults: Faults | None = None, watchdog_timeout: float | None = None,
+                   ramp_down_time: float = 0.1, sessions: int = 0, idle_timeout: float = 600.0,
+                   max_runtime: float = 3600.0, realtime_factor: float = 1.0,
+                   sensor_frame_samples: int = 0, sensor_repeat_frames: int = 3,
+                   tolerance: float | None = None, drive_log: bool = False,
+                   workdir: str | Path | None = None, ready_timeout: float = 60.0) -> Iterator[RigProcess]:
+    """Run ``python -m mvp.rig`` for the duration of a ``with`` block.
+
+    ``plant_fmu`` is a compiled plant FMU (e.g. ``fmus/build/SimplifiedPlant.fmu``)
+    and ``params`` its parameters (arrays as lists). ``sessions=0`` serves any
+    number of sessions (one per adapter instance) until the block ends. The
+    emulator's stats, log and drive log live in ``workdir`` (a temporary
+    folder, removed afterwards, unless given). Leaving the block stops the
+    emulator (SIGTERM: ramp-down, then exit).
+    """
+    if mode not in ("lockstep", "realtime"):
+        raise ValueError(f"mode must be 'lockstep' or 'realtime', not {mode!r}")
+    faults = faults or Faults()
+    tmp = None
+    if workdir is None:
+        tmp = tempfile.TemporaryDirectory(prefix="mvp-rig-")
+        workdir = tmp.name
+    workdir = Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    ready = workdir / "port"
+    ready.unlink(missing_ok=True)
+    params_file = workdir / "params.json"
+    params_file.write_text(json.dumps({k: (list(map(float, v)) if hasattr(v, "__len__") else float(v))
+                                       for k, v in (params or {}).items()}))
+    cmd = [sys.executable, "-m", "mvp.rig", "--plant", str(plant_fmu), "--params-json", str(params_file),
+           "--mode", mode, "--sample-period", repr(float(sample_period)), "--host", host, "--port", str(port),
+           "--ready-file", str(ready), "--stats-file", str(workdir / "stats.json"),
+           "--ramp-down", repr(ramp_down_time),
+           "--sessions", str(sessions), "--idle-timeout", repr(idle_timeout), "--max-runtime", repr(max_runtime),
+           "--realtime-factor", repr(realtime_factor), "--sensor-frame-samples", str(sensor_frame_samples),
+           "--sensor-repeat-frames", str(sensor_repeat_frames),
+           "--latency", repr(faults.latency), "--jitter", repr(faults.jitter), "--loss", repr(faults.loss),
+           "--duplicate", repr(faults.duplicate), "--reorder", repr(faults.reorder),
+           "--corrupt", repr(faults.corrupt), "--seed", str(faults.seed)]
+    if tolerance is not None:
+        cmd += ["--tolerance", repr(tolerance)]
+    if watchdog_timeout:
+        cmd += ["--watchdog", repr(watchdog_timeout)]
+    if drive_log:
+        cmd += ["--drive-log", str(workdir / "drive.npz")]
+    env = dict(os.environ)
+    package_root = str(Path(__file__).resolve().parents[2])      # python/, holding mvp
+    env["PYTHONPATH"] = package_root + os.pathsep + env.get("PYTHONPATH", "")
+    log = open(workdir / "rig.log", "w")
+    process = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
+    log.close()
+    rig = RigProcess(process, host, 0, mode, float(sample_period), workdir)
+    try:
+        deadline = time.monotonic() + ready_timeout
+        while not ready.exists():
+            if process.poll() is not None:
+                raise RuntimeError(f"rig emulator exited with code {process.returncode}:\n{rig.log()}")
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"rig emulator not listening after {ready_timeout:g} s:\n{rig.log()}")
+            time.sleep(0.02)
+        rig.port = int(ready.read_text())
+        yield rig
+    finally:
+        rig.stop()
+        if tmp is not None:
+            tmp.cleanup()
+
+
+#: keys of a scenario's optional rig settings (``scenario.rig``, a mapping or an object), with defaults
+RIG_SETTINGS_DEFAULTS = {
+    "plant": "SimplifiedPlant",   # the plant the emulator runs: a model under fmus/build or a path to an .fmu
+    "mode": "lockstep",           # or "realtime"
+    "latency": 0.0, "jitter": 0.0, "loss": 0.0, "duplicate": 0.0, "reorder": 0.0, "corrupt": 0.0, "seed": 0,
+    "realtime_factor": 1.0,       # rig seconds per wall-clock second
+    "command_lead_samples": 0,    # real time: 0 picks the round trip, see realtime_lead_samples()
+    "command_repeat_samples": 8,  # real time
+    "watchdog_timeout": 0.0,      # s; 0: the mode's default (30 lockstep, 2 real time)
+    "ramp_down_time": 0.1,        # s
+}
+
+
+def rig_settings(scenario) -> dict:
+    """The rig settings of ``scenario`` (its optional ``rig`` field) over :data:`RIG_SETTINGS_DEFAULTS`."""
+    given = getattr(scenario, "rig", None) or {}
+    if not isinstance(given, Mapping):
+        given = {k: getattr(given, k) for k in RIG_SETTINGS_DEFAULTS if hasattr(given, k)}
+    unknown = set(given) - set(RIG_SETTINGS_DEFAULTS)
+    if unknown:
+        raise ValueError(f"unknown rig setting(s): {', '.join(sorted(unknown))}")
+    return {**RIG_SETTINGS_DEFAULTS, **given}
+
+
+def realtime_lead_samples(sample_period: float, faults: Faults, realtime_factor: float = 1.0) -> int:
+    """Samples a real-time command must be stamped ahead so that it reaches the rig in time:
+    the loop's wall-clock round trip (latency and jitter both ways, up to 1 ms of sensor
+    batching, 2 ms for the master's computing and scheduling) in rig samples.
+
+    This is also the loop's delay as the controller sees it (PROTOCOL.md, real-time mode)."""
+    round_trip_wall = 2 * (faults.latency + faults.jitter) + 1e-3 + 2e-3
+    return max(1, math.ceil(round_trip_wall * realtime_factor / sample_period))
+
+
+def _summary(stats: dict, returncode: int | None) -> str:
+    if not stats:
+        return f"mvp.rig: the emulator left no counters (exit code {returncode}: killed?)"
+    rig, faults = stats.get("rig", {}), stats.get("faults", {})
+    injected = ", ".join(f"{k} {v}" for k, v in sorted(faults.items())
+                         if k.split("_")[0] in ("dropped", "duplicated", "reordered", "corrupted") and k.count("_") == 1)
+    return (f"mvp.rig: emulator done: {stats.get('sessions', 0)} session(s), {rig.get('samples_stepped', 0)} samples, "
+            f"{rig.get('frames_rejected', 0)} invalid frames, {rig.get('samples_command_late', 0)} samples with a late "
+            f"command, {rig.get('watchdog_trips', 0)} watchdog trips; injected: {injected or 'nothing'}")
+
+
+@contextmanager
+def emulator_for(scenario, workdir: str | Path | None = None, report=None) -> Iterator[dict[str, object]]:
+    """The master's hook for ``PLANT=rig``: run the emulator for ``scenario`` and yield the
+    HardwareAdapter start values that point at it.
+
+    The emulator runs the scenario's plant (``[plant].fmu``, unless that is the rig
+    itself, then ``rig.plant``) with ``[plant.parameters]``, at the scenario's
+    communication step as its sample period. When the block ends, ``report`` (default: print
+    to stderr) gets a one-line summary of the rig's counters.
+    """
+    from ..paths import built_fmu
+    cfg = rig_settings(scenario)
+    plant = str(scenario.plant.fmu)
+    if plant in ("rig", "HardwareAdapter") or plant.endswith("HardwareAdapter.fmu"):
+        plant = cfg["plant"]
+    aliases = {"simplified": "SimplifiedPlant", "prototype": "VirtualPrototype"}
+    plant_fmu = Path(plant) if plant.endswith(".fmu") else built_fmu(aliases.get(plant, plant))
+    sample_period = float(scenario.simulation.step_s)
+    faults = Faults(**{k: cfg[k] for k in ("latency", "jitter", "loss", "duplicate", "reorder", "corrupt", "seed")})
+    with start_emulator(plant_fmu, dict(scenario.plant.parameters), mode=cfg["mode"], sample_period=sample_period,
+                        faults=faults, watchdog_timeout=cfg["watchdog_timeout"],
+                        ramp_down_time=cfg["ramp_down_time"], realtime_factor=cfg["realtime_factor"],
+                        workdir=workdir) as rig:
+        values = rig.adapter_parameters()
+        if cfg["mode"] == "realtime":
+            lead = cfg["command_lead_samples"] or realtime_lead_samples(sample_period, faults, cfg["realtime_factor"])
+            values.update(commandLeadSamples=int(lead), commandRepeatSamples=int(cfg["command_repeat_samples"]))
+        try:
+            yield values
+        finally:
+            rig.stop()
+            (report or (lambda line: print(line, file=sys.stderr)))(_summary(rig.stats(), rig.process.returncode))

@@ -1,0 +1,306 @@
+"""The HardwareAdapter FMU against the rig emulator: a real UDP socket, real FMUs through fmpy.
+
+Each test starts ``python -m mvp.rig`` (``mvp.rig.start_emulator``) with the
+compiled simplified plant and drives the compiled adapter FMU exactly as a
+master drives a plant: set ``legForce``, ``doStep(k*h, h)``, get the outputs.
+The reference is the same plant FMU stepped directly with the same calls.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.simulation import apply_start_values
+from fmpy.validation import validate_fmu
+
+from mvp.paths import built_fmu, source_fmu
+from mvp.rig import Faults, start_emulator
+
+TS = 1e-4                                   # s, the campaign's sample period
+PARAMS = {"payloadMass": 10.0}
+FORCES = [f"legForce[{i}]" for i in range(1, 7)]
+OUTPUTS = [f"sensorAccel[{i}]" for i in range(1, 7)] + [f"platformAccel[{i}]" for i in range(1, 7)]
+COUNTERS = ["framesSent", "framesReceived", "framesLost", "framesLate", "framesDuplicated", "framesReordered",
+            "framesRejected", "samplesMissed", "retransmissions", "forceLimitHits", "rigStatus"]
+
+
+@pytest.fixture(scope="module")
+def adapter_fmu():
+    path = built_fmu("HardwareAdapter")
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run `make fmus` (make test does)")
+    return path
+
+
+class Slave:
+    """One Co-Simulation FMU driven like the master drives the plant (fmpy, t = k*h)."""
+
+    def __init__(self, path, start_values: dict, name: str = "fmu"):
+        self.md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(path)),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate(loggingOn=True)
+        self.fmu.setupExperiment(startTime=0.0)
+        left = apply_start_values(self.fmu, self.md, dict(start_values))
+        assert not left, f"unknown start values {left}"
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        self.k = 0
+        self._force = [self.vr[n] for n in FORCES]
+        self._out = [self.vr[n] for n in OUTPUTS]
+
+    def step(self, force, h: float = TS) -> np.ndarray:
+        """Hold ``force`` (N, (6,)) over [k*h, (k+1)*h); the 12 outputs at its end."""
+        self.fmu.setReal(self._force, [float(f) for f in force])
+        self.fmu.doStep(currentCommunicationPoint=self.k * h, communicationStepSize=h)
+        self.k += 1
+        return np.array(self.fmu.getReal(self._out))
+
+    def counters(self) -> dict[str, int]:
+        return dict(zip(COUNTERS, self.fmu.getInteger([self.vr[c] for c in COUNTERS])))
+
+    def close(self) -> dict[str, int]:
+        """fmi2Terminate, then the final counters (adapter; {} for other FMUs), then fmi2FreeInstance."""
+        self.fmu.terminate()
+        final = self.counters() if "framesSent" in self.vr else {}
+        self.fmu.freeInstance()
+        return final
+
+
+def drive(n: int, amplitude_N: float = 1.0) -> np.ndarray:
+    """Leg forces (n, 6), N: 40 Hz and 100 Hz lines with a raised-cosine onset over the first half."""
+    t = np.arange(n)[:, None] * TS
+    phase = np.arange(6)[None, :]
+    onset = 0.5 * (1 - np.cos(np.pi * np.minimum(1.0, 2 * np.arange(n) / n)))[:, None]
+    return amplitude_N * onset * (np.sin(2 * np.pi * 40 * t + phase) + 0.5 * np.sin(2 * np.pi * 100 * t + 2 * phase))
+
+
+def run(slave: Slave, forces: np.ndarray, feedback_gain: float = 0.0) -> np.ndarray:
+    """Step ``slave`` through ``forces``; with a gain, a closed loop: force_k = drive_k - gain * sensorAccel_{k-1}
+    (N per m/s², the same on every leg). Returns the outputs, (n, 12)."""
+    out = np.zeros((len(forces), 12))
+    last = np.zeros(12)
+    for k, f in enumerate(forces):
+        last = out[k] = slave.step(f - feedback_gain * last[:6])
+    return out
+
+
+def direct(plant_fmu, forces: np.ndarray, feedback_gain: float = 0.0) -> np.ndarray:
+    plant = Slave(plant_fmu, PARAMS, "direct")
+    try:
+        return run(plant, forces, feedback_gain)
+    finally:
+        plant.close()
+
+
+# ---- the FMU itself -----------------------------------------------------------------------
+
+def test_adapter_fmu_is_valid_and_has_the_plant_interface(adapter_fmu, simplified_fmu):
+    assert validate_fmu(str(source_fmu("HardwareAdapter"))) == []
+    assert validate_fmu(str(adapter_fmu)) == []
+    ours = {v.name: v for v in read_model_description(str(adapter_fmu)).modelVariables}
+    plant = {v.name: v for v in read_model_description(str(simplified_fmu)).modelVariables}
+    for name in FORCES + OUTPUTS:
+        assert ours[name].causality == plant[name].causality, name
+        assert ours[name].type == plant[name].type == "Real", name
+        if plant[name].unit:
+            assert ours[name].unit == plant[name].unit, name
+
+
+# ---- lockstep: bit-identical --------------------------------------------------------------
+
+def test_lockstep_open_and_closed_loop_are_bit_identical_to_the_plant(adapter_fmu, simplified_fmu):
+    """Open loop and a closed loop (force fed back from the measured sensorAccel): the adapter's
+    outputs through the emulator equal the plant stepped directly, to the last bit."""
+    forces = drive(1500)
+    gain = 2.0                                           # N per m/s²: a loop that reacts to every bit
+    with start_emulator(simplified_fmu, PARAMS, sample_period=TS) as rig:
+        for g in (0.0, gain):
+            adapter = Slave(adapter_fmu, rig.adapter_parameters(), "adapter")
+            got = run(adapter, forces, g)
+            counters = adapter.counters()
+            adapter.close()
+            want = direct(simplified_fmu, forces, g)
+            assert got.tobytes() == want.tobytes(), f"gain {g}: max |diff| {np.max(np.abs(got - want)):.3g}"
+            assert np.max(np.abs(want)) > 1e-3                # the run did move the platform
+            assert counters["framesReceived"] == 1 + len(forces)   # WELCOME + one answer per step
+            # (retransmissions may happen on a busy machine: an answer later than retransmitInterval)
+            assert counters["framesRejected"] == counters["framesLost"] == 0
+
+
+def test_lockstep_steps_of_many_samples(adapter_fmu, simplified_fmu):
+    """A communication step of 10 samples is 10 plant samples with the force held: the outputs at the
+    communication points equal the plant stepped sample by sample, bit for bit."""
+    coarse = drive(1000)[::10]
+    with start_emulator(simplified_fmu, PARAMS, sample_period=TS) as rig:
+        adapter = Slave(adapter_fmu, {**rig.adapter_parameters(), "maxSamplesPerFrame": 4}, "adapter")
+        got = np.array([adapter.step(f, h=10 * TS) for f in coarse])
+        adapter.close()
+    want = direct(simplified_fmu, np.repeat(coarse, 10, axis=0))[9::10]
+    assert got.tobytes() == want.tobytes()
+
+
+def test_lockstep_through_a_bad_network_is_still_bit_identical(adapter_fmu, simplified_fmu):
+    """Loss, duplication, reordering, jitter and corruption on the rig's socket cost retransmissions,
+    never data: still bit-identical, and every fault shows in the counters."""
+    forces = drive(800)
+    faults = Faults(loss=0.03, duplicate=0.03, reorder=0.03, corrupt=0.03, jitter=5e-4, seed=11)
+    with start_emulator(simplified_fmu, PARAMS, sample_period=TS, faults=faults) as rig:
+        adapter = Slave(adapter_fmu, {**rig.adapter_parameters(), "retransmitInterval": 0.004}, "adapter")
+        got = run(adapter, forces)
+        counters = adapter.close()
+        rig.stop()
+        injected = rig.stats()["faults"]
+    assert got.tobytes() == direct(simplified_fmu, forces).tobytes()
+    assert counters["retransmissions"] > 0 and counters["framesDuplicated"] > 0
+    # every rejected frame was one the rig corrupted (or its duplicate); a few may still have
+    # been on their way when the adapter closed
+    assert 0 < counters["framesRejected"] <= injected["corrupted_out"] + injected.get("duplicated_out", 0)
+
+
+def test_corrupted_frames_are_rejected_counted_and_never_applied(adapter_fmu, simplified_fmu):
+    """Only corruption (each of: bit flip, truncation, wrong version, wrong checksum, wrong magic,
+    wrong shape, NaN): the adapter rejects exactly the corrupted frames, and the outputs are exact."""
+    forces = drive(1000)
+    with start_emulator(simplified_fmu, PARAMS, sample_period=TS, faults=Faults(corrupt=0.05, seed=5)) as rig:
+        adapter = Slave(adapter_fmu, {**rig.adapter_parameters(), "retransmitInterval": 0.004}, "adapter")
+        got = run(adapter, forces)
+        counters = adapter.close()
+        rig.stop()
+        injected, answered_late = rig.stats()["faults"], rig.stats()["rig"].get("frames_unknown_session", 0)
+    assert got.tobytes() == direct(simplified_fmu, forces).tobytes()
+    # exactly the corrupted frames, but for FAREWELLs to repeated BYEs that arrived after the adapter closed
+    assert injected["corrupted_out"] - answered_late <= counters["framesRejected"] <= injected["corrupted_out"]
+    for how in ("bit_flip", "truncate", "version", "checksum", "magic", "shape", "nan"):
+        assert injected.get(f"corrupted_out_{how}", 0) > 0, how
+
+
+# ---- real time ----------------------------------------------------------------------------
+
+def test_realtime_with_loss_and_jitter_completes_and_counts(adapter_fmu, simplified_fmu):
+    """Real-time mode, 2 % loss and 1 ms jitter each way, at 1 kHz for 3 s: the run completes and
+    the counters report the faults. The rig applies the command of step k at sample k + L
+    (L = commandLeadSamples), so until the first command that reached the rig late (rig status
+    bit 2, e.g. when a busy machine stalls the master for more than L samples) or the first sensor
+    sample that never arrived, the outputs are those of the plant driven by the delayed commands,
+    bit for bit."""
+    ts, n, lead = 1e-3, 3000, 100      # 100 ms of lead: a busy machine stalls processes for tens of ms
+    t = np.arange(n)[:, None] * ts
+    forces = np.sin(2 * np.pi * 40 * t + np.arange(6)[None, :]) * np.minimum(1.0, t / 0.5)
+    faults = Faults(loss=0.02, jitter=1e-3, seed=3)
+    with start_emulator(simplified_fmu, PARAMS, mode="realtime", sample_period=ts, faults=faults) as rig:
+        adapter = Slave(adapter_fmu, {**rig.adapter_parameters(), "commandLeadSamples": lead}, "adapter")
+        got, disturbed = np.empty((n, 12)), np.zeros(n, dtype=bool)
+        missed = 0
+        for k, f in enumerate(forces):
+            got[k] = adapter.step(f, h=ts)
+            c = adapter.counters()
+            disturbed[k] = bool(c["rigStatus"] & 2) or c["samplesMissed"] > missed
+            missed = c["samplesMissed"]
+        counters = adapter.counters()
+        adapter.close()
+        rig.stop()
+        faults_injected = rig.stats()["faults"]
+    assert faults_injected["dropped_in"] > 0 and faults_injected["dropped_out"] > 0
+    assert counters["framesLost"] > 0 and counters["framesReordered"] > 0       # seen by the adapter
+    assert counters["framesReceived"] > 0.9 * n / rig_block_samples(ts)
+    delayed = np.vstack([np.zeros((lead, 6)), forces[:-lead]])
+    plant = Slave(simplified_fmu, PARAMS, "direct")
+    want = np.array([plant.step(f, h=ts) for f in delayed])
+    plant.close()
+    clean = int(np.argmax(disturbed)) if disturbed.any() else n
+    assert clean >= 2 * lead, f"disturbed from step {clean} on: is the machine overloaded?"
+    assert got[:clean].tobytes() == want[:clean].tobytes()
+
+
+def rig_block_samples(ts: float) -> int:
+    """Samples per SENSOR frame the emulator sends in real time (about 1 ms of rig time)."""
+    return max(1, round(1e-3 / ts))
+
+
+# ---- failures: bounded, reported -----------------------------------------------------------
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_emulator_killed_mid_run_gives_fmi2error_within_the_timeout(adapter_fmu, simplified_fmu, mode, capsys):
+    reply_timeout = 0.5
+    ts = 1e-3
+    with start_emulator(simplified_fmu, PARAMS, mode=mode, sample_period=ts) as rig:
+        adapter = Slave(adapter_fmu, {**rig.adapter_parameters(), "replyTimeout": reply_timeout,
+                                      "commandLeadSamples": 5}, "adapter")
+        for _ in range(100):
+            adapter.step(np.full(6, 0.1), h=ts)
+        rig.kill()
+        start = time.monotonic()
+        with pytest.raises(Exception, match="fmi2DoStep"):
+            for _ in range(1000):          # real time: the samples already buffered are used up first
+                adapter.step(np.full(6, 0.1), h=ts)
+        elapsed = time.monotonic() - start
+        adapter.fmu.freeInstance()
+    # bounded: the timeout plus what was buffered (generous, to prove "never hangs", not to time it)
+    assert elapsed < reply_timeout + 5.0
+    log = capsys.readouterr().out
+    assert "no sensor samples from the rig" in log and f"replyTimeout = {reply_timeout:g} s" in log
+
+
+def test_handshake_refusal_and_absent_rig_are_errors_with_reasons(adapter_fmu, simplified_fmu, capsys):
+    with start_emulator(simplified_fmu, PARAMS, sample_period=TS, sessions=0) as rig:
+        for wrong, reason in (({"samplePeriod": 2 * TS}, "its sample period differs"),
+                              ({"mode": 1}, "does not run in the requested mode")):
+            with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+                Slave(adapter_fmu, {**rig.adapter_parameters(), **wrong}, "adapter")
+            assert reason in capsys.readouterr().out
+        port = rig.port
+    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):   # the emulator is gone now
+        Slave(adapter_fmu, {"rigPort": port, "samplePeriod": TS, "connectTimeout": 0.3}, "adapter")
+    assert "no answer from the rig" in capsys.readouterr().out
+    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+        Slave(adapter_fmu, {"rigPort": 0}, "adapter")
+    assert "invalid parameter: rigPort = 0" in capsys.readouterr().out
+
+
+# ---- safety --------------------------------------------------------------------------------
+
+def test_force_limit_is_enforced_in_the_adapter(adapter_fmu, simplified_fmu):
+    """forceLimit = 0.5 N on a 1 N drive: the rig receives the clamped forces (outputs equal the plant
+    driven by the clipped drive, bit for bit) and the clamped values are counted."""
+    forces = drive(600, amplitude_N=1.0)
+    limit = 0.5
+    with start_emulator(simplified_fmu, PARAMS, sample_period=TS) as rig:
+        adapter = Slave(adapter_fmu, {**rig.adapter_parameters(), "forceLimit": limit}, "adapter")
+        got = run(adapter, forces)
+        hits = adapter.counters()["forceLimitHits"]
+        adapter.close()
+    clipped = np.clip(forces, -limit, limit)
+    assert got.tobytes() == direct(simplified_fmu, clipped).tobytes()
+    assert hits == np.count_nonzero(np.abs(forces) > limit) > 0
+
+
+def test_terminate_ramps_the_drive_down_and_nan_is_never_sent(adapter_fmu, simplified_fmu, capsys):
+    """fmi2Terminate: the rig ramps from the last command to zero (raised cosine), then confirms.
+    A NaN leg force: fmi2Error, nothing sent, and the rig ramps down too."""
+    forces = drive(300, amplitude_N=2.0)
+    with start_emulator(simplified_fmu, PARAMS, sample_period=TS, ramp_down_time=0.01, drive_log=True,
+                        sessions=2) as rig:
+        adapter = Slave(adapter_fmu, rig.adapter_parameters(), "adapter")
+        run(adapter, forces)
+        adapter.close()
+        assert "the rig's drive is at zero" in capsys.readouterr().out
+        second = Slave(adapter_fmu, rig.adapter_parameters(), "adapter")
+        second.step(forces[0])
+        with pytest.raises(Exception, match="fmi2DoStep"):
+            second.step([0, 0, np.nan, 0, 0, 0])
+        assert "legForce[3] = nan is not finite" in capsys.readouterr().out
+        second.fmu.freeInstance()
+        rig.wait(timeout=10)
+        log = np.load(rig.drive_log_path)
+    first = log["force"][log["session"] == log["session"][0]]
+    ramp = first[len(forces):]
+    n = round(0.01 / TS)
+    shape = 0.5 * (1 + np.cos(np.pi * np.arange(1, n + 1) / n))
+    np.testing.assert_allclose(ramp, shape[:, None] * forces[-1], rtol=0, atol=1e-12)
+    assert np.all(np.isfinite(log["force"]))
+    assert rig.stats()["rig"]["sessions_ended_bye"] == 2

@@ -1,0 +1,212 @@
+"""The rig emulator (``python -m mvp.rig``) at the protocol level, with a real plant FMU.
+
+A small client in this file speaks the protocol over a real UDP socket, as the
+adapter FMU does; the tests check the handshake's checks, that lockstep
+answers are the plant's outputs bit for bit, that invalid frames are counted
+and never applied, and the watchdog's ramp to zero.
+"""
+from __future__ import annotations
+
+import random
+import socket
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from mvp.rig import faults as rig_faults
+from mvp.rig import protocol, start_emulator
+from mvp.rig.plant import FORCE_NAMES, READING_NAMES
+from mvp.rig.protocol import Config, Farewell, Frame, FrameError, Kind, Mode, Refuse
+
+TS = 1e-4                   # s, sample period of these tests
+PARAMS = {"payloadMass": 10.0}
+
+
+class Client:
+    """The adapter's half of the protocol, in a few lines (a real socket; no retries)."""
+
+    def __init__(self, port: int, session: int = 0x1234):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.connect(("127.0.0.1", port))
+        self.sock.settimeout(5.0)
+        self.session = session
+        self.sequence = 0
+
+    def send(self, frame: Frame) -> None:
+        frame.sequence = self.sequence
+        self.sequence += 1
+        self.sock.send(protocol.encode(frame))
+
+    def receive(self) -> Frame:
+        return protocol.decode(self.sock.recv(65536))
+
+    def hello(self, sample_period=TS, mode=Mode.LOCKSTEP, channels=(6, 12)) -> Frame:
+        config = protocol.config_vector(sample_period, mode, 64, 0.0)
+        config[Config.COMMAND_CHANNELS], config[Config.SENSOR_CHANNELS] = channels
+        self.send(Frame(Kind.HELLO, self.session, 0, 0, config[None, :]))
+        return self.receive()
+
+    def command(self, first: int, forces: np.ndarray) -> Frame:
+        self.send(Frame(Kind.COMMAND, self.session, 0, first, np.atleast_2d(forces)))
+        return self.receive()
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def direct_plant_run(fmu_path, forces: np.ndarray) -> np.ndarray:
+    """Step the plant FMU directly (fmpy): row j of ``forces`` (N) held over [j*TS, (j+1)*TS);
+    returns the 12 readings at the end of each sample, shape (n, 12)."""
+    md = read_model_description(str(fmu_path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzip = extract(str(fmu_path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="direct")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.setReal([vr["payloadMass"]], [PARAMS["payloadMass"]])
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    out = np.empty((len(forces), 12))
+    force_vr, reading_vr = [vr[n] for n in FORCE_NAMES], [vr[n] for n in READING_NAMES]
+    for j, f in enumerate(forces):
+        fmu.setReal(force_vr, list(f))
+        fmu.doStep(currentCommunicationPoint=j * TS, communicationStepSize=TS)
+        out[j] = fmu.getReal(reading_vr)
+    fmu.terminate()
+    fmu.freeInstance()
+    return out
+
+
+def drive(n: int, amplitude_N: float = 1.0) -> np.ndarray:
+    """A two-line leg-force drive, shape (n, 6), N."""
+    t = np.arange(n)[:, None] * TS
+    phase = np.arange(6)[None, :]
+    return amplitude_N * (np.sin(2 * np.pi * 40 * t + phase) + 0.5 * np.sin(2 * np.pi * 100 * t + 2 * phase))
+
+
+def test_handshake_checks_period_channels_and_mode(simplified_fmu):
+    with start_emulator(simplified_fmu, PARAMS, sample_period=TS, sessions=0) as rig:
+        c = Client(rig.port)
+        for kwargs, reason in (({"sample_period": 2 * TS}, Refuse.SAMPLE_PERIOD),
+                               ({"channels": (6, 6)}, Refuse.CHANNELS),
+                               ({"mode": Mode.REALTIME}, Refuse.MODE)):
+            answer = c.hello(**kwargs)
+            assert (answer.kind, answer.status) == (Kind.REFUSE, reason)
+        welcome = c.hello()
+        assert welcome.kind == Kind.WELCOME
+        config, reading = welcome.values[0, :8], welcome.values[0, 8:]
+        assert config[Config.SAMPLE_PERIOD] == TS and config[Config.MODE] == Mode.LOCKSTEP
+        assert np.all(reading == 0.0)          # at rest with zero force: no acceleration
+        other = Client(rig.port, session=0x999)
+        busy = other.hello()
+        assert (busy.kind, busy.status) == (Kind.REFUSE, Refuse.BUSY)
+        c.close(), other.close()
+
+
+def test_lockstep_answers_are_the_plant_bit_for_bit(simplified_fmu):
+    """Commands of 1, 7 and 64 samples per frame; the answers equal a direct fmpy run exactly."""
+    forces = drive(600)
+    want = direct_plant_run(simplified_fmu, forces)
+    with start_emulator(simplified_fmu, PARAMS, sample_period=TS) as rig:
+        c = Client(rig.port)
+        assert c.hello().kind == Kind.WELCOME
+        got, j = [], 0
+        for size in [1] * 50 + [7] * 50 + [64] * 3:
+            answer = c.command(j, forces[j:j + size])
+            assert (answer.kind, answer.first_sample, answer.sample_count) == (Kind.SENSOR, j, size)
+            got.append(answer.values)
+            j += size
+        got = np.vstack(got)
+        # a repeated command (the adapter lost our answer) gets the same answer, without stepping
+        again = c.command(j - 64, forces[j - 64:j])
+        assert again.values.tobytes() == got[-64:].tobytes()
+        c.close()
+    assert got.tobytes() == want[:j].tobytes()
+    assert rig.stats()["rig"]["commands_repeated"] == 1
+
+
+def test_invalid_command_frames_are_counted_and_never_applied(simplified_fmu):
+    """Between valid commands, invalid variants of *other* commands (big forces) are sent:
+    the answers still equal the plant driven by the valid commands only."""
+    forces = drive(120)
+    want = direct_plant_run(simplified_fmu, forces)
+    rng = random.Random(7)
+    sent_bad = {how: 0 for how in rig_faults.CORRUPTIONS}
+    with start_emulator(simplified_fmu, PARAMS, sample_period=TS) as rig:
+        c = Client(rig.port)
+        assert c.hello().kind == Kind.WELCOME
+        got = []
+        for j in range(len(forces)):
+            how = rig_faults.CORRUPTIONS[j % len(rig_faults.CORRUPTIONS)]
+            evil = Frame(Kind.COMMAND, c.session, 1000 + j, j, np.full((1, 6), 1e4))
+            bad = rig_faults.corrupt(protocol.encode(evil), how, rng)
+            with pytest.raises(FrameError):
+                protocol.decode(bad)
+            c.sock.send(bad)
+            sent_bad[how] += 1
+            got.append(c.command(j, forces[j]).values[0])
+        c.close()
+        rig.stop()                         # the counters are written at exit
+    assert np.array(got).tobytes() == want.tobytes()
+    stats = rig.stats()["rig"]
+    assert stats["frames_rejected"] == sum(sent_bad.values())
+    for reason in ("bad_version", "bad_checksum", "bad_magic", "bad_shape", "not_finite"):
+        assert stats[f"frames_rejected_{reason}"] > 0
+
+
+def test_watchdog_ramps_the_drive_to_zero(simplified_fmu):
+    """Commands stop: after the watchdog timeout the rig ramps its drive from the last command
+    to zero (raised cosine over ramp_down_time), ends the session and says so."""
+    forces = drive(200, amplitude_N=5.0)
+    with start_emulator(simplified_fmu, PARAMS, sample_period=TS, watchdog_timeout=1.0,
+                        ramp_down_time=0.02, drive_log=True, sessions=0) as rig:
+        c = Client(rig.port)
+        assert c.hello().kind == Kind.WELCOME
+        for j in range(len(forces)):
+            c.command(j, forces[j])
+        farewell = c.receive()                 # nothing sent: the watchdog speaks
+        assert (farewell.kind, farewell.status) == (Kind.FAREWELL, Farewell.WATCHDOG)
+        late = c.command(len(forces), forces[-1])
+        assert (late.kind, late.status) == (Kind.FAREWELL, Farewell.WATCHDOG)
+        c.close()
+        rig.stop()                             # the drive log is written at exit
+        log = np.load(rig.drive_log_path)
+    assert rig.stats()["rig"]["watchdog_trips"] == 1
+    ramp = log["force"][len(forces):]
+    assert len(ramp) == round(0.02 / TS)
+    shape = 0.5 * (1 + np.cos(np.pi * np.arange(1, len(ramp) + 1) / len(ramp)))
+    np.testing.assert_allclose(ramp, shape[:, None] * forces[-1], rtol=0, atol=1e-12)
+    assert np.all(ramp[-1] == 0.0)
+    assert np.all(np.diff(np.abs(ramp), axis=0) <= 1e-15)   # monotonic towards zero
+
+
+def test_realtime_watchdog_ramps_down_on_the_rig_clock(simplified_fmu):
+    """Real time: the rig's clock starts with the first command and runs on without commands
+    (holding the last one, flagged late); after the watchdog timeout the drive ramps to zero,
+    the SENSOR frames say so (status bit 0), and the session ends with FAREWELL 1."""
+    ts = 1e-3
+    with start_emulator(simplified_fmu, PARAMS, mode="realtime", sample_period=ts, watchdog_timeout=0.2,
+                        ramp_down_time=0.05, drive_log=True, sessions=0) as rig:
+        c = Client(rig.port)
+        assert c.hello(sample_period=ts, mode=Mode.REALTIME).kind == Kind.WELCOME
+        c.send(Frame(Kind.COMMAND, c.session, 0, 0, np.full((20, 6), 3.0)))
+        statuses = []
+        for _ in range(2000):                      # about 0.25 s of frames, bounded
+            frame = c.receive()
+            if frame.kind == Kind.FAREWELL:
+                break
+            statuses.append(frame.status)
+        assert (frame.kind, frame.status) == (Kind.FAREWELL, Farewell.WATCHDOG)
+        assert any(s & protocol.SENSOR_STATUS_COMMAND_LATE for s in statuses)
+        assert statuses[-1] & protocol.SENSOR_STATUS_RAMPING
+        c.close()
+        rig.stop()
+        log = np.load(rig.drive_log_path)
+    force = log["force"]
+    assert np.all(force[:20] == 3.0) and np.all(force[-1] == 0.0)
+    ramp = force[-round(0.05 / ts):]
+    assert np.all(np.diff(ramp[:, 0]) <= 0) and ramp[0, 0] < 3.0
+    assert rig.stats()["rig"]["watchdog_trips"] == 1
