@@ -23,6 +23,8 @@ CONTRACT = {  # name: (causality, FMI type); arrays: the first element
     "initialRampTime": ("parameter", "Real"), "maxIterations": ("parameter", "Integer"),
     "ampTolPct": ("parameter", "Real"), "phaseTolDeg": ("parameter", "Real"), "forceLimit": ("parameter", "Real"),
     "sensorToDof[36]": ("parameter", "Real"),
+    "modelUpdate": ("parameter", "Integer"), "secantMinStep": ("parameter", "Real"),
+    "secantUpdates[8]": ("output", "Real"),
     "sensorAccel[6]": ("input", "Real"), "legForce[6]": ("output", "Real"),
     "iteration": ("output", "Integer"), "state": ("output", "Integer"), "acquisitions": ("output", "Integer"),
     "parameterProblem": ("output", "Integer"), "dofAccel[6]": ("output", "Real"),
@@ -63,16 +65,40 @@ def test_stamp_is_in_step_with_the_sources():
 
 
 def test_model_defaults_are_the_plant_defaults(controller_fmu, simplified_fmu):
-    """The controller's own model of the plant starts from the plant's values (Tables 1-2),
-    and its default sensorToDof is the inverse of the plant's default sensor matrix."""
+    """The controller's own model of the plant starts from the plant's values (Tables 1-2 and
+    the sensor layout: both extend MVP.PlatformData)."""
     ctrl = model.parameter_defaults(controller_fmu)
     plant = model.parameter_defaults(simplified_fmu)
-    shared = [k for k in ctrl if k in plant and k not in ("sensorToDof",)]
-    assert len(shared) >= 20
+    shared = [k for k in ctrl if k in plant]
+    assert len(shared) >= 22 and {"sensorRadius", "sensorHeight", "legDamping", "massScale"} <= set(shared)
     for name in shared:
         np.testing.assert_array_equal(ctrl[name], plant[name], err_msg=name)
-    S = model.sensor_matrix(model.load_platform(simplified_fmu))
-    np.testing.assert_allclose(ctrl["sensorToDof"].reshape(6, 6), np.linalg.inv(S), rtol=0, atol=1e-14)
+
+
+def _dof_accel_for(controller_fmu, sensor, **params):
+    with ControllerFMU(controller_fmu, **controller_parameters(**params)) as ctrl:
+        assert ctrl.initialize() == 0, ctrl.messages
+        ctrl.step(sensor)
+        return ctrl.reals("dofAccel", 6)
+
+
+def test_default_sensor_to_dof_inverts_the_platforms_sensor_layout(controller_fmu, simplified_fmu):
+    """sensorToDof left all zero (its default): the FMU inverts the sensor matrix of the layout
+    (sensorRadius, sensorHeight) at its configuration tick; a given matrix is used as it is."""
+    platform = model.load_platform(simplified_fmu)
+    S = model.sensor_matrix(platform)
+    accel = np.array([0.01, -0.02, 0.03, 0.4, -0.5, 0.6])
+    # float32: S (cond ~29) and its inverse in single precision, ~1e-6 of the largest component
+    np.testing.assert_allclose(_dof_accel_for(controller_fmu, S @ accel), accel, rtol=0, atol=2e-6)
+    twice = (2.0 * np.linalg.inv(S)).ravel().tolist()
+    np.testing.assert_allclose(_dof_accel_for(controller_fmu, S @ accel, sensorToDof=twice), 2 * accel,
+                               rtol=0, atol=4e-6)
+    # another layout: a 0.15 m circle, 0.05 m above O
+    other = model.Platform({**platform.values, "sensorRadius": 0.15, "sensorHeight": 0.05})
+    S2 = model.sensor_matrix(other)
+    assert np.abs(S2 - S).max() > 0.01
+    np.testing.assert_allclose(_dof_accel_for(controller_fmu, S2 @ accel, sensorRadius=0.15, sensorHeight=0.05),
+                               accel, rtol=0, atol=2e-6)
 
 
 BAD_PARAMETERS = [
@@ -85,10 +111,14 @@ BAD_PARAMETERS = [
     (dict(targetAmp=[0.01, 0.02, math.nan] + [0.04] * 9), "targetAmp"),
     (dict(targetPhase=[10.0, math.inf] + [0.0] * 10), "targetPhase"),
     (dict(sensorToDof=[1.0] * 36), "sensorToDof"),   # singular (rank 1)
+    (dict(sensorRadius=0.0), "sensorToDof"),         # the layout's sensor matrix is singular
     (dict(nLines=9), "nLines"),
     (dict(gain=0.0), "gain"),
     (dict(forceLimit=0.05), "forceLimit"),           # below the peak force of F_0 = H A
     (dict(massScale=-1.0), "massScale"),
+    (dict(modelUpdate=2), "modelUpdate"),
+    (dict(secantMinStep=-0.01), "secantMinStep"),
+    (dict(secantMinStep=math.nan), "secantMinStep"),
 ]
 
 

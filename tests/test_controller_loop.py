@@ -36,8 +36,12 @@ def test_exact_linear_plant_errors_are_at_the_numerical_floor(platform, sensor_t
     with ControllerFMU(built_fmu("Controller"), **params) as ctrl:
         assert ctrl.initialize() == 0
         _, acquisitions, _ = run_loop(ctrl, plant, ticks_for(params, 2))
+        updates = ctrl.reals("secantUpdates", 8)
     print("\n" + table(acquisitions, "exact linear plant (H of the plant = the controller's H)"))
     assert [a.iteration for a in acquisitions] == [0, 1, 2, 2]
+    # modelUpdate = 1 (the default): the corrections are floor-sized, far below
+    # secantMinStep (1 %) of the targets, so the secant update leaves the exact model alone.
+    assert np.all(updates == 0), updates
     # The floor of single precision: eps = 6e-8 in H (cond ~45), in sensorToDof (cond ~29)
     # and in the sums gives errors ~1e-5 of the largest target (0.06), i.e. up to ~1e-4 of
     # the smallest (0.01): 0.005 % and 0.001 deg bound it with margin (measured: 0.0017 %,
@@ -64,7 +68,9 @@ def test_the_iteration_removes_the_cosimulation_hold(platform):
 
 def test_single_precision_costs_less_than_0p01_pct_and_0p005_deg_over_60_s(platform, sensor_to_dof):
     """The FMU (float32) against the float64 law, same plant (5 % heavier than the model),
-    same ticks, 60 s: eight iterations, then 44 s of monitoring windows."""
+    same ticks, 60 s: eight iterations, then 44 s of monitoring windows. The default
+    modelUpdate = 1: the secant update acts on the first step of both lines (a
+    correction of ~5 %), so its float32 arithmetic is part of what is measured."""
     params = controller_parameters()
     plant_params = {**platform.values, "massScale": 1.05, "inertiaScale": 1.05}
     heavy = model.Platform(plant_params)
@@ -73,7 +79,10 @@ def test_single_precision_costs_less_than_0p01_pct_and_0p005_deg_over_60_s(platf
     with ControllerFMU(built_fmu("Controller"), **params) as ctrl:
         assert ctrl.initialize() == 0
         forces, acquisitions, state = run_loop(ctrl, zoh_plant(heavy), n)
+        updates = ctrl.reals("secantUpdates", 8)
     assert state == law.final_state == control_law.FINISHED
+    assert law.secant_updates.min() >= 1
+    np.testing.assert_array_equal(updates[:2], law.secant_updates)
     assert [a.tick for a in acquisitions] == [e.tick for e in law.evaluations]
     assert len(acquisitions) > 200
     target = np.asarray(params["targetAmp"][:12]).reshape(2, 6)
@@ -94,8 +103,9 @@ def test_converges_to_the_tolerances_then_holds_the_drive_and_keeps_measuring(pl
     assert state == control_law.CONVERGED
     converged_at = next(a for a in acquisitions if a.max_amp_err_pct < 0.1 and a.max_phase_err_deg < 0.02)
     later = [a for a in acquisitions if a.tick > converged_at.tick]
-    assert converged_at.iteration == 3 and len(later) >= 2       # monitoring windows follow
-    assert all(a.iteration == 3 and a.max_amp_err_pct < 0.1 for a in later)
+    # the secant law (default) gets there at F_2; the paper's law (modelUpdate = 0) at F_3
+    assert converged_at.iteration == 2 and len(later) >= 2       # monitoring windows follow
+    assert all(a.iteration == 2 and a.max_amp_err_pct < 0.1 for a in later)
     assert np.max(np.abs(forces[-2000:])) > 0.1                  # the vibration goes on
 
 

@@ -185,7 +185,8 @@ def law_settings(params: dict, platform: model.Platform, sensor_to_dof: np.ndarr
         sensor_to_dof=sensor_to_dof, settle_time_s=params["settleTime"], window_time_s=params["windowTime"],
         ramp_time_s=params["rampTime"], initial_ramp_time_s=params["initialRampTime"],
         max_iterations=params["maxIterations"], amp_tol_pct=params["ampTolPct"],
-        phase_tol_deg=params["phaseTolDeg"], force_limit_n=params.get("forceLimit", 50.0))
+        phase_tol_deg=params["phaseTolDeg"], force_limit_n=params.get("forceLimit", 50.0),
+        model_update=params.get("modelUpdate", 1), secant_min_step=params.get("secantMinStep", 0.01))
 
 
 # ---- the closed loop ------------------------------------------------------------------------
@@ -240,4 +241,14 @@ def table(acquisitions, title: str) -> str:
     lines = [title, "  iteration   max |amplitude error| %   max |phase error| deg"]
     for a in acquisitions:
         lines.append(f"  {a.iteration:9d}   {a.max_amp_err_pct:23.6g}   {a.max_phase_err_deg:20.6g}")
+    return "\n".join(lines)
+
+
+def paired_table(paper, secant, title: str) -> str:
+    """Per-iteration maxima of the paper's law (modelUpdate = 0) beside the secant law (= 1)."""
+    lines = [title,
+             "  iteration   paper's law: max |amp err| %  max |phase err| deg   secant: max |amp err| %  max |phase err| deg"]
+    for a, b in zip(paper, secant):
+        lines.append(f"  {a.iteration:9d}   {a.max_amp_err_pct:28.4g}  {a.max_phase_err_deg:19.4g}"
+                     f"   {b.max_amp_err_pct:23.4g}  {b.max_phase_err_deg:19.4g}")
     return "\n".join(lines)

@@ -21,7 +21,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
   constant Integer problemWindowTime = 4 "windowTime: must be a whole number of samples and of periods of every active line";
   constant Integer problemTargetAmp = 5 "targetAmp: must be finite and >= 0, and targetAmp[1] (Ax at line 1, the phase reference) > 0";
   constant Integer problemTargetPhase = 6 "targetPhase: must be finite";
-  constant Integer problemSensorToDof = 7 "sensorToDof: must be finite and non-singular (condition number below 1e5)";
+  constant Integer problemSensorToDof = 7 "sensorToDof: must be finite and non-singular (condition number below 1e5); when left all zero, the sensor matrix of the layout (sensorRadius, sensorHeight) must be";
   constant Integer problemGain = 8 "gain: must be > 0 and <= 2";
   constant Integer problemLineGain = 9 "lineGain: must be 0..2";
   constant Integer problemSettleTime = 10 "settleTime: must be >= 0 s";
@@ -38,6 +38,8 @@ package ControlFunctions "Functions of the iterative frequency-response controll
   constant Integer problemInertiaScale = 21 "inertiaScale: must be > 0";
   constant Integer problemLegStiffness = 22 "legStiffness: must be > 0 N/m";
   constant Integer problemLegDamping = 23 "legDamping: must be >= 0 N.s/m";
+  constant Integer problemModelUpdate = 24 "modelUpdate: must be 0 (the paper's law) or 1 (secant update)";
+  constant Integer problemSecantMinStep = 25 "secantMinStep: must be finite and >= 0";
 
   function parameterProblem "First invalid controller parameter: 0 if none, else one of the problem* codes"
     input Real samplePeriod;
@@ -46,7 +48,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     input Real windowTime;
     input Real targetAmp[48];
     input Real targetPhase[48];
-    input Real sensorToDof[36];
+    input Real dofPerSensor[6, 6] "the sensorToDof matrix in use (see sensorToDofMatrix)";
     input Real gain;
     input Real lineGain[8];
     input Real settleTime;
@@ -58,6 +60,8 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     input Real forceLimit;
     input Real initialPeakForce(unit = "N") "peak leg force of F_0 (see initialPeakForce)";
     input Real modelParameters[9] "payloadMass, payloadInertia[1..3], payloadComHeight, massScale, inertiaScale, legStiffness, legDamping";
+    input Integer modelUpdate;
+    input Real secantMinStep;
     output Integer code;
   protected
     Real samples;
@@ -105,7 +109,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
             end if;
           end if;
         end for;
-        kappa := ControlFunctions.conditionNumber(ControlFunctions.rowMajor(sensorToDof));
+        kappa := ControlFunctions.conditionNumber(dofPerSensor);
         if bad then
           code := ControlFunctions.problemWindowTime;
         elseif not (targetAmp[1] > 0.0 and ControlFunctions.allWithinLines(targetAmp, 0.0, 1.0e6, nLines)) then
@@ -147,6 +151,10 @@ package ControlFunctions "Functions of the iterative frequency-response controll
           code := ControlFunctions.problemLegDamping;
         elseif not (forceLimit > 0.0 and forceLimit < 1.0e9 and initialPeakForce <= forceLimit) then
           code := ControlFunctions.problemForceLimit;
+        elseif not (modelUpdate == 0 or modelUpdate == 1) then
+          code := ControlFunctions.problemModelUpdate;
+        elseif not (secantMinStep >= 0.0 and secantMinStep < 1.0e6) then
+          code := ControlFunctions.problemSecantMinStep;
         end if;
       end if;
     end if;
@@ -195,69 +203,6 @@ package ControlFunctions "Functions of the iterative frequency-response controll
 
   // ---- linear algebra (6x6) -------------------------------------------------
 
-  function solve "X = A^-1 B by Gauss-Jordan elimination with partial pivoting"
-    // Rows are swapped by looping over the candidates (subscripts must be loop
-    // iterators in GALEC). A singular A yields non-finite elements.
-    input Real A[6, 6];
-    input Real B[6, 6];
-    output Real X[6, 6];
-  protected
-    Real W[6, 6];
-    Integer p;
-    Real big;
-    Real t;
-    Real f;
-  algorithm
-    W := A;
-    X := B;
-    for j in 1:6 loop
-      p := j;
-      big := abs(W[j, j]);
-      for i in 1:6 loop
-        if i > j and abs(W[i, j]) > big then
-          p := i;
-          big := abs(W[i, j]);
-        end if;
-      end for;
-      for i in 1:6 loop
-        if i == p and i <> j then
-          for c in 1:6 loop
-            t := W[j, c];
-            W[j, c] := W[i, c];
-            W[i, c] := t;
-            t := X[j, c];
-            X[j, c] := X[i, c];
-            X[i, c] := t;
-          end for;
-        end if;
-      end for;
-      f := 1.0/W[j, j];
-      for c in 1:6 loop
-        W[j, c] := W[j, c]*f;
-        X[j, c] := X[j, c]*f;
-      end for;
-      for i in 1:6 loop
-        if i <> j then
-          f := W[i, j];
-          for c in 1:6 loop
-            W[i, c] := W[i, c] - f*W[j, c];
-            X[i, c] := X[i, c] - f*X[j, c];
-          end for;
-        end if;
-      end for;
-    end for;
-  end solve;
-
-  function identity6 "6x6 identity matrix"
-    output Real E[6, 6];
-  algorithm
-    for i in 1:6 loop
-      for j in 1:6 loop
-        E[i, j] := if i == j then 1.0 else 0.0;
-      end for;
-    end for;
-  end identity6;
-
   function norm1 "Maximum absolute column sum"
     input Real A[6, 6];
     output Real n;
@@ -280,7 +225,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     input Real A[6, 6];
     output Real kappa;
   algorithm
-    kappa := ControlFunctions.norm1(A)*ControlFunctions.norm1(ControlFunctions.solve(A, ControlFunctions.identity6()));
+    kappa := ControlFunctions.norm1(A)*ControlFunctions.norm1(Functions.inverse(A));
   end conditionNumber;
 
   function rowMajor "6x6 matrix from its 36 elements in row-major order"
@@ -294,65 +239,32 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     end for;
   end rowMajor;
 
-  // ---- the model H(w) of eq. (11), per line ---------------------------------
-  // From parameters only, with MVP.Functions (the plant's own formulas):
-  // geometry[5] = {upperRadius, upperPairAngle (deg), baseRadius, basePairAngle (deg), height};
-  // mass[12] = {platformMass, platformInertia[1..3], platformComHeight, payloadMass,
-  //   payloadInertia[1..3], payloadComHeight, massScale, inertiaScale} (twelve);
-  //   legProperties[6] = {rodMass, actuatorMass, rodCentreDistance,
-  //   actuatorCentreDistance, rodInertia, actuatorInertia}.
-
-  function modelJacobian "J at q = 0 (eq. 2) from the joint geometry"
-    input Real geometry[5];
-    output Real J[6, 6];
-  algorithm
-    J := Functions.jacobian(
-      Functions.jointPoints(geometry[1], geometry[2]*3.14159265358979323846/180.0, 0.0),
-      Functions.jointPoints(geometry[3], geometry[4]*3.14159265358979323846/180.0, -geometry[5]));
-  end modelJacobian;
-
-  function modelMassMatrix "M at q = 0 (eq. 3): the moving body (as MVP.PlatformParameters) and the six legs"
-    // The formulas of Functions.bodyMassMatrix, .bodyInertia and .legMassMatrix,
-    // written out here because the GALEC target cannot take those three as they
-    // stand (an Integer literal in a Real array constructor; the unqualified
-    // name skew, which is Modelica's built-in). Functions.legEffectiveMass,
-    // .jointPoints and .row3 are used as they are.
-    input Real geometry[5];
-    input Real mass[12] "platformMass, platformInertia[3], platformComHeight, payloadMass, payloadInertia[3], payloadComHeight, massScale, inertiaScale";
-    input Real legProperties[6];
-    output Real M[6, 6];
+  function sensorToDofMatrix "The sensorToDof matrix in use: the parameter (row-major), or, when it is all zero, inv(S)"
+    // S = MVP.Functions.sensorMatrix of the platform's accelerometer layout
+    // (PlatformData.sensorRadius, .sensorHeight), inverted by MVP.Functions.inverse.
+    // A singular S gives non-finite elements, which parameterProblem reports.
+    input Real sensorToDof[36];
+    input Real S[6, 6] "accelerometer signals = S * 6-DOF acceleration";
+    output Real D[6, 6];
   protected
-    Real P[6, 3] "upper joints";
-    Real B[6, 3] "base joints";
-    Real m "body mass";
-    Real zc "body centre of mass above O";
-    Real offsets "parallel-axis term about the horizontal axes";
-    Real I[3, 3] "body inertia about its centre of mass";
-    Real S[3, 3];
-    Real Jq[3, 6];
+    Boolean allZero;
   algorithm
-    P := Functions.jointPoints(geometry[1], geometry[2]*3.14159265358979323846/180.0, 0.0);
-    B := Functions.jointPoints(geometry[3], geometry[4]*3.14159265358979323846/180.0, -geometry[5]);
-    m := mass[11]*(mass[1] + mass[6]);
-    zc := (mass[1]*mass[5] + mass[6]*mass[10])/(mass[1] + mass[6]);
-    offsets := mass[1]*(mass[5] - zc)^2 + mass[6]*(mass[10] - zc)^2;
-    I := mass[12]*diagonal({mass[2] + mass[7] + offsets, mass[3] + mass[8] + offsets, mass[4] + mass[9]});
-    S := ControlFunctions.skew3({0.0, 0.0, zc});
-    M := [m*identity(3), -m*S; m*S, I + m*transpose(S)*S];
-    for i in 1:6 loop
-      Jq := [identity(3), -ControlFunctions.skew3(Functions.row3(P, i))];
-      M := M + transpose(Jq)*Functions.legEffectiveMass(Functions.row3(P, i) - Functions.row3(B, i),
-        legProperties[1], legProperties[2], legProperties[3], legProperties[4], legProperties[5],
-        legProperties[6])*Jq;
+    allZero := true;
+    for k in 1:36 loop
+      if sensorToDof[k] <> 0.0 then
+        allZero := false;
+      end if;
     end for;
-  end modelMassMatrix;
+    if allZero then
+      D := Functions.inverse(S);
+    else
+      D := ControlFunctions.rowMajor(sensorToDof);
+    end if;
+  end sensorToDofMatrix;
 
-  function skew3 "Skew-symmetric matrix: skew3(a)*b = cross(a, b)"
-    input Real a[3];
-    output Real S[3, 3];
-  algorithm
-    S := {{0.0, -a[3], a[2]}, {a[3], 0.0, -a[1]}, {-a[2], a[1], 0.0}};
-  end skew3;
+  // ---- the model H(w) of eq. (11), per line ---------------------------------
+  // J and M come from MVP.Functions (the plant's own formulas), evaluated by
+  // MVP.Controller at its configuration tick.
 
   function forcePerAccelRe "Re H(w_i) for every line, stacked 48x6 (N per m/s2 or rad/s2)"
     // With K = k J'J and C = c J'J (eqs. 5-6), eq. (11) becomes
@@ -368,7 +280,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     Real X[6, 6];
     Real w;
   algorithm
-    X := ControlFunctions.solve(transpose(J), M);
+    X := Functions.inverse(transpose(J))*M;
     for i in 1:8 loop
       w := 2.0*3.14159265358979323846*lineFreq[i];
       for l in 1:6 loop
@@ -472,6 +384,154 @@ package ControlFunctions "Functions of the iterative frequency-response controll
       end for;
     end for;
   end perLine;
+
+  // ---- the secant (Broyden) update of the model, per line -------------------
+  // Whole-matrix form over the stacked 48-vectors, with Q = lineSpread() (48x8,
+  // Q[k, i] = 1 where element k belongs to line i) and P = lineStack() (48x6,
+  // one identity block per line): Q*(Q'*x) puts each line's sum of x on every
+  // element of the line, Q*Q' is the block-diagonal mask, and
+  // D = Q*(Q'*(diagonal(dA)*P)) repeats line i's dA' on each of its six rows
+  // (lineRows), so diagonal(s .* r)*D is the stacked per-line outer product
+  // r_i dA_i' / n_i. Real and imaginary parts are split: with r = dF - H dA,
+  //   r conj(dA)' = (rRe dARe' + rIm dAIm') + j (rIm dARe' - rRe dAIm').
+  // GALEC fuses a chain of products in one assignment into nested loops
+  // without temporaries (Q*(Q'*(diagonal(x)*P)) in one expression costs
+  // 48*6*48*8*48 multiplications per element): every product that feeds
+  // another is assigned to its own variable first. These functions run at
+  // evaluation ticks only.
+
+  function lineRows "D[48, 6]: row (i - 1)*6 + l holds line i's x[(i - 1)*6 + 1 .. i*6], for every l"
+    input Real x[48];
+    output Real D[48, 6];
+  protected
+    Real Q[48, 8];
+    Real P[48, 6];
+    Real X[48, 6] "diagonal(x)*P";
+    Real S[8, 6] "Q'*X: line i's x as row i";
+  algorithm
+    Q := ControlFunctions.lineSpread();
+    P := ControlFunctions.lineStack();
+    X := diagonal(x)*P;
+    S := transpose(Q)*X;
+    D := Q*S;
+  end lineRows;
+
+  function lineSpread "Q[48, 8]: 1 where stacked element k belongs to line i, else 0"
+    output Real Q[48, 8];
+  algorithm
+    for k in 1:48 loop
+      for i in 1:8 loop
+        Q[k, i] := if k > (i - 1)*6 and k <= i*6 then 1.0 else 0.0;
+      end for;
+    end for;
+  end lineSpread;
+
+  function lineStack "P[48, 6]: one 6x6 identity block per line (P[(i - 1)*6 + c, c] = 1)"
+    output Real P[48, 6];
+  algorithm
+    for i in 1:8 loop
+      for l in 1:6 loop
+        for c in 1:6 loop
+          P[(i - 1)*6 + l, c] := if l == c then 1.0 else 0.0;
+        end for;
+      end for;
+    end for;
+  end lineStack;
+
+  function secantApplies "Per line: 1.0 if |dA| >= minStep*|A_target| and |dA|, |A_target| > 0 (norms over the 6 DOF), else 0.0"
+    // A line without targets (inactive, or all zero) is never updated.
+    input Real dARe[48];
+    input Real dAIm[48];
+    input Real targetRe[48];
+    input Real targetIm[48];
+    input Real minStep;
+    output Real w[8];
+  protected
+    Real Q[48, 8];
+    Real n[8];
+    Real t[8];
+  algorithm
+    Q := ControlFunctions.lineSpread();
+    n := transpose(Q)*(dARe .* dARe + dAIm .* dAIm);
+    t := transpose(Q)*(targetRe .* targetRe + targetIm .* targetIm);
+    for i in 1:8 loop
+      w[i] := if t[i] > 0.0 and n[i] > 0.0 and n[i] >= minStep*minStep*t[i] then 1.0 else 0.0;
+    end for;
+  end secantApplies;
+
+  function secantRe "Re of every line's H + w (dF - H dA) dA^H/(dA^H dA), stacked 48x6"
+    input Real Hre[48, 6];
+    input Real Him[48, 6];
+    input Real dFRe[48];
+    input Real dFIm[48];
+    input Real dARe[48];
+    input Real dAIm[48];
+    input Real w[8] "1.0: update the line, 0.0: keep it";
+    output Real Gre[48, 6];
+  protected
+    Real rRe[48];
+    Real rIm[48];
+    Real s[48];
+    Real sRe[48] "s .* rRe";
+    Real sIm[48];
+    Real DRe[48, 6] "lineRows(dARe)";
+    Real DIm[48, 6];
+  algorithm
+    rRe := dFRe - ControlFunctions.applyRe(Hre, Him, dARe, dAIm);
+    rIm := dFIm - ControlFunctions.applyIm(Hre, Him, dARe, dAIm);
+    s := ControlFunctions.secantScale(dARe, dAIm, w);
+    sRe := s .* rRe;
+    sIm := s .* rIm;
+    DRe := ControlFunctions.lineRows(dARe);
+    DIm := ControlFunctions.lineRows(dAIm);
+    Gre := Hre + diagonal(sRe)*DRe + diagonal(sIm)*DIm;
+  end secantRe;
+
+  function secantIm "Im of every line's H + w (dF - H dA) dA^H/(dA^H dA), stacked 48x6"
+    input Real Hre[48, 6];
+    input Real Him[48, 6];
+    input Real dFRe[48];
+    input Real dFIm[48];
+    input Real dARe[48];
+    input Real dAIm[48];
+    input Real w[8] "1.0: update the line, 0.0: keep it";
+    output Real Gim[48, 6];
+  protected
+    Real rRe[48];
+    Real rIm[48];
+    Real s[48];
+    Real sRe[48] "s .* rRe";
+    Real sIm[48];
+    Real DRe[48, 6] "lineRows(dARe)";
+    Real DIm[48, 6];
+  algorithm
+    rRe := dFRe - ControlFunctions.applyRe(Hre, Him, dARe, dAIm);
+    rIm := dFIm - ControlFunctions.applyIm(Hre, Him, dARe, dAIm);
+    s := ControlFunctions.secantScale(dARe, dAIm, w);
+    sRe := s .* rRe;
+    sIm := s .* rIm;
+    DRe := ControlFunctions.lineRows(dARe);
+    DIm := ControlFunctions.lineRows(dAIm);
+    Gim := Him + diagonal(sIm)*DRe - diagonal(sRe)*DIm;
+  end secantIm;
+
+  function secantScale "w_i/(dA_i^H dA_i) on every element of line i (0 where w_i = 0)"
+    // Q*w is 1 on the lines to update; there dA^H dA > 0 (secantApplies), elsewhere
+    // the denominator is at least 1 and the numerator 0: no division by zero.
+    input Real dARe[48];
+    input Real dAIm[48];
+    input Real w[8];
+    output Real s[48];
+  protected
+    Real Q[48, 8];
+    Real spread[48];
+    Real lineSums[8];
+  algorithm
+    Q := ControlFunctions.lineSpread();
+    spread := Q*w;
+    lineSums := transpose(Q)*(dARe .* dARe + dAIm .* dAIm);
+    s := spread ./ (Q*lineSums + (ones(48) - spread));
+  end secantScale;
 
   // ---- timing and the phase clock -----------------------------------------
 

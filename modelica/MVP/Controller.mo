@@ -10,13 +10,37 @@ model Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   //    the targets and updates the drive by eq. (12):
   //      F_0 = H A,   F_(j+1) = F_j - K_j H (A_j - A),
   //    with H(w) of eq. (11) computed from the controller's OWN model of the
-  //    plant (parameters named as the plant's, so a scenario can make them differ);
+  //    plant: it extends MVP.PlatformData (the plant's parameters, names and
+  //    defaults, defined once) and evaluates J and M with MVP.Functions, so a
+  //    scenario makes the model differ from the plant by the same names;
+  //  - with modelUpdate = 1 (the default), corrects that model line by line
+  //    before each update by a secant (Broyden) step, see "The model update";
   //  - stops at convergence, after maxIterations, or safely (ramp to zero) when
   //    the next drive level could exceed forceLimit or a measurement is not finite.
   //
+  // The model update (modelUpdate). 0: the paper's law, eq. (12) with the
+  // fixed model H computed at the configuration tick. 1 (default): after the
+  // acquisition of F_j, j >= 1, every line i's model is corrected by Broyden's
+  // secant update from the last step of the iteration,
+  //   dF = F_j - F_(j-1),  dA = A_j - A_(j-1)  (6-DOF phasors of line i),
+  //   H_i <- H_i + (dF - H_i dA) dA^H / (dA^H dA),
+  // so that H_i dA = dF holds exactly for the step just observed, and then
+  // F_(j+1) = F_j - K_j H_i e_j uses the corrected model. The phasors dA are
+  // measured against the controller's own phase clock, the frame F lives in
+  // (the relative-phase rotation is one scalar phase common to all lines,
+  // which H commutes with). A line is updated only when
+  // |dA| >= secantMinStep*|A_target,line| (Euclidean norms over the six DOF):
+  // the update acts on the large early corrections and freezes once the
+  // corrections are measurement-noise sized. The paper's law converges at the
+  // rate |I - G H| of the model error (slow when the model's damping is set
+  // to zero, as in trial1/trial2); the secant law removes most of that error
+  // after one or two updates. secantUpdates[i] counts the updates of line i.
+  //
   // Timing: the first tick (at the start time, run by the FMU at
-  // fmi2ExitInitializationMode) only configures: it computes H, the phase
-  // clock and parameterProblem, and outputs zero force. Every later tick reads
+  // fmi2ExitInitializationMode) only configures: it computes J, M and H, the
+  // sensor map (sensorToDof, or when that is left all zero the inverse of the
+  // sensor matrix of the layout sensorRadius/sensorHeight), the phase clock and
+  // parameterProblem, and outputs zero force. Every later tick reads
   // sensorAccel and writes legForce for the next sample period. A level F_j
   // is ramped in (initialRampTime for F_0, rampTime after), held settleTime,
   // measured over windowTime; the window is evaluated at the next tick (which
@@ -31,8 +55,6 @@ model Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   // precision: phases come from integer indices that wrap at a whole window
   // (never an accumulated float phase) and the phasor sums are compensated
   // (Kahan), so float costs far less than the errors being controlled.
-
-  constant Real pi = 3.14159265358979323846;
 
   // ---- state codes (output `state`) ------------------------------------------
   constant Integer configured = 0 "configuration tick only (at the start time)";
@@ -68,41 +90,23 @@ model Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   parameter Real ampTolPct(unit = "%") = 0.1 "stop early when every |amplitude error| is below (0: never)";
   parameter Real phaseTolDeg(unit = "deg") = 0.02 "... and every |phase error| is below (0: never)";
   parameter Real forceLimit(unit = "N") = 50 "peak force per leg that the drive never exceeds";
+  parameter Integer modelUpdate = 1
+    "0: the paper's law (eq. 12 with the fixed model H); 1: secant (Broyden) update of each line's H before each update";
+  parameter Real secantMinStep = 0.01
+    "update line i's model only if |A_j - A_(j-1)| >= secantMinStep*|A_target| of the line (norms over the 6 DOF)";
 
   // ---- sensors --------------------------------------------------------------------
-  parameter Real sensorToDof[36] = {
-    0.0, 0.13333333333333333, -0.57735026918962573, -0.066666666666666666, 0.57735026918962573, -0.066666666666666666,
-    0.66666666666666667, 0.0, -0.33333333333333333, 0.11547005383792515, -0.33333333333333333, -0.11547005383792515,
-    0.0, 0.33333333333333333, 0.0, 0.33333333333333333, 0.0, 0.33333333333333333,
-    0.0, 0.0, 0.0, 5.7735026918962573, 0.0, -5.7735026918962573,
-    0.0, -6.6666666666666667, 0.0, 3.3333333333333333, 0.0, 3.3333333333333333,
-    3.3333333333333333, 0.0, 3.3333333333333333, 0.0, 3.3333333333333333, 0.0}
-    "6-DOF acceleration = sensorToDof * sensorAccel, row-major (default: inverse of the default MVP.PlatformParameters.sensorMatrix)";
+  parameter Real sensorToDof[36] = fill(0.0, 36)
+    "6-DOF acceleration = sensorToDof * sensorAccel, row-major; all zero (default): the inverse of the sensor matrix of the platform's layout (sensorRadius, sensorHeight), computed at the configuration tick";
 
-  // ---- the controller's model of the plant (names and defaults as MVP.PlatformParameters) ----
-  parameter Real upperRadius(unit = "m") = 0.120 "R_p, radius of the upper joint circle";
-  parameter Real baseRadius(unit = "m") = 0.18 "R_b, radius of the base joint circle";
-  parameter Real height(unit = "m") = 0.22 "H, height of the {P} origin above {B}";
-  parameter Real upperPairAngle(unit = "deg") = 30 "phi, angle between the two upper joints of a pair";
-  parameter Real basePairAngle(unit = "deg") = 90 "theta, angle between the two base joints of a pair";
-  parameter Real rodCentreDistance(unit = "m") = 0.081431 "r_rci, upper leg (rod) centre to upper joint";
-  parameter Real actuatorCentreDistance(unit = "m") = 0.072314 "r_tci, lower leg (actuator) centre to base joint";
-  parameter Real platformComHeight(unit = "m") = 0.026789 "z_cm, centre of mass of the upper platform above O";
-  parameter Real legStiffness(unit = "N/m") = 45221.5 "k, axial stiffness of a leg";
-  parameter Real legDamping(unit = "N.s/m") = 300 "c, axial damping of a leg";
-  parameter Real platformMass(unit = "kg") = 6.778 "M, upper platform";
-  parameter Real platformInertia[3](each unit = "kg.m2") = {4.111e-2, 4.111e-2, 8.484e-2}
-    "Ixx, Iyy, Izz of the upper platform about its centre of mass";
-  parameter Real rodMass(unit = "kg") = 0.651 "m_rci, upper leg (rod)";
-  parameter Real actuatorMass(unit = "kg") = 2.263 "m_tci, lower leg (voice-coil actuator)";
-  parameter Real rodInertia(unit = "kg.m2") = 2.105e-3 "I_r, transverse principal moment of the rod";
-  parameter Real actuatorInertia(unit = "kg.m2") = 5.593e-3 "I_t, transverse principal moment of the actuator";
-  parameter Real payloadMass(unit = "kg") = 0 "payload fixed to the upper platform";
-  parameter Real payloadInertia[3](each unit = "kg.m2") = {0, 0, 0}
-    "payload principal moments about its own centre of mass, axes of {P}";
-  parameter Real payloadComHeight(unit = "m") = 0 "payload centre of mass above O";
-  parameter Real massScale = 1 "factor on the moving body's mass (platform + payload)";
-  parameter Real inertiaScale = 1 "factor on the moving body's inertia about its centre of mass";
+  // ---- the controller's model of the plant -------------------------------------
+  // Every value of the platform (Tables 1-2, payload, massScale, inertiaScale,
+  // legStiffness, legDamping, sensorRadius, sensorHeight) comes from
+  // MVP.PlatformData, with the plant's names and defaults, so a scenario can set
+  // the controller's model apart from the plant by the same names. J, M and the
+  // sensor matrix are computed with MVP.Functions, the plant's own formulas, at
+  // the configuration tick (GALEC takes no function in a parameter binding).
+  extends PlatformData;
 
   // ---- inputs and outputs ---------------------------------------------------------
   input Real sensorAccel[6](each unit = "m/s2") "the six accelerometer signals";
@@ -118,18 +122,16 @@ model Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   output Real phaseErrDeg[48](each unit = "deg", each start = 0) "phase errors of the last window, signed, wrapped to [-180, 180)";
   output Real maxAmpErrPct(unit = "%", start = 0) "largest |ampErrPct| of the last window";
   output Real maxPhaseErrDeg(unit = "deg", start = 0) "largest |phaseErrDeg| of the last window";
+  output Real secantUpdates[8](each start = 0) "secant updates applied to each line's model so far (modelUpdate = 1)";
 
 protected
-  // ---- the controller's model, packed for ControlFunctions (as MVP.PlatformParameters) ----
-  final parameter Real geometry[5] = {upperRadius, upperPairAngle, baseRadius, basePairAngle, height};
-  final parameter Real legProperties[6] = {rodMass, actuatorMass, rodCentreDistance, actuatorCentreDistance,
-    rodInertia, actuatorInertia};
-  final parameter Real mass[12] = {platformMass, platformInertia[1], platformInertia[2], platformInertia[3],
-    platformComHeight, payloadMass, payloadInertia[1], payloadInertia[2], payloadInertia[3], payloadComHeight,
-    massScale, inertiaScale};
+  // ---- the controller's model at q = 0 (as MVP.PlatformParameters, from parameters only) ----
+  final parameter Real modelBodyMass(unit = "kg") = massScale*(platformMass + payloadMass) "moving body (platform + payload)";
+  final parameter Real modelBodyComHeight(unit = "m") =
+    (platformMass*platformComHeight + payloadMass*payloadComHeight)/(platformMass + payloadMass)
+    "centre of mass of the moving body above O";
   final parameter Real modelParameters[9] = {payloadMass, payloadInertia[1], payloadInertia[2],
     payloadInertia[3], payloadComHeight, massScale, inertiaScale, legStiffness, legDamping};
-
 
   // Two rules of Rumoca's GALEC target shape the equations below. (1) Within one
   // tick, an Integer or Boolean may not depend on a Real that itself depends on
@@ -146,7 +148,10 @@ protected
   Boolean configuring "this is the configuration tick";
   discrete Real Hre[48, 6](each start = 0) "Re H(w_i), stacked per line (N per m/s2, rad/s2)";
   discrete Real Him[48, 6](each start = 0) "Im H(w_i)";
-  discrete Real dofPerSensor[6, 6](each start = 0) "sensorToDof as a matrix";
+  discrete Real modelJacobian[6, 6](each start = 0) "J at q = 0 (eq. 2) of the controller's model";
+  discrete Real modelMass[6, 6](each start = 0) "M at q = 0 (eq. 3) of the controller's model";
+  discrete Real dofPerSensor[6, 6](each start = 0)
+    "sensorToDof as a matrix, or (sensorToDof all zero) the inverse of the layout's sensor matrix";
   discrete Real targetRe[48](each start = 0) "target phasors";
   discrete Real targetIm[48](each start = 0);
   discrete Real gainPerLine[48](each start = 0) "K_j of each line, stacked";
@@ -202,6 +207,17 @@ protected
   Real newMaxAmpErr;
   Real newMaxPhaseErr;
   Real nonFinite "number of measured phasor parts that are NaN or infinite";
+  Real clockRe[48] "measured phasors against the phase clock (the frame of the drive levels)";
+  Real clockIm[48];
+  discrete Real lastLevelRe[48](each start = 0) "F_(j-1): the level before the current one";
+  discrete Real lastLevelIm[48](each start = 0);
+  discrete Real lastClockRe[48](each start = 0) "A_(j-1) against the phase clock";
+  discrete Real lastClockIm[48](each start = 0);
+  Real stepForceRe[48] "dF = F_j - F_(j-1)";
+  Real stepForceIm[48];
+  Real stepAccelRe[48] "dA = A_j - A_(j-1), against the phase clock";
+  Real stepAccelIm[48];
+  Real secantLine[8] "1: line i's model is updated at this evaluation, else 0";
   Real nextRe[48] "F_(j+1) of eq. (12)";
   Real nextIm[48];
   Real nextPeakForce(unit = "N") "peak-force bound of F_(j+1)";
@@ -211,19 +227,33 @@ equation
     // ---- configuration (first tick) ----------------------------------------------
     isConfigured = true;
     configuring = not pre(isConfigured);
+    // the model's J, M (eqs. 2-3) and the sensor map with the plant's formulas (MVP.Functions)
+    modelJacobian = if not pre(isConfigured) then Functions.jacobian(
+        Functions.jointPoints(upperRadius, upperPairAngle*pi/180.0, 0.0),
+        Functions.jointPoints(baseRadius, basePairAngle*pi/180.0, -height))
+      else pre(modelJacobian);
+    modelMass = if not pre(isConfigured) then Functions.bodyMassMatrix(modelBodyMass, {0.0, 0.0, modelBodyComHeight},
+        inertiaScale*Functions.bodyInertia(platformMass, platformInertia, platformComHeight, payloadMass,
+          payloadInertia, payloadComHeight))
+      + Functions.legMassMatrix(Functions.jointPoints(upperRadius, upperPairAngle*pi/180.0, 0.0),
+        Functions.jointPoints(baseRadius, basePairAngle*pi/180.0, -height), rodMass, actuatorMass,
+        rodCentreDistance, actuatorCentreDistance, rodInertia, actuatorInertia)
+      else pre(modelMass);
+    dofPerSensor = if not pre(isConfigured) then ControlFunctions.sensorToDofMatrix(sensorToDof,
+        Functions.sensorMatrix(Functions.sensorPositions(sensorRadius, sensorHeight), Functions.sensorDirections()))
+      else pre(dofPerSensor);
     parameterProblem = if not pre(isConfigured) then ControlFunctions.parameterProblem(samplePeriod, nLines,
-      lineFreq, windowTime, targetAmp, targetPhase, sensorToDof, gain, lineGain, settleTime, rampTime,
+      lineFreq, windowTime, targetAmp, targetPhase, dofPerSensor, gain, lineGain, settleTime, rampTime,
       initialRampTime, maxIterations, ampTolPct, phaseTolDeg, forceLimit,
-      ControlFunctions.initialPeakForce(ControlFunctions.modelJacobian(geometry),
-        ControlFunctions.modelMassMatrix(geometry, mass, legProperties),
-        legStiffness, legDamping, lineFreq, nLines, targetAmp, targetPhase),
-      modelParameters) else pre(parameterProblem);
-    Hre = if configuring then ControlFunctions.forcePerAccelRe(ControlFunctions.modelJacobian(geometry),
-      ControlFunctions.modelMassMatrix(geometry, mass, legProperties),
-      legStiffness, lineFreq, nLines) else pre(Hre);
-    Him = if configuring then ControlFunctions.forcePerAccelIm(ControlFunctions.modelJacobian(geometry),
-      legDamping, lineFreq, nLines) else pre(Him);
-    dofPerSensor = if configuring then ControlFunctions.rowMajor(sensorToDof) else pre(dofPerSensor);
+      ControlFunctions.initialPeakForce(modelJacobian, modelMass, legStiffness, legDamping, lineFreq, nLines,
+        targetAmp, targetPhase),
+      modelParameters, modelUpdate, secantMinStep) else pre(parameterProblem);
+    Hre = if configuring then ControlFunctions.forcePerAccelRe(modelJacobian, modelMass,
+      legStiffness, lineFreq, nLines) elseif update then ControlFunctions.secantRe(pre(Hre), pre(Him),
+      stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine) else pre(Hre);
+    Him = if configuring then ControlFunctions.forcePerAccelIm(modelJacobian,
+      legDamping, lineFreq, nLines) elseif update then ControlFunctions.secantIm(pre(Hre), pre(Him),
+      stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine) else pre(Him);
     targetRe = if configuring then ControlFunctions.targetRe(targetAmp, targetPhase, nLines) else pre(targetRe);
     targetIm = if configuring then ControlFunctions.targetIm(targetAmp, targetPhase, nLines) else pre(targetIm);
     gainPerLine = if configuring then gain*ControlFunctions.perLine(lineGain) else pre(gainPerLine);
@@ -258,11 +288,28 @@ equation
     newMaxAmpErr = ControlFunctions.maxAbs(newAmpErr);
     newMaxPhaseErr = ControlFunctions.maxAbs(newPhaseErr);
     nonFinite = ControlFunctions.nonFiniteCount(relRe) + ControlFunctions.nonFiniteCount(relIm);
-    // eq. (12): F_(j+1) = F_j - K_j H (A_j - A)
-    nextRe = pre(currentRe) - pre(gainPerLine) .* ControlFunctions.applyRe(pre(Hre), pre(Him),
-      relRe - pre(targetRe), relIm - pre(targetIm));
-    nextIm = pre(currentIm) - pre(gainPerLine) .* ControlFunctions.applyIm(pre(Hre), pre(Him),
-      relRe - pre(targetRe), relIm - pre(targetIm));
+    // the secant (Broyden) update of every line's model (modelUpdate = 1): the step
+    // F_(j-1) -> F_j and its measurements against the phase clock, per line
+    // H_i + (dF - H_i dA) dA^H/(dA^H dA) where |dA| >= secantMinStep |A_target|.
+    // Evaluated only at evaluation ticks (pre(windowDone)); applied if `update`.
+    clockRe = (2.0/pre(windowSamples))*pre(sumSin);
+    clockIm = (2.0/pre(windowSamples))*pre(sumCos);
+    stepForceRe = pre(currentRe) - pre(lastLevelRe);
+    stepForceIm = pre(currentIm) - pre(lastLevelIm);
+    stepAccelRe = clockRe - pre(lastClockRe);
+    stepAccelIm = clockIm - pre(lastClockIm);
+    secantLine = if pre(windowDone) and modelUpdate == 1 and pre(iteration) >= 1
+      then ControlFunctions.secantApplies(stepAccelRe, stepAccelIm, pre(targetRe), pre(targetIm), secantMinStep)
+      else zeros(8);
+    // eq. (12): F_(j+1) = F_j - K_j H (A_j - A), H the (secant-updated) model; evaluation ticks only
+    nextRe = if pre(windowDone) then pre(currentRe) - pre(gainPerLine) .* ControlFunctions.applyRe(
+        ControlFunctions.secantRe(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
+        ControlFunctions.secantIm(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
+        relRe - pre(targetRe), relIm - pre(targetIm)) else pre(currentRe);
+    nextIm = if pre(windowDone) then pre(currentIm) - pre(gainPerLine) .* ControlFunctions.applyIm(
+        ControlFunctions.secantRe(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
+        ControlFunctions.secantIm(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
+        relRe - pre(targetRe), relIm - pre(targetIm)) else pre(currentIm);
     nextPeakForce = ControlFunctions.peakForceBound(nextRe, nextIm);
 
     // ---- state machine (state codes: the constants above) --------------------------------
@@ -305,6 +352,13 @@ equation
       elseif update or stopNow or (phaseEnded and rampingDrive) then pre(currentRe) else pre(previousRe);
     previousIm = if configuring then zeros(48)
       elseif update or stopNow or (phaseEnded and rampingDrive) then pre(currentIm) else pre(previousIm);
+    // the step of the iteration the next secant update will use: F_j and A_j (phase clock)
+    lastLevelRe = if configuring then zeros(48) elseif update then pre(currentRe) else pre(lastLevelRe);
+    lastLevelIm = if configuring then zeros(48) elseif update then pre(currentIm) else pre(lastLevelIm);
+    lastClockRe = if configuring then zeros(48) elseif update then clockRe else pre(lastClockRe);
+    lastClockIm = if configuring then zeros(48) elseif update then clockIm else pre(lastClockIm);
+    secantUpdates = if configuring then zeros(8) elseif update then pre(secantUpdates) + secantLine
+      else pre(secantUpdates);
 
     // ---- measurement: 6-DOF acceleration and compensated (Kahan) phasor sums ----------
     dofAccel = dofPerSensor*sensorAccel;

@@ -11,7 +11,10 @@ computes in single precision (Rumoca's GALEC C), tick for tick:
 - the measurement: 6-DOF acceleration ``sensorToDof @ sensorAccel``, phasors
   ``(2/N) sum a (sin + j cos)`` over one window of whole periods, rotated to the
   paper's relative phase (Ax at line 1 is the reference);
-- eq. (12): ``F_(j+1) = F_j - K H (A_j - A)``, ``F_0 = H A``, and the stop rules.
+- eq. (12): ``F_(j+1) = F_j - K H (A_j - A)``, ``F_0 = H A``, and the stop rules;
+- with ``model_update = 1`` (the FMU's ``modelUpdate``, its default), before each
+  update the model of every line is corrected by a secant (Broyden) step from
+  the last two drive levels and their measurements (see :func:`secant_update`).
 
 Tick timeline (identical to the FMU): tick 0 (at fmi2ExitInitializationMode)
 configures and outputs zero force; the initial ramp takes ticks 1..R0, then
@@ -63,6 +66,8 @@ class LawSettings:
     amp_tol_pct: float = 0.1          # ampTolPct
     phase_tol_deg: float = 0.02       # phaseTolDeg
     force_limit_n: float = 50.0       # forceLimit
+    model_update: int = 1             # modelUpdate: 0 the paper's law (fixed H), 1 secant update of H
+    secant_min_step: float = 0.01     # secantMinStep: update line i only if |dA_i| >= this * |A_target,i|
 
     @property
     def n_lines(self) -> int:
@@ -106,12 +111,15 @@ def line_phases(ticks: np.ndarray, cycles: np.ndarray, window_samples: int) -> n
     return 2 * np.pi * index / window_samples
 
 
-def measure(dof_accel: np.ndarray, phases: np.ndarray, target_phase_deg: np.ndarray) -> np.ndarray:
-    """Relative-phase phasors (nL, 6) of one window: dof_accel (N, 6), phases (N, nL)."""
+def measure(dof_accel: np.ndarray, phases: np.ndarray, target_phase_deg: np.ndarray, clock_frame: bool = False):
+    """Relative-phase phasors (nL, 6) of one window: dof_accel (N, 6), phases (N, nL).
+
+    With ``clock_frame``, returns (relative-phase phasors, phasors against the phase clock)."""
     n = len(dof_accel)
     raw = (np.sin(phases).T @ dof_accel + 1j * (np.cos(phases).T @ dof_accel)) * (2.0 / n)
     reference = np.angle(raw[0, 0]) - np.radians(target_phase_deg[0, 0])
-    return raw * np.exp(-1j * reference)
+    relative = raw * np.exp(-1j * reference)
+    return (relative, raw) if clock_frame else relative
 
 
 def amplitude_errors_pct(meas_amp: np.ndarray, target_amp: np.ndarray) -> np.ndarray:
@@ -132,10 +140,33 @@ def peak_force_bound(level: np.ndarray) -> float:
     return float(np.abs(level).sum(axis=0).max())
 
 
-def update(level: np.ndarray, measured: np.ndarray, s: LawSettings) -> np.ndarray:
-    """eq. (12): F_(j+1) = F_j - K_j H (A_j - A), per line, (nL, 6) complex."""
+def update(level: np.ndarray, measured: np.ndarray, s: LawSettings, H: np.ndarray | None = None) -> np.ndarray:
+    """eq. (12): F_(j+1) = F_j - K_j H (A_j - A), per line, (nL, 6) complex (H: the model to use,
+    default the fixed one of the settings)."""
     error = measured - s.target_phasors
-    return level - s.gains[:, None] * np.einsum("ild,id->il", s.force_per_accel, error)
+    H = s.force_per_accel if H is None else H
+    return level - s.gains[:, None] * np.einsum("ild,id->il", H, error)
+
+
+def secant_update(H: np.ndarray, d_force: np.ndarray, d_accel: np.ndarray, s: LawSettings) -> tuple[np.ndarray, np.ndarray]:
+    """Broyden's update of the model of every line from one step of the iteration.
+
+    ``d_force = F_j - F_(j-1)`` and ``d_accel = A_j - A_(j-1)`` (nL, 6) complex, both
+    as measured against the controller's phase clock (the relative-phase rotation
+    is a scalar phase common to all lines, which H commutes with, so the model
+    learnt here is the one the law applies to e_j). Per line i,
+    ``H_i + (dF_i - H_i dA_i) dA_i^H / (dA_i^H dA_i)``, applied only where
+    ``|dA_i| >= secantMinStep |A_target,i|`` (and ``|dA_i|, |A_target,i| > 0``): below that the step is
+    measurement-noise sized and the line's model is left as it is.
+    Returns (the new H (nL, 6, 6), applied (nL,) bool)."""
+    norm2 = np.sum(np.abs(d_accel) ** 2, axis=1)
+    threshold2 = (s.secant_min_step ** 2) * np.sum(np.abs(s.target_phasors) ** 2, axis=1)
+    target2 = np.sum(np.abs(s.target_phasors) ** 2, axis=1)
+    applied = (norm2 >= threshold2) & (norm2 > 0) & (target2 > 0)
+    residual = d_force - np.einsum("ild,id->il", H, d_accel)
+    safe = np.where(applied, norm2, 1.0)
+    correction = residual[:, :, None] * np.conj(d_accel)[:, None, :] / safe[:, None, None]
+    return H + np.where(applied[:, None, None], correction, 0.0), applied
 
 
 # ---- a linear plant, fast ----------------------------------------------------------------
@@ -225,6 +256,8 @@ class LawRun:
     sensor_accel: np.ndarray               # (n_ticks, 6), the input of each tick
     evaluations: list[Evaluation] = field(default_factory=list)
     final_state: int = CONFIGURED
+    model: np.ndarray | None = None        # the controller's H at the end (nL, 6, 6)
+    secant_updates: np.ndarray | None = None   # per line, how many secant updates were applied
 
 
 def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
@@ -242,6 +275,9 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
     if peak_force_bound(current) > s.force_limit_n:
         raise ValueError("forceLimit is below the peak leg force of F_0 (the FMU rejects it at initialization)")
     previous = np.zeros_like(current)
+    H = s.force_per_accel.astype(complex).copy()     # the controller's model, updated by the secant
+    run.secant_updates = np.zeros(s.n_lines, dtype=int)
+    last_level = last_clock = None                   # F_(j-1) and its measurement (phase-clock frame)
     iteration, state = 0, RAMPING
     k = 1                    # next tick to simulate (tick 0 configured, zero force)
     last_force = force[0]
@@ -279,11 +315,14 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
         ticks, dof = drive_phase(N, ramp=False)
         if len(ticks) < N or k >= n_ticks:
             break
-        measured = measure(dof, line_phases(ticks, cycles, N), s.target_phase_deg)
+        measured, clock = measure(dof, line_phases(ticks, cycles, N), s.target_phase_deg, clock_frame=True)
         amp, phase = np.abs(measured), np.degrees(np.angle(measured))
         ev = Evaluation(k, iteration, state, amp, phase, amplitude_errors_pct(amp, s.target_amp),
                         phase_errors_deg(phase, s.target_phase_deg, s.target_amp))
-        nxt = update(current, measured, s)
+        H_next, applied = H, np.zeros(s.n_lines, bool)
+        if s.model_update == 1 and iteration >= 1 and last_level is not None:
+            H_next, applied = secant_update(H, current - last_level, clock - last_clock, s)
+        nxt = update(current, measured, s, H_next)
         if not np.all(np.isfinite(measured)):
             decision = STOPPED_OTHER
         elif state != ACQUIRING:
@@ -303,9 +342,13 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
         # the evaluation tick itself still drives F_j at full level
         drive_phase(1, ramp=False)
         if decision == RAMPING:
+            last_level, last_clock = current, clock
+            H = H_next
+            run.secant_updates += applied
             previous, current, iteration = current, nxt, iteration + 1
         elif decision in (STOPPED_FORCE_LIMIT, STOPPED_OTHER):
             previous, current = current, np.zeros_like(current)
         state = decision
     run.final_state = state
+    run.model = H
     return run

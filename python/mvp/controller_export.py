@@ -21,6 +21,20 @@ The steps, top-down (``export_controller`` runs them):
 
 Variable names and state codes are those of ``modelica/MVP/Controller.mo``
 (see its header); ``python -m mvp.controller_export`` runs the export.
+
+Parameters of the law worth knowing (all documented in the modelDescription.xml):
+
+- ``modelUpdate`` (Integer, default 1): 0 is the paper's law, eq. (12) with the
+  fixed model H(w) computed from the controller's model parameters; 1 corrects
+  each line's H before every update by a secant (Broyden) step from the last
+  two drive levels and their measured phasors,
+  ``H_i <- H_i + (dF - H_i dA) dA^H / (dA^H dA)``. ``secantMinStep`` (default
+  0.01) skips a line whose step ``|dA|`` is below that fraction of its target
+  norm (noise-sized corrections); output ``secantUpdates[i]`` counts the
+  updates of line i. ``mvp.control_law`` is the float64 mirror of both laws.
+- The controller's model of the plant extends ``MVP.PlatformData`` (the plant's
+  parameter names and defaults); ``sensorToDof`` left all zero (its default)
+  means "invert the sensor matrix of the layout ``sensorRadius``/``sensorHeight``".
 """
 from __future__ import annotations
 
@@ -47,7 +61,7 @@ GLUE_DIR = FMUS_DIR / "controller"
 PACKAGE_DIR = MODELICA_DIR / "MVP"
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 #: the Modelica files the controller is made from (the plant's files are not)
-MODELICA_SOURCES = ("package.mo", "Functions.mo", "ControlFunctions.mo", "Controller.mo")
+MODELICA_SOURCES = ("package.mo", "PlatformData.mo", "Functions.mo", "ControlFunctions.mo", "Controller.mo")
 
 #: SI base-unit exponents (and factor) of every unit the controller uses
 UNITS = {

@@ -29,7 +29,7 @@ PACKAGE_DIR = MODELICA_DIR / "MVP"
 #: files every plant model is made from, besides its own file
 PLATFORM_SOURCES = ("package.mo", "Functions.mo", "PlatformData.mo", "PlatformParameters.mo")
 #: Modelica models exported with Rumoca's fmi2 target, each to fmus/<name>.fmu
-MODELICA_MODELS = ("SimplifiedPlant", "VirtualPrototype")
+MODELICA_MODELS = ("SimplifiedPlant", "VirtualPrototype", "InstrumentOnIsolator", "MountingLoads")
 
 # Runs inside the FMI-enabled Rumoca's interpreter: argv = roots, file, model, out.
 # Prints the version, then the declared unit of every variable (JSON).

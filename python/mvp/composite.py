@@ -1,0 +1,271 @@
+"""The closed-loop MVP as one FMI 2.0 Co-Simulation FMU, for system integrators.
+
+``build(scenario, path)`` packs three FMUs into one with fmpy's container FMU
+(``fmpy.container_fmu``, its prebuilt ``container_fmu`` binary):
+
+- ``controller``: the controller FMU (``fmus/build/Controller.fmu``);
+- ``plant``: the scenario's plant (simplified model or virtual prototype);
+- ``loads``: ``MVP.MountingLoads`` (``modelica/MVP/MountingLoads.mo``), the force
+  and moment the platform applies to the payload at its mounting surface.
+
+Interface of the composite (FMI names; arrays scalarised ``name[i]``):
+
+| variable | causality | unit | meaning |
+|---|---|---|---|
+| ``nLines``, ``lineFreq[1..8]`` | parameter | -, Hz | the lines |
+| ``targetAmp[1..48]`` | parameter | m/s2, rad/s2 | target amplitudes, k = (line-1)*6 + dof |
+| ``targetPhase[1..48]`` | parameter | deg | target phases (the paper's relative phase) |
+| ``controller.<name>`` | parameter | | the controller's other settings: timing, gain, its model of the plant |
+| ``plant.<name>`` | parameter | | the plant's parameters; the payload ones also set ``loads`` |
+| ``mountingHeight`` | parameter | m | the interface point, above the {P} origin O |
+| ``platformAccel[1..6]`` | output | m/s2, rad/s2 | platform acceleration at O, {B} axes (x y z rx ry rz) |
+| ``interfaceForce[1..3]`` | output | N | force the platform applies to the payload at the mounting surface, {B} axes |
+| ``interfaceMoment[1..3]`` | output | N m | moment it applies about the interface point, {B} axes |
+| ``legForce[1..6]`` | output | N | the actuator forces |
+| ``iteration``, ``state``, ``acquisitions`` | output | | the controller's progress (see ``modelica/MVP/Controller.mo``) |
+| ``maxAmpErrPct``, ``maxPhaseErrDeg`` | output | %, deg | the controller's last measured errors |
+
+Every parameter starts at the scenario's value, so the FMU run with its
+defaults is the scenario's campaign (without the accelerometer noise, which is
+Python in the masters). ``enable`` (input) appears, mapped to the controller's
+``enable``, as soon as the controller FMU has such an input (it has none yet).
+
+Coupling inside the container: fixed step = the controller's sample period;
+every component steps from t_k, then the connections are applied in this
+order: plant ``sensorAccel`` -> controller, plant ``platformAccel`` -> loads,
+controller ``legForce`` -> plant. That is the Jacobi scheme of
+:mod:`mvp.master` (``coupling = "jacobi"``) and of libcosim. The plant's
+accelerations have direct feedthrough from the force, so reading them after
+the force has been updated would give the value just after t_k+1, not the one
+the master logs (its force held over [t_k, t_k+1)); the composite therefore
+outputs ``platformAccel`` through ``loads`` (its ``interfaceAccel``), which
+received them before the force update. The composite's outputs at t_k are
+the master's log row k (:func:`simulate`, tested against the fmpy master).
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from fmpy import read_model_description
+from fmpy.container_fmu import Configuration, write_configuration
+from fmpy.container_fmu.config import Component, Connection
+from fmpy.model_description import (CoSimulation, DefaultExperiment, ModelDescription, ModelVariable, Unknown,
+                                    write_model_description)
+
+from . import paths
+from .master import resolve_plant, vector
+from .scenario import Scenario, controller_start_values, plant_start_values
+
+LOADS_MODEL = "MountingLoads"
+#: controller parameters exposed under their own names (the scenario's targets)
+TARGET_PARAMETERS = ("nLines", "lineFreq", "targetAmp", "targetPhase")
+#: the connections, in the order the container applies them after every step (see the module doc)
+CONNECTIONS = (("plant", "sensorAccel", "controller", "sensorAccel"),
+               ("plant", "platformAccel", "loads", "platformAccel"),
+               ("controller", "legForce", "plant", "legForce"))
+#: (composite output, component, component output, size)
+OUTPUTS = (("platformAccel", "loads", "interfaceAccel", 6), ("interfaceForce", "loads", "interfaceForce", 3),
+           ("interfaceMoment", "loads", "interfaceMoment", 3), ("legForce", "controller", "legForce", 6))
+STATUS_OUTPUTS = ("iteration", "state", "acquisitions", "maxAmpErrPct", "maxPhaseErrDeg")
+PAYLOAD_PARAMETERS = ("payloadMass", "payloadInertia", "payloadComHeight")
+
+
+def _base(name: str) -> str:
+    return name.split("[")[0]
+
+
+def _variable(name: str, vr: int, like: ModelVariable, causality: str, start: Any = None,
+              description: str | None = None) -> ModelVariable:
+    """A composite variable typed like the component variable ``like``."""
+    v = ModelVariable(name=name, valueReference=vr, type=like.type, causality=causality,
+                      variability="fixed" if causality == "parameter" else like.variability,
+                      description=description or like.description)
+    v.unit = getattr(like, "unit", None) if like.type == "Real" else None
+    v.canHandleMultipleSetPerTimeInstant = False
+    if causality == "parameter":
+        v.initial = "exact"
+        v.start = str(int(start)) if like.type == "Integer" else repr(float(start))
+    return v
+
+
+def configuration(scenario: Scenario, mounting_height_m: float = 0.0) -> tuple[Configuration, list[Path]]:
+    """The container's configuration for ``scenario`` and the component FMU files."""
+    plant = resolve_plant(scenario.plant.fmu)
+    if plant.rig:
+        raise ValueError("the rig cannot be packed into a composite FMU")
+    files = {"controller": resolve_plant(scenario.controller.fmu).fmu, "plant": plant.fmu,
+             "loads": paths.built_fmu(LOADS_MODEL)}
+    for f in files.values():
+        if not f.exists():
+            raise FileNotFoundError(f"{f} does not exist (run `make fmus`)")
+    mds = {k: read_model_description(str(f)) for k, f in files.items()}
+    comps = {k: Component(name=k, filename=files[k], modelDescription=mds[k]) for k in files}
+    var = {k: {v.name: v for v in md.modelVariables} for k, md in mds.items()}
+
+    h = scenario.simulation.step_s
+    md = ModelDescription(fmiVersion="2.0", modelName="MVPClosedLoop",
+                          description=f"6-MVP closed loop (controller + {plant.fmu.stem} + mounting loads), "
+                                      f"scenario {scenario.name}: {scenario.title}",
+                          generationTool="mvp.composite (fmpy container FMU)")
+    md.guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"mvp:composite:{scenario.name}:{plant.fmu.stem}")) + "}"
+    md.coSimulation = CoSimulation(modelIdentifier="container_fmu", fixedInternalStepSize=h)
+    md.defaultExperiment = DefaultExperiment(startTime="0.0", stopTime=repr(scenario.campaign_time_s()),
+                                             stepSize=repr(h))
+    units = {}
+    for m in mds.values():
+        for u in m.unitDefinitions:
+            units.setdefault(u.name, u)
+    md.unitDefinitions = list(units.values())
+
+    time_var = ModelVariable(name="time", valueReference=0, type="Real", causality="independent",
+                             variability="continuous", description="simulation time")
+    time_var.canHandleMultipleSetPerTimeInstant = False
+    md.modelVariables.append(time_var)
+    mappings: dict[ModelVariable, list[tuple[Component, ModelVariable]]] = {}
+
+    def add(v: ModelVariable, targets: list[tuple[str, str]]) -> None:
+        md.modelVariables.append(v)
+        mappings[v] = [(comps[c], var[c][n]) for c, n in targets]
+
+    ctrl_values = controller_start_values(scenario)
+    plant_values = plant_start_values(scenario)
+    for name, value in ctrl_values.items():
+        public = name if _base(name) in TARGET_PARAMETERS else f"controller.{name}"
+        add(_variable(public, len(md.modelVariables), var["controller"][name], "parameter", value),
+            [("controller", name)])
+    for name, value in plant_values.items():
+        targets = [("plant", name)] + ([("loads", name)] if _base(name) in PAYLOAD_PARAMETERS else [])
+        add(_variable(f"plant.{name}", len(md.modelVariables), var["plant"][name], "parameter", value), targets)
+    for name in var["loads"]:          # payload parameters the scenario leaves at the default (no payload)
+        if _base(name) in PAYLOAD_PARAMETERS and name not in plant_values:
+            add(_variable(f"plant.{name}", len(md.modelVariables), var["plant"][name], "parameter",
+                          float(var["plant"][name].start or 0.0)), [("plant", name), ("loads", name)])
+    add(_variable("mountingHeight", len(md.modelVariables), var["loads"]["mountingHeight"], "parameter",
+                  mounting_height_m), [("loads", "mountingHeight")])
+    if "enable" in var["controller"] and var["controller"]["enable"].causality == "input":
+        like = var["controller"]["enable"]          # the controller's run/stop input, once it has one
+        v = ModelVariable(name="enable", valueReference=len(md.modelVariables), type=like.type, causality="input",
+                          variability=like.variability, description=like.description)
+        v.start, v.canHandleMultipleSetPerTimeInstant = like.start if like.start is not None else "1", False
+        add(v, [("controller", "enable")])
+    for public, comp, name, size in OUTPUTS:
+        for p, n in zip(vector(public, size), vector(name, size)):
+            add(_variable(p, len(md.modelVariables), var[comp][n], "output"), [(comp, n)])
+    for name in STATUS_OUTPUTS:
+        add(_variable(name, len(md.modelVariables), var["controller"][name], "output"), [("controller", name)])
+    md.outputs = [Unknown(index=i + 1, variable=v) for i, v in enumerate(md.modelVariables) if v.causality == "output"]
+    md.initialUnknowns = [Unknown(index=u.index, variable=u.variable) for u in md.outputs]
+
+    connections = []
+    for src, out, dst, inp in CONNECTIONS:
+        n = 6
+        connections.append(Connection(startElement=comps[src], startConnectors=[var[src][x] for x in vector(out, n)],
+                                      endElement=comps[dst], endConnectors=[var[dst][x] for x in vector(inp, n)]))
+    config = Configuration(parallelDoStep=False, modelDescription=md, components=list(comps.values()),
+                           connections=connections, variableMappings=mappings)
+    return config, list(files.values())
+
+
+def build(scenario: Scenario, path: Path | str, mounting_height_m: float = 0.0) -> Path:
+    """Write the composite FMU of ``scenario`` to ``path`` (atomically); returns the path."""
+    path = Path(path)
+    config, files = configuration(scenario, mounting_height_m)
+    with tempfile.TemporaryDirectory(prefix="mvp-composite-") as tmp:
+        root = Path(tmp) / "fmu"
+        for f in files:
+            with zipfile.ZipFile(f) as zf:
+                zf.extractall(root / "resources" / f.stem)
+        write_model_description(config.modelDescription, root / "modelDescription.xml")
+        write_configuration(config, root / "resources" / "container.json")
+        _fix_connection_types(root / "resources" / "container.json")
+        import fmpy.container_fmu as cf
+        binary = Path(cf.__file__).parent / "binaries" / "x86_64-linux" / "container_fmu.so"
+        (root / "binaries" / "linux64").mkdir(parents=True)
+        shutil.copyfile(binary, root / "binaries" / "linux64" / "container_fmu.so")
+        tmp_fmu = path.with_suffix(".fmu.tmp")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as zf:
+            for p in sorted(q for q in root.rglob("*") if q.is_file()):
+                zf.write(p, p.relative_to(root).as_posix())
+        tmp_fmu.replace(path)
+    return path
+
+
+def _fix_connection_types(config_path: Path) -> None:
+    """fmpy 0.3.32 writes FMI 2 connection types as FMI 2 names ("Real", "Integer") while the
+    container binary reads FMI 3 names ("Float64", "Int32"), as it does for variables."""
+    data = json.loads(config_path.read_text())
+    for c in data["connections"]:
+        c["variableType"] = {"Real": "Float64", "Integer": "Int32"}.get(c["variableType"], c["variableType"])
+    config_path.write_text(json.dumps(data, indent=2))
+
+
+# ---------------------------------------------------------------------------
+# running it
+
+
+def simulate(fmu: Path | str, stop_time_s: float, step_s: float,
+             outputs: tuple[str, ...] = ("platformAccel",)) -> dict[str, np.ndarray]:
+    """Step the composite FMU with fmpy from 0 to ``stop_time_s`` at ``step_s``; returns
+    ``time_s`` (n+1,) and, per name in ``outputs``, its values (n+1, size) at t_0 .. t_n."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(str(fmu))
+    unzip = extract(str(fmu))
+    try:
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                          instanceName="mvp")
+        slave.instantiate()
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        names = {o: sorted((v for v in md.modelVariables if _base(v.name) == o),
+                           key=lambda v: int(v.name.split("[")[1].rstrip("]")) if "[" in v.name else 0)
+                 for o in outputs}
+        vrs = [v.valueReference for o in outputs for v in names[o]]
+        n = int(round(stop_time_s / step_s))
+        data = np.zeros((n + 1, len(vrs)))
+        data[0] = slave.getReal(vrs)
+        for k in range(n):
+            slave.doStep(currentCommunicationPoint=k * step_s, communicationStepSize=step_s)
+            data[k + 1] = slave.getReal(vrs)
+        slave.terminate()
+        slave.freeInstance()
+    finally:
+        shutil.rmtree(unzip, ignore_errors=True)
+    out = {"time_s": np.arange(n + 1) * step_s}
+    col = 0
+    for o in outputs:
+        out[o] = data[:, col:col + len(names[o])]
+        col += len(names[o])
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    from fmpy.validation import validate_fmu
+    from .scenario import load
+    p = argparse.ArgumentParser(prog="python -m mvp.composite", description=__doc__.splitlines()[0])
+    p.add_argument("scenario")
+    p.add_argument("--out", type=Path, help="the FMU to write (default fmus/build/MVPClosedLoop-<scenario>.fmu)")
+    p.add_argument("--mounting-height", type=float, default=0.0, help="interface point above O (m)")
+    args = p.parse_args(argv)
+    sc = load(args.scenario)
+    out = build(sc, args.out or paths.BUILD_DIR / f"MVPClosedLoop-{sc.name}.fmu", args.mounting_height)
+    problems = validate_fmu(str(out))
+    print(f"{out}: " + ("fmpy's validation found no problem" if not problems else "INVALID"))
+    for problem in problems:
+        print("  " + problem)
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    import sys
+    sys.exit(main())

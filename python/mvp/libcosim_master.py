@@ -1,0 +1,588 @@
+"""The second, independent master: the same campaign on libcosim (``libcosimpy``).
+
+Same inputs, same outputs as :mod:`mvp.master`: a scenario from
+:mod:`mvp.scenario`, the same FMU files (``fmus/build``), the same start values
+(:func:`mvp.scenario.controller_start_values`, :func:`~mvp.scenario.plant_start_values`),
+and it returns the same :class:`mvp.master.RunResult` (records, series,
+outcome) that :class:`mvp.report.RunWriter` turns into summary.json, so the
+two masters' summaries compare field by field. The CLI calls
+:func:`run_closed_loop` (``python -m mvp simulate trial2 --master libcosim``).
+
+What libcosim does, and what this module does around it:
+
+- libcosim loads and instantiates both FMUs (its own FMI Library), sets the
+  start values as initial values, initialises them, and steps them with its
+  **fixed-step algorithm**: at every step it hands each slave the values its
+  connections carried at the end of the previous step, calls every slave's
+  doStep from the same time t_k (in parallel), then reads the outputs. That is
+  Jacobi coupling: the controller's tick at t_k+1 reads the accelerometers of
+  t_k, one sample later than the fmpy master's default Gauss-Seidel order (see
+  :mod:`mvp.master`). libcosimpy 0.0.6 offers no other fixed-step order, so a
+  libcosim run is a Jacobi run whatever the scenario's ``coupling`` says; the
+  run dictionary and the outcome message say so. Against the fmpy master run
+  with ``coupling = "jacobi"`` the two are the same computation (see
+  :func:`compare_with_fmpy`).
+- The force path is a libcosim connection (controller ``legForce[1..6]`` ->
+  plant ``legForce[1..6]``).
+- The sensor path goes through the accelerometer noise and ADC model
+  (:mod:`mvp.noise`), which is Python: after every step this module reads the
+  plant's ``sensorAccel`` through a time-series observer, applies the noise and
+  writes the result into the controller's inputs through libcosim's override
+  manipulator, which libcosim applies at the start of the next step, exactly
+  where its own connection would have delivered the clean value. Without noise
+  the sensor path is a plain libcosim connection.
+- Observation: two time-series observers of only the variables the master
+  reads (libcosim's last-value observer would read every variable of both FMUs
+  at every step, about 55 us per step here): a 4-sample one for what is needed
+  at every step (``sensorAccel`` for the noise, ``iteration``, ``state``,
+  ``acquisitions``), and a long one read in blocks of :data:`BLOCK_STEPS` for the
+  log and at each acquisition (a read costs in proportion to its buffer).
+- The master's own measurement of the true ``platformAccel``, the iteration
+  records and the stop rules are those of :mod:`mvp.master` (``acquisitions``
+  increments: a record; a terminal ``state``: the end).
+
+The system starts at rest with zero force, so the plant's outputs at t_0 are
+zero (the fmpy master reads them; libcosim initialises inside its first step,
+so here the noise of the first sample is applied to those zeros).
+
+The per-step calls (one step, nine one-sample observer reads, one override)
+go straight to libcosimc through ctypes with preallocated memory; libcosimpy
+builds the execution, the slaves, the observers and the manipulator. What is
+left is libcosim's own step (its thread pool and variable caches): see
+:func:`benchmark`.
+"""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+import ctypes
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from fmpy import read_model_description
+
+from .master import (CONTROLLER_STATUS, TERMINAL_STATES, FMUError, PlantChoice, RunResult, check_fmus,
+                     plant_context, resolve_plant, vector)
+from .noise import AccelerometerNoise
+from .report import IterationRecord, Outcome, Series, line_phasors, relative_phase_deg, targets
+from .scenario import Scenario, controller_start_values, plant_start_values
+
+#: columns of the log: row k = time t_k
+LOG_COLUMNS = {"platformAccel": slice(0, 6), "sensorAccel": slice(6, 12), "controllerInput": slice(12, 18),
+               "legForce": slice(18, 24)}
+NS_PER_S = 1_000_000_000
+
+
+def _libcosim():
+    """libcosimpy's modules (imported late: the fmpy master does not need them)."""
+    from libcosimpy import CosimLogging
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+    from libcosimpy._internal import libcosimc
+    return CosimLogging, CosimExecution, CosimManipulator, CosimObserver, CosimLocalSlave, libcosimc
+
+
+def quiet_libcosim() -> None:
+    """Only errors from libcosim's (and FMI Library's) log, not its debug chatter."""
+    CosimLogging = _libcosim()[0]
+    CosimLogging.log_output_level(CosimLogging.CosimLogLevel.ERROR)
+
+
+def step_size_ns(step_s: float) -> int:
+    """libcosim's time unit is the nanosecond: ``step_s`` as whole nanoseconds (ValueError if not)."""
+    ns = round(step_s * NS_PER_S)
+    if ns <= 0 or abs(ns - step_s * NS_PER_S) > 1e-6 * ns:
+        raise ValueError(f"step {step_s!r} s is not a whole number of nanoseconds (libcosim's time unit)")
+    return ns
+
+
+# ---------------------------------------------------------------------------
+# setting up an execution
+
+
+@dataclass
+class Slave:
+    """One FMU in a libcosim execution: its index and its variables by name."""
+    name: str
+    index: int
+    variables: dict[str, Any]     # name -> fmpy ModelVariable
+
+    def refs(self, names: list[str]) -> list[int]:
+        missing = [n for n in names if n not in self.variables]
+        if missing:
+            raise KeyError(f"{self.name}: no variables {missing}")
+        return [self.variables[n].valueReference for n in names]
+
+
+def add_slave(execution, name: str, fmu: Path, start_values: dict[str, Any]) -> Slave:
+    """Add ``fmu`` as slave ``name`` to ``execution`` and give it ``start_values`` (by name,
+    typed from the model description) as libcosim initial values."""
+    CosimLocalSlave = _libcosim()[4]
+    md = read_model_description(str(fmu))
+    index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmu), instance_name=name))
+    if index < 0:
+        raise FMUError(f"libcosim could not load {fmu}")
+    slave = Slave(name, index, {v.name: v for v in md.modelVariables})
+    set_initial_values(execution, slave, start_values)
+    return slave
+
+
+def set_initial_values(execution, slave: Slave, values: dict[str, Any]) -> None:
+    """libcosim initial values, by variable name (KeyError for an unknown name)."""
+    for key, value in values.items():
+        v = slave.variables.get(key)
+        if v is None:
+            raise KeyError(f"{slave.name}: no variable {key!r}")
+        if v.type == "Real":
+            ok = execution.real_initial_value(slave.index, v.valueReference, float(value))
+        elif v.type in ("Integer", "Enumeration"):
+            ok = execution.integer_initial_value(slave.index, v.valueReference, int(value))
+        elif v.type == "Boolean":
+            ok = execution.boolean_initial_value(slave.index, v.valueReference, bool(value))
+        else:
+            ok = execution.string_initial_value(slave.index, v.valueReference, str(value))
+        if not ok:
+            raise FMUError(f"{slave.name}: libcosim refused the initial value {key} = {value!r}")
+
+
+def connect(execution, source: Slave, output: str, destination: Slave, input_: str, size: int = 6) -> None:
+    """libcosim connections ``source.output[1..size]`` -> ``destination.input_[1..size]``."""
+    for a, b in zip(source.refs(vector(output, size)), destination.refs(vector(input_, size))):
+        if execution.connect_real_variables(source.index, a, destination.index, b) != 0:   # C status
+            raise FMUError(f"libcosim refused the connection {source.name}.{output} -> {destination.name}.{input_}")
+
+
+class _Raw:
+    """libcosimc's per-step functions with fixed argument types (no allocation per call)."""
+
+    def __init__(self, execution, every_step, blocks, manipulator):
+        lib = _libcosim()[5]()
+        vp, i64 = ctypes.c_void_p, ctypes.c_int64
+        self.step = lib["cosim_execution_step"]
+        self.step.argtypes, self.step.restype = [vp, i64], ctypes.c_int
+        samples = [vp, ctypes.c_int, ctypes.c_uint32, i64, ctypes.c_size_t, vp, vp, vp]
+        self.real_samples = lib["cosim_observer_slave_get_real_samples"]
+        self.real_samples.argtypes, self.real_samples.restype = samples, i64
+        self.integer_samples = lib["cosim_observer_slave_get_integer_samples"]
+        self.integer_samples.argtypes, self.integer_samples.restype = samples, i64
+        self.set_real = lib["cosim_manipulator_slave_set_real"]
+        self.set_real.argtypes, self.set_real.restype = [vp, ctypes.c_int, vp, ctypes.c_size_t, vp], ctypes.c_int
+        # libcosimpy keeps its C pointers private; the per-step calls need them
+        self.execution = ctypes.cast(execution._CosimExecution__ptr, vp)
+        self.every_step = ctypes.cast(every_step.ptr(), vp)
+        self.blocks = ctypes.cast(blocks.ptr(), vp)
+        self.manipulator = ctypes.cast(manipulator.ptr(), vp) if manipulator is not None else None
+
+
+def _uint_array(refs: list[int]):
+    return (ctypes.c_uint32 * len(refs))(*refs)
+
+
+class _Samples:
+    """Reads a time-series observer's samples of a few variables straight into numpy memory.
+
+    libcosim numbers its samples by step: sample n is the value at t_n = n h (n = 0: after
+    initialisation), so step n lands in log row n."""
+
+    def __init__(self, raw: _Raw, observer, capacity: int):
+        self.raw, self.observer = raw, observer
+        self.column = np.zeros(capacity)
+        self.steps = np.zeros(capacity, dtype=np.int64)
+        self.times = np.zeros(capacity, dtype=np.int64)
+        self.ints = np.zeros(1, dtype=np.int32)
+        # addresses taken once: numpy's .ctypes costs more than the C call
+        self._column, self._steps, self._times, self._ints = (
+            a.ctypes.data for a in (self.column, self.steps, self.times, self.ints))
+
+    def reals(self, slave: int, refs: list[int], first: int, count: int, out: np.ndarray) -> None:
+        """Samples ``first .. first+count-1`` of the variables ``refs`` into ``out`` (count, len(refs));
+        ``out`` may be a column slice of a larger array."""
+        if count > len(self.column):
+            raise ValueError(f"{count} samples requested, room for {len(self.column)}")
+        get, observer, column = self.raw.real_samples, self.observer, self.column
+        for j, vr in enumerate(refs):
+            got = get(observer, slave, vr, first, count, self._column, self._steps, self._times)
+            if got != count or self.steps[0] != first:
+                raise FMUError(f"libcosim time series: {got} samples of variable {vr} from step {first}, "
+                               f"expected {count}: {_last_error()}")
+            out[:, j] = column[:count]
+
+    def latest_reals(self, slave: int, refs: list[int], n: int, address: int) -> None:
+        """Sample ``n`` of the variables ``refs`` written as doubles from memory ``address`` on."""
+        get, observer = self.raw.real_samples, self.observer
+        for j, vr in enumerate(refs):
+            if get(observer, slave, vr, n, 1, address + 8 * j, self._steps, self._times) != 1:
+                raise FMUError(f"libcosim time series: no sample {n} of variable {vr}: {_last_error()}")
+
+    def latest_integers(self, slave: int, refs: list[int], n: int, out) -> None:
+        """Sample ``n`` of the integer variables ``refs`` into the ctypes int array ``out``."""
+        get, observer = self.raw.integer_samples, self.observer
+        base = ctypes.addressof(out)
+        for j, vr in enumerate(refs):
+            if get(observer, slave, vr, n, 1, base + 4 * j, self._steps, self._times) != 1:
+                raise FMUError(f"libcosim time series: no sample {n} of integer variable {vr}: {_last_error()}")
+
+
+# ---------------------------------------------------------------------------
+# the campaign
+
+#: rows read from the time-series observer at once (its buffer holds twice as many)
+BLOCK_STEPS = 4096
+
+
+def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
+                    on_record: Callable[[IterationRecord], None] | None = None,
+                    profile: bool = False) -> RunResult:
+    """Run ``scenario``'s campaign with libcosim as the master (signature and result as
+    :func:`mvp.master.run_closed_loop`). Jacobi coupling (libcosim's fixed-step algorithm)
+    whatever ``scenario.simulation.coupling`` says; ``profile`` adds the wall time spent
+    inside libcosim's step (both FMUs' doSteps and libcosim's own work) as
+    ``outcome.fmu_time_s["libcosim.step"]``."""
+    _, CosimExecution, CosimManipulator, CosimObserver, _, _ = _libcosim()
+    from libcosimpy.CosimEnums import CosimVariableType
+    quiet_libcosim()
+    plant = plant or resolve_plant(scenario.plant.fmu)
+    controller_fmu = resolve_plant(scenario.controller.fmu).fmu
+    check_fmus(scenario, plant, controller_fmu)
+    h = scenario.simulation.step_s
+    n_steps = int(round(scenario.simulation.stop_time_s / h))
+
+    with plant_context(plant, scenario) as plant_extra:
+        wall0 = time.perf_counter()
+        execution = CosimExecution.from_step_size(step_size_ns(h))
+        try:
+            ctrl = add_slave(execution, "controller", controller_fmu, controller_start_values(scenario))
+            plnt = add_slave(execution, "plant", plant.fmu,
+                             dict(plant_extra) if plant.rig else plant_start_values(scenario))
+            connect(execution, ctrl, "legForce", plnt, "legForce")
+            noise = AccelerometerNoise(scenario.noise, h) if scenario.noise.enabled else None
+            if noise is None:
+                connect(execution, plnt, "sensorAccel", ctrl, "sensorAccel")
+            # time-series observers of only the variables the master reads (libcosim's last-value
+            # observer reads every variable of both FMUs at every step): a short one for what the
+            # master needs at every step, a long one read in blocks (a read costs in proportion
+            # to the buffer's length)
+            every_step = CosimObserver.create_time_series(4)
+            blocks = CosimObserver.create_time_series(2 * BLOCK_STEPS)
+            execution.add_observer(every_step)
+            execution.add_observer(blocks)
+            per_step = {plnt.index: (plnt.refs(vector("sensorAccel", 6)) if noise is not None else [], []),
+                        ctrl.index: ([], ctrl.refs(list(CONTROLLER_STATUS)))}
+            per_block = {plnt.index: (plnt.refs(vector("platformAccel", 6) + vector("sensorAccel", 6)), []),
+                         ctrl.index: (ctrl.refs(vector("legForce", 6) + _Recorder.variables(scenario)), [])}
+            for observer, watched in ((every_step, per_step), (blocks, per_block)):
+                for index, (reals, integers) in watched.items():
+                    for vr in reals:
+                        observer.start_time_series(index, vr, CosimVariableType.REAL)
+                    for vr in integers:
+                        observer.start_time_series(index, vr, CosimVariableType.INTEGER)
+            manipulator = None
+            if noise is not None:
+                manipulator = CosimManipulator.create_override()
+                execution.add_manipulator(manipulator)
+            setup = time.perf_counter() - wall0
+            result = _loop(scenario, _Raw(execution, every_step, blocks, manipulator), ctrl, plnt, noise,
+                           n_steps, h, on_record, profile, wall0)
+            result.plant = plant
+            result.outcome.setup_time_s = setup
+            result.run = {"master": "libcosim", "coupling": "jacobi"}
+            return result
+        finally:
+            with contextlib.suppress(Exception):
+                execution.stop()
+            del execution          # frees the slaves (and ends the hardware adapter's session)
+
+
+def _loop(scenario, raw: _Raw, ctrl: Slave, plnt: Slave, noise, n_steps, h, on_record, profile,
+          wall0) -> RunResult:
+    log = np.zeros((n_steps + 1, 24))           # row k = t_k, columns LOG_COLUMNS
+    samples = _Samples(raw, raw.blocks, BLOCK_STEPS + 1)
+    now = _Samples(raw, raw.every_step, 1)
+    plant_refs = plnt.refs(vector("platformAccel", 6) + vector("sensorAccel", 6))
+    sensor_refs = plnt.refs(vector("sensorAccel", 6))
+    force_refs = ctrl.refs(vector("legForce", 6))
+    status_refs = ctrl.refs(list(CONTROLLER_STATUS))
+    input_vr = _uint_array(ctrl.refs(vector("sensorAccel", 6)))
+    status = (ctypes.c_int * len(CONTROLLER_STATUS))()
+    sensor_now = (ctypes.c_double * 6)()    # plant's sensorAccel at t_k (zero at t_0: at rest, no force)
+    noisy = (ctypes.c_double * 6)()         # what the controller is given at t_k
+    sensor_address, noisy_address = ctypes.addressof(sensor_now), ctypes.addressof(noisy)
+    ex, man = raw.execution, raw.manipulator
+    step, set_real = raw.step, raw.set_real
+
+    def flush(upto: int) -> None:
+        """Log rows flushed+1 .. upto from the observer (row 0 is the initial state)."""
+        nonlocal flushed
+        while flushed < upto:
+            first = flushed + 1
+            count = min(upto - flushed, BLOCK_STEPS)
+            samples.reals(plnt.index, plant_refs, first, count, log[first:first + count, 0:12])
+            samples.reals(ctrl.index, force_refs, first, count, log[first:first + count, 18:24])
+            if noise is None:
+                log[first:first + count, 12:18] = log[first:first + count, 6:12]
+            flushed += count
+
+    records: list[IterationRecord] = []
+    recorder = _Recorder(scenario, ctrl, samples, log, h)
+    # the configuration tick (at initialisation) leaves iteration 0, state 0 (configured) and no
+    # acquisition, as the fmpy master reads them
+    events: list[tuple[float, int, int]] = [(0.0, 0, 0)]
+    last_iteration, last_state, last_acq = 0, 0, 0
+    outcome = Outcome(status="time-limit",
+                      message=f"reached stop_time_s = {scenario.simulation.stop_time_s:g} s (libcosim, Jacobi)")
+    step_time = 0.0
+    perf = time.perf_counter
+    flushed = 0
+    k = 0
+    try:
+        for k in range(n_steps):
+            t = k * h
+            if noise is not None:
+                noise.apply(sensor_now, noisy)
+                log[k, 12:18] = noisy[:]
+                if set_real(man, ctrl.index, input_vr, 6, noisy_address) != 0:
+                    raise FMUError(f"libcosim override of controller.sensorAccel failed at t = {t:.6f} s")
+            if profile:
+                t0 = perf()
+                st = step(ex, 1)
+                step_time += perf() - t0
+            else:
+                st = step(ex, 1)
+            if st != 0:
+                raise FMUError(f"libcosim step failed at t = {t:.6f} s: {_last_error()}")
+            if k == 0:
+                _check_initial_outputs(samples, plnt.index, plant_refs)
+            if noise is not None:
+                now.latest_reals(plnt.index, sensor_refs, k + 1, sensor_address)
+            now.latest_integers(ctrl.index, status_refs, k + 1, status)
+            if status[2] != last_acq:
+                last_acq = status[2]
+                flush(k + 1)
+                rec = recorder.record(k + 1, last_acq - 1, status[1])
+                records.append(rec)
+                if on_record is not None:
+                    on_record(rec)
+            if status[0] != last_iteration or status[1] != last_state:
+                last_iteration, last_state = status[0], status[1]
+                events.append((t + h, last_iteration, last_state))
+                if last_state in TERMINAL_STATES:
+                    outcome = Outcome(status=TERMINAL_STATES[last_state],
+                                      message=f"controller state {last_state} ({TERMINAL_STATES[last_state]})")
+                    k += 1
+                    break
+            if k + 1 - flushed >= BLOCK_STEPS:
+                flush(k + 1)
+        else:
+            k = n_steps
+    except KeyboardInterrupt:
+        outcome = Outcome(status="interrupted", message="interrupted by the user")
+    except Exception as exc:
+        outcome = Outcome(status="error", message=f"{type(exc).__name__}: {exc}")
+    rows = k + 1 if outcome.status not in ("error", "interrupted") else k
+    with contextlib.suppress(Exception):
+        flush(rows - 1)
+    if noise is not None and rows == k + 1:
+        log[k, 12:18] = noisy[:]   # the last input the controller was given, as the fmpy master logs it
+    log = log[:rows]
+    series = Series(time_s=np.arange(rows) * h, platform_accel=log[:, LOG_COLUMNS["platformAccel"]],
+                    sensor_accel=log[:, LOG_COLUMNS["sensorAccel"]],
+                    controller_input=log[:, LOG_COLUMNS["controllerInput"]],
+                    leg_force_N=log[:, LOG_COLUMNS["legForce"]], events=events)
+    outcome.simulated_time_s = k * h
+    outcome.steps = k
+    outcome.wall_time_s = time.perf_counter() - wall0
+    outcome.fmu_time_s = {"libcosim.step": step_time} if profile else {}
+    return RunResult(records=records, series=series, outcome=outcome)
+
+
+def _check_initial_outputs(samples: _Samples, plant_index: int, refs: list[int]) -> None:
+    """The first sample's noise was applied to zeros: make sure the plant's outputs at t_0 were zero."""
+    initial = np.zeros((1, len(refs)))
+    samples.reals(plant_index, refs, 0, 1, initial)
+    if np.any(initial != 0.0):
+        raise FMUError("the plant's outputs at t_0 are not zero; the libcosim master assumes a start at rest")
+
+
+def _last_error() -> str:
+    from libcosimpy._internal import get_last_error_message
+    try:
+        return str(get_last_error_message())
+    except Exception:        # pragma: no cover - diagnostics only
+        return "(no message)"
+
+
+class _Recorder:
+    """Builds an :class:`IterationRecord` when the controller completes an acquisition, as
+    :mod:`mvp.master` does for its Jacobi coupling: the tick at t_n read log row n - 1."""
+
+    @staticmethod
+    def variables(scenario: Scenario) -> list[str]:
+        """The controller outputs a record reads."""
+        n = scenario.n_lines * 6
+        return vector("measAmp", n) + vector("measPhase", n) + ["maxAmpErrPct", "maxPhaseErrDeg"]
+
+    def __init__(self, scenario: Scenario, ctrl: Slave, samples: _Samples, log: np.ndarray, h: float):
+        self.freq, self.target_amp, self.target_phase = targets(scenario)
+        self.n_lines = scenario.n_lines
+        self.n_window = int(round(scenario.controller.window_s / h))
+        self.h, self.log, self.samples, self.ctrl = h, log, samples, ctrl
+        self.refs = ctrl.refs(self.variables(scenario))
+
+    def record(self, n_report: int, iteration: int, state: int) -> IterationRecord:
+        """The acquisition reported by the tick at t_{n_report} (log rows up to n_report filled)."""
+        values = np.zeros((1, len(self.refs)))
+        self.samples.reals(self.ctrl.index, self.refs, n_report, 1, values)
+        values = values[0]
+        n, shape = self.n_lines * 6, (self.n_lines, 6)
+        amp, phase, maxima = values[:n].reshape(shape), values[n:2 * n].reshape(shape), values[2 * n:]
+        last_tick = n_report - 1
+        ticks = np.arange(max(1, last_tick - self.n_window + 1), last_tick + 1)
+        rows = self.log[ticks - 1]
+        ph = line_phasors(ticks * self.h, rows[:, LOG_COLUMNS["platformAccel"]], self.freq)
+        force = rows[:, LOG_COLUMNS["legForce"]]
+        return IterationRecord(
+            iteration=iteration, time_s=n_report * self.h, state=state,
+            measured_amplitude=amp, measured_phase_deg=phase,
+            true_amplitude=np.abs(ph), true_phase_deg=relative_phase_deg(ph, self.target_phase),
+            reference_phase_deg=float(np.degrees(np.angle(ph[0, 0])) + 90.0),
+            controller_max_amplitude_error_pct=float(maxima[0]),
+            controller_max_phase_error_deg=float(maxima[1]),
+            peak_leg_force_N=float(np.abs(force).max()) if len(force) else None,
+        )
+
+
+# ---------------------------------------------------------------------------
+# the two masters side by side
+
+
+def with_coupling(scenario: Scenario, coupling: str) -> Scenario:
+    """``scenario`` with ``[simulation] coupling`` replaced (``"jacobi"`` or ``"gauss-seidel"``)."""
+    return dataclasses.replace(scenario, simulation=dataclasses.replace(scenario.simulation, coupling=coupling))
+
+
+#: per-iteration numbers of summary.json that the comparison covers (besides every table row's values)
+COMPARED_ENTRY_KEYS = ("max_amplitude_error_pct", "max_phase_error_deg", "true_max_amplitude_error_pct",
+                       "true_max_phase_error_deg", "peak_leg_force_N")
+COMPARED_ROW_KEYS = ("amplitude", "amplitude_error_pct", "phase_deg", "phase_error_deg", "true_amplitude",
+                     "true_amplitude_error_pct", "true_phase_deg", "true_phase_error_deg")
+
+
+def summary_differences(a: dict, b: dict) -> dict[str, float]:
+    """Largest relative difference ``|a - b| / max(|a|, |b|)`` between two summary.json contents,
+    per compared key, over every iteration (and every line and DOF of its table); also
+    ``"iterations"``: 0 if both have the same iterations at the same times, else 1."""
+    out = {k: 0.0 for k in COMPARED_ENTRY_KEYS + COMPARED_ROW_KEYS}
+    ia, ib = a["iterations"], b["iterations"]
+    same = len(ia) == len(ib) and all(x["iteration"] == y["iteration"] and x["time_s"] == y["time_s"]
+                                      for x, y in zip(ia, ib))
+    out["iterations"] = 0.0 if same else 1.0
+
+    def rel(x, y) -> float:
+        if x is None or y is None:
+            return 0.0 if x is None and y is None else math.inf
+        scale = max(abs(x), abs(y))
+        return 0.0 if scale == 0 else abs(x - y) / scale
+
+    for x, y in zip(ia, ib):
+        for key in COMPARED_ENTRY_KEYS:
+            out[key] = max(out[key], rel(x.get(key), y.get(key)))
+        for rx, ry in zip(x["table"], y["table"]):
+            for key in COMPARED_ROW_KEYS:
+                if key in rx or key in ry:
+                    out[key] = max(out[key], rel(rx.get(key), ry.get(key)))
+    return out
+
+
+def error_differences(a: dict, b: dict) -> list[dict[str, float]]:
+    """Per iteration, the largest absolute difference between two summaries' per-line, per-DOF
+    errors: ``amplitude_pct_points`` (percentage points) and ``phase_deg`` (deg), for the
+    controller's measurement and for the true platform acceleration (``true_...``)."""
+    out = []
+    for x, y in zip(a["iterations"], b["iterations"]):
+        d = {"iteration": x["iteration"]}
+        for key, name in (("amplitude_error_pct", "amplitude_pct_points"), ("phase_error_deg", "phase_deg"),
+                          ("true_amplitude_error_pct", "true_amplitude_pct_points"),
+                          ("true_phase_error_deg", "true_phase_deg")):
+            vals = [abs(rx[key] - ry[key]) for rx, ry in zip(x["table"], y["table"])
+                    if rx.get(key) is not None and ry.get(key) is not None]
+            d[name] = max(vals) if vals else 0.0
+        out.append(d)
+    return out
+
+
+def compare_with_fmpy(scenario: Scenario, coupling: str = "jacobi") -> dict[str, Any]:
+    """Run ``scenario`` under the fmpy master (with ``coupling``) and under libcosim; return both
+    summaries (as summary.json holds them), their :func:`summary_differences` and both outcomes."""
+    from . import master, report
+    fmpy_run = master.run_closed_loop(with_coupling(scenario, coupling))
+    cosim_run = run_closed_loop(scenario)
+    sa = report.summary(scenario, fmpy_run.records, fmpy_run.outcome, {"master": "fmpy", "coupling": coupling})
+    sb = report.summary(scenario, cosim_run.records, cosim_run.outcome, cosim_run.run)
+    return {"fmpy": sa, "libcosim": sb, "differences": summary_differences(sa, sb),
+            "error_differences": error_differences(sa, sb),
+            "outcomes": {"fmpy": fmpy_run.outcome, "libcosim": cosim_run.outcome},
+            "series": {"fmpy": fmpy_run.series, "libcosim": cosim_run.series}}
+
+
+def benchmark(name: str = "trial2") -> dict[str, Any]:
+    """Time ``name``'s whole campaign under the fmpy master (the scenario's coupling) and under
+    libcosim, one after the other in this process; wall times in s and their ratio."""
+    from . import master
+    from .scenario import load
+    sc = load(name)
+    a = master.run_closed_loop(sc)
+    b = run_closed_loop(sc)
+    return {"scenario": name, "simulated_time_s": a.outcome.simulated_time_s,
+            "fmpy_wall_s": a.outcome.wall_time_s, "fmpy_coupling": sc.simulation.coupling,
+            "libcosim_wall_s": b.outcome.wall_time_s, "libcosim_simulated_time_s": b.outcome.simulated_time_s,
+            "ratio_libcosim_over_fmpy": b.outcome.wall_time_s / a.outcome.wall_time_s}
+
+
+def format_benchmark(r: dict[str, Any]) -> str:
+    return (f"{r['scenario']} campaign, {r['simulated_time_s']:.2f} s simulated: fmpy master "
+            f"({r['fmpy_coupling']}) {r['fmpy_wall_s']:.2f} s wall, libcosim (Jacobi) {r['libcosim_wall_s']:.2f} s "
+            f"wall; libcosim / fmpy = {r['ratio_libcosim_over_fmpy']:.2f}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    import json
+    from .scenario import load
+    p = argparse.ArgumentParser(prog="python -m mvp.libcosim_master",
+                                description="libcosim as the master: compare with the fmpy master, benchmark.")
+    sub = p.add_subparsers(dest="command", required=True)
+    c = sub.add_parser("compare", help="run a scenario under both masters and compare the summaries")
+    c.add_argument("scenario", nargs="?", default="trial2")
+    c.add_argument("--coupling", default="jacobi", choices=("jacobi", "gauss-seidel"),
+                   help="the fmpy master's coupling (libcosim's is Jacobi)")
+    c.add_argument("--max-iterations", type=int)
+    b = sub.add_parser("bench", help="time a campaign under both masters")
+    b.add_argument("scenario", nargs="?", default="trial2")
+    args = p.parse_args(argv)
+    if args.command == "bench":
+        print(format_benchmark(benchmark(args.scenario)))
+        return 0
+    sc = load(args.scenario).with_overrides(max_iterations=args.max_iterations)
+    r = compare_with_fmpy(sc, args.coupling)
+    print("largest relative differences (summary.json, every iteration, line and DOF):")
+    print(json.dumps(r["differences"], indent=2))
+    print("largest absolute differences of the errors, per iteration:")
+    for d in r["error_differences"]:
+        print("  " + ", ".join(f"{k} {v:.3g}" if k != "iteration" else f"iteration {v}" for k, v in d.items()))
+    for m in ("fmpy", "libcosim"):
+        o = r["outcomes"][m]
+        its = [(e["iteration"], e["max_amplitude_error_pct"], e["max_phase_error_deg"]) for e in r[m]["iterations"]]
+        print(f"{m}: {o.status}, {o.simulated_time_s:.4f} s simulated, {o.wall_time_s:.2f} s wall; "
+              + "; ".join(f"it {i}: {a:.6g} %, {ph:.6g} deg" for i, a, ph in its))
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+    sys.exit(main())

@@ -1,0 +1,479 @@
+"""What a campaign produced, as numbers: records, phasors, tables, summary.json.
+
+Every master (fmpy here, libcosim later) hands the same things to this module:
+
+- :class:`IterationRecord` per completed acquisition: the controller's own
+  measurement of every line and DOF (from the noisy accelerometers) and the
+  master's measurement of the plant's true ``platformAccel`` over the same
+  window;
+- :class:`Series`: the logged time series of the run;
+- the run's outcome (:class:`Outcome`).
+
+:class:`RunWriter` writes them to ``results/<scenario>/<run-id>/``:
+``summary.json`` (rewritten after every iteration, so a run stopped early keeps
+its finished iterations), ``series.npz`` and, through :mod:`mvp.plots`, the PNG
+figures. Every file is written to a temporary name and renamed, so a reader
+never sees half a file. Plotting lives in :mod:`mvp.plots`; nothing here
+imports matplotlib.
+
+Conventions: DOF order Ax Ay Az (m/s2) Arx Ary Arz (rad/s2); phases are sine
+phases in degrees, reported as the paper's relative phase
+``phi_rel(A_i, w_j) = phi(A_i, w_j) - phi(A_x, w_1) + phi_target(A_x, w_1)``;
+amplitude errors are ``100 (achieved - target) / target`` percent and phase
+errors ``achieved - target`` wrapped to (-180, 180] degrees. A DOF with a zero
+target amplitude has no relative error (``None``) and is left out of maxima.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .paths import RESULTS_DIR
+from .scenario import DOF_NAMES, Scenario
+
+# ---------------------------------------------------------------------------
+# data a master hands over
+
+
+@dataclass
+class IterationRecord:
+    """One completed acquisition: the response to drive level F_j (j = ``iteration``, 0 = F0 = H A).
+
+    Arrays have shape (n_lines, 6); amplitudes in m/s2 / rad/s2, phases in deg (relative phase).
+    """
+    iteration: int
+    time_s: float                      # end of the acquisition window (s)
+    state: int                         # controller state right after the acquisition
+    measured_amplitude: np.ndarray     # the controller's measurement (noisy accelerometers)
+    measured_phase_deg: np.ndarray
+    true_amplitude: np.ndarray | None = None     # the master's, from the plant's platformAccel
+    true_phase_deg: np.ndarray | None = None
+    reference_phase_deg: float | None = None   # absolute sine phase of true Ax, line 1 (t from 0)
+    controller_max_amplitude_error_pct: float | None = None   # as the controller reports it
+    controller_max_phase_error_deg: float | None = None
+    peak_leg_force_N: float | None = None         # max |leg force| over the window
+
+
+@dataclass
+class Series:
+    """Logged time series, row k at t_k = k step_s (shapes (n,) and (n, 6)).
+
+    ``leg_force_N`` is the force held over [t_k, t_k+1); the accelerations are the
+    plant's outputs at t_k; ``controller_input`` is what the controller read at t_k
+    (accelerometers after noise and ADC).
+    """
+    time_s: np.ndarray
+    platform_accel: np.ndarray         # m/s2, rad/s2
+    sensor_accel: np.ndarray           # m/s2, clean
+    controller_input: np.ndarray       # m/s2, noisy
+    leg_force_N: np.ndarray            # N
+    events: list[tuple[float, int, int]] = field(default_factory=list)   # (t_s, iteration, state) at changes
+
+    def __len__(self) -> int:
+        return len(self.time_s)
+
+    def decimated(self, factor: int) -> "Series":
+        """Every ``factor``-th row (for storage; the spectra use the full-rate series)."""
+        if factor <= 1:
+            return self
+        s = slice(None, None, factor)
+        return Series(self.time_s[s], self.platform_accel[s], self.sensor_accel[s],
+                      self.controller_input[s], self.leg_force_N[s], list(self.events))
+
+
+@dataclass
+class Outcome:
+    """How a run ended."""
+    status: str                 # converged | max-iterations | force-limit | stopped | time-limit | error | running
+    message: str = ""
+    simulated_time_s: float = 0.0
+    wall_time_s: float = 0.0
+    steps: int = 0
+    setup_time_s: float = 0.0   # loading and initialising the FMUs
+    fmu_time_s: dict[str, float] = field(default_factory=dict)   # doStep wall time per FMU, if measured
+    exchange_time_s: float = 0.0   # fmi2Get/SetReal/Integer wall time (inside the FMUs + ctypes), if measured
+
+
+# ---------------------------------------------------------------------------
+# numerics
+
+
+def targets(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(frequency_Hz (n_lines,), amplitude (n_lines, 6), phase_deg (n_lines, 6)) of ``scenario``."""
+    f = np.array([ln.frequency_Hz for ln in scenario.lines])
+    a = np.array([ln.amplitude for ln in scenario.lines])
+    p = np.array([ln.phase_deg for ln in scenario.lines])
+    return f, a, p
+
+
+def line_phasors(time_s: np.ndarray, x: np.ndarray, frequency_Hz: np.ndarray) -> np.ndarray:
+    """Complex amplitudes X (n_lines, channels) with x(t) ~ sum Re(X e^{j w t}).
+
+    ``x`` has shape (n, channels) sampled at ``time_s`` (n,); the window should span a
+    whole number of periods of every line (then the lines do not leak into each other).
+    """
+    w = 2 * np.pi * np.asarray(frequency_Hz)[:, None] * np.asarray(time_s)[None, :]
+    basis = np.exp(-1j * w)                       # (n_lines, n)
+    return (2.0 / len(time_s)) * basis @ np.asarray(x)
+
+
+def wrap_deg(angle_deg: np.ndarray | float) -> np.ndarray:
+    """Angle wrapped to (-180, 180] degrees."""
+    a = np.asarray(angle_deg, dtype=float)
+    return 180.0 - np.mod(180.0 - a, 360.0)
+
+
+def relative_phase_deg(phasors: np.ndarray, target_phase_deg: np.ndarray) -> np.ndarray:
+    """The paper's relative sine phase (n_lines, 6) of ``phasors`` (n_lines, 6):
+    phase of each line and DOF minus that of Ax on line 1, plus Ax's target phase on line 1,
+    wrapped to within 180 degrees of the target."""
+    sine_phase = np.degrees(np.angle(phasors)) + 90.0
+    rel = sine_phase - sine_phase[0, 0] + target_phase_deg[0, 0]
+    return target_phase_deg + wrap_deg(rel - target_phase_deg)
+
+
+def amplitude_error_pct(achieved: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """100 (achieved - target) / target; NaN where the target is zero."""
+    target = np.asarray(target, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(target > 0, 100.0 * (np.asarray(achieved) - target) / np.where(target > 0, target, 1.0),
+                        np.nan)
+
+
+def phase_error_deg(achieved_deg: np.ndarray, target_deg: np.ndarray, target_amplitude: np.ndarray) -> np.ndarray:
+    """achieved - target wrapped to (-180, 180] deg; NaN where the target amplitude is zero."""
+    err = wrap_deg(np.asarray(achieved_deg) - np.asarray(target_deg))
+    return np.where(np.asarray(target_amplitude) > 0, err, np.nan)
+
+
+def max_abs(values: np.ndarray) -> float | None:
+    """Largest |value| ignoring NaN (None if there is none)."""
+    v = np.abs(np.asarray(values, dtype=float))
+    v = v[np.isfinite(v)]
+    return float(v.max()) if v.size else None
+
+
+def amplitude_spectrum(x: np.ndarray, step_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Single-sided amplitude spectrum of ``x`` (n, channels) sampled every ``step_s`` s.
+
+    Returns (frequency_Hz (m,), amplitude (m, channels)) scaled so that a sine of amplitude A
+    whose period divides the record shows A at its line (rectangular window).
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    spec = np.abs(np.fft.rfft(x - x.mean(axis=0), axis=0)) * (2.0 / n)
+    spec[0] *= 0.5
+    return np.fft.rfftfreq(n, step_s), spec
+
+
+def record_errors(record: IterationRecord, target_amp: np.ndarray, target_phase: np.ndarray,
+                  which: str = "measured") -> tuple[np.ndarray, np.ndarray]:
+    """(amplitude error %, phase error deg), each (n_lines, 6), of the ``measured`` or ``true`` values."""
+    amp = record.measured_amplitude if which == "measured" else record.true_amplitude
+    ph = record.measured_phase_deg if which == "measured" else record.true_phase_deg
+    return amplitude_error_pct(amp, target_amp), phase_error_deg(ph, target_phase, target_amp)
+
+
+def first_iteration_within(records: list[IterationRecord], scenario: Scenario, amp_pct: float, phase_deg: float,
+                           which: str = "measured") -> int | None:
+    """The first iteration j whose every line and DOF is within ``amp_pct`` and ``phase_deg``
+    (and stays within for every later record), or None."""
+    _, ta, tp = targets(scenario)
+    passing = []
+    for r in records:
+        if which == "true" and r.true_amplitude is None:
+            return None
+        ea, ep = record_errors(r, ta, tp, which)
+        passing.append((max_abs(ea) or 0.0) < amp_pct and (max_abs(ep) or 0.0) < phase_deg)
+    for i in range(len(records)):
+        if all(passing[i:]):
+            return records[i].iteration
+    return None
+
+
+MILESTONES = ((1.0, 0.2), (0.1, 0.02), (3.0, 1.0))   # (amplitude %, phase deg): the paper's and a tighter one
+
+
+# ---------------------------------------------------------------------------
+# summary.json
+
+
+def _num(x: Any) -> Any:
+    """JSON-safe float (NaN -> None), rounded representation left to json."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def iteration_entry(record: IterationRecord, scenario: Scenario) -> dict[str, Any]:
+    """The summary.json entry of one iteration: maxima and the full per-line, per-DOF table."""
+    f, ta, tp = targets(scenario)
+    ea, ep = record_errors(record, ta, tp, "measured")
+    has_true = record.true_amplitude is not None
+    if has_true:
+        tea, tep = record_errors(record, ta, tp, "true")
+    rows = []
+    for i in range(len(f)):
+        for d, dof in enumerate(DOF_NAMES):
+            row = {
+                "line": i + 1, "frequency_Hz": float(f[i]), "dof": dof,
+                "target_amplitude": float(ta[i, d]), "amplitude": float(record.measured_amplitude[i, d]),
+                "amplitude_error_pct": _num(ea[i, d]),
+                "target_phase_deg": float(tp[i, d]), "phase_deg": float(record.measured_phase_deg[i, d]),
+                "phase_error_deg": _num(ep[i, d]),
+            }
+            if has_true:
+                row.update({
+                    "true_amplitude": float(record.true_amplitude[i, d]),
+                    "true_amplitude_error_pct": _num(tea[i, d]),
+                    "true_phase_deg": float(record.true_phase_deg[i, d]),
+                    "true_phase_error_deg": _num(tep[i, d]),
+                })
+            rows.append(row)
+    entry = {
+        "iteration": record.iteration,
+        "time_s": record.time_s,
+        "controller_state": record.state,
+        "max_amplitude_error_pct": _num(max_abs(ea)),
+        "max_phase_error_deg": _num(max_abs(ep)),
+    }
+    if has_true:
+        entry["true_max_amplitude_error_pct"] = _num(max_abs(tea))
+        entry["true_max_phase_error_deg"] = _num(max_abs(tep))
+    if record.controller_max_amplitude_error_pct is not None:
+        entry["controller_reported_max_amplitude_error_pct"] = _num(record.controller_max_amplitude_error_pct)
+        entry["controller_reported_max_phase_error_deg"] = _num(record.controller_max_phase_error_deg)
+    if record.peak_leg_force_N is not None:
+        entry["peak_leg_force_N"] = _num(record.peak_leg_force_N)
+    entry["table"] = rows
+    return entry
+
+
+def summary(scenario: Scenario, records: list[IterationRecord], outcome: Outcome,
+            run: dict[str, Any]) -> dict[str, Any]:
+    """The content of summary.json. ``run`` carries the run's identity (run_id, master, plant
+    FMU path, seed, ...), copied as is."""
+    milestones = {}
+    for amp, ph in MILESTONES:
+        key = f"amplitude<{amp:g}%,phase<{ph:g}deg"
+        milestones[key] = {"measured": first_iteration_within(records, scenario, amp, ph, "measured"),
+                           "true": first_iteration_within(records, scenario, amp, ph, "true")}
+    c, s, n = scenario.controller, scenario.simulation, scenario.noise
+    return {
+        "scenario": scenario.name,
+        "title": scenario.title,
+        "source": scenario.source,
+        "assumptions": list(scenario.assumptions),
+        **run,
+        "status": outcome.status,
+        "message": outcome.message,
+        "simulated_time_s": outcome.simulated_time_s,
+        "steps": outcome.steps,
+        "wall_time_s": outcome.wall_time_s,
+        "plant_parameters": scenario.plant.parameters,
+        "controller": {k: getattr(c, k) for k in c.__dataclass_fields__},
+        "simulation": {"step_s": s.step_s, "stop_time_s": s.stop_time_s, "coupling": s.coupling},
+        "noise": {"seed": n.seed, "density": n.density, "adc_bits": n.adc_bits, "adc_full_scale": n.adc_full_scale,
+                  "enabled": n.enabled},
+        "lines": [{"frequency_Hz": ln.frequency_Hz, "target_amplitude": list(ln.amplitude),
+                   "target_phase_deg": list(ln.phase_deg)} for ln in scenario.lines],
+        "iterations_done": len(records),
+        "milestones": milestones,
+        "iterations": [iteration_entry(r, scenario) for r in records],
+    }
+
+
+# ---------------------------------------------------------------------------
+# text: progress lines and the paper-style table
+
+
+def progress_line(record: IterationRecord, scenario: Scenario) -> str:
+    """One line per iteration for stdout."""
+    _, ta, tp = targets(scenario)
+    ea, ep = record_errors(record, ta, tp, "measured")
+    text = (f"{scenario.name}: iteration {record.iteration:2d}  t = {record.time_s:7.3f} s  "
+            f"max |amplitude error| {max_abs(ea) or 0:8.4f} %  max |phase error| {max_abs(ep) or 0:8.4f} deg")
+    if record.true_amplitude is not None:
+        tea, tep = record_errors(record, ta, tp, "true")
+        text += f"  (true: {max_abs(tea) or 0:.4f} %, {max_abs(tep) or 0:.4f} deg)"
+    return text
+
+
+def format_table(scenario: Scenario, records: list[IterationRecord]) -> str:
+    """A table like the paper's Tables 4-5: per line, target, initial (F0) and final achieved
+    amplitude and phase of every DOF with their errors (the controller's measurement)."""
+    if not records:
+        return f"{scenario.name}: no completed iteration\n"
+    f, ta, tp = targets(scenario)
+    first, last = records[0], records[-1]
+    cols = "".join(f"{d:>11s}" for d in DOF_NAMES)
+    out = [f"{scenario.name}: {scenario.title}",
+           f"amplitudes in m/s2 (Ax Ay Az) and rad/s2 (Arx Ary Arz); phases in deg (relative phase); "
+           f"initial = iteration 0 (F0 = H A), final = iteration {last.iteration}"]
+
+    def row(label: str, values, fmt: str) -> str:
+        cells = "".join(("%11s" % "-") if v is None or not np.isfinite(v) else (fmt % v) for v in values)
+        return f"  {label:<26s}{cells}"
+
+    for i in range(len(f)):
+        ea0, ep0 = record_errors(first, ta, tp)
+        ea, ep = record_errors(last, ta, tp)
+        out.append("")
+        out.append(f"{f[i]:g} Hz{'':<22s}{cols}")
+        out.append(row("target amplitude", ta[i], "%11.4f"))
+        out.append(row("initial amplitude", first.measured_amplitude[i], "%11.4f"))
+        out.append(row("  relative error (%)", ea0[i], "%11.2f"))
+        out.append(row(f"final amplitude (it {last.iteration})", last.measured_amplitude[i], "%11.4f"))
+        out.append(row("  relative error (%)", ea[i], "%11.3f"))
+        out.append(row("target phase", tp[i], "%11.4f"))
+        out.append(row("initial phase", first.measured_phase_deg[i], "%11.4f"))
+        out.append(row("  error (deg)", ep0[i], "%11.4f"))
+        out.append(row(f"final phase (it {last.iteration})", last.measured_phase_deg[i], "%11.4f"))
+        out.append(row("  error (deg)", ep[i], "%11.4f"))
+        if last.true_amplitude is not None:
+            tea, tep = record_errors(last, ta, tp, "true")
+            out.append(row("  true amplitude error (%)", tea[i], "%11.3f"))
+            out.append(row("  true phase error (deg)", tep[i], "%11.4f"))
+    return "\n".join(out) + "\n"
+
+
+def format_milestones(scenario: Scenario, records: list[IterationRecord]) -> str:
+    """Which iteration first (and for good) met each milestone."""
+    out = []
+    for amp, ph in MILESTONES:
+        m = first_iteration_within(records, scenario, amp, ph, "measured")
+        t = first_iteration_within(records, scenario, amp, ph, "true")
+        out.append(f"  within {amp:g} % and {ph:g} deg: iteration {'-' if m is None else m} (measured), "
+                   f"{'-' if t is None else t} (true platform acceleration)")
+    return "\n".join(out) + "\n"
+
+
+# ---------------------------------------------------------------------------
+# files
+
+
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+
+
+def _atomic(path: Path, write) -> None:
+    """Call ``write(tmp_path)`` and rename the temporary file onto ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.chmod(tmp, 0o666 & ~_UMASK)        # mkstemp makes 0600; results are for everyone to read
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_json(path: Path, content: Any) -> None:
+    """Write ``content`` as indented JSON, atomically."""
+    text = json.dumps(content, indent=2, default=_json_default) + "\n"
+    _atomic(Path(path), lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def write_text(path: Path, text: str) -> None:
+    _atomic(Path(path), lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def write_series(path: Path, series: Series) -> None:
+    """The series as a compressed .npz (float32 signals, float64 time), atomically."""
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(
+                fh, time_s=series.time_s,
+                platform_accel=series.platform_accel.astype(np.float32),
+                sensor_accel=series.sensor_accel.astype(np.float32),
+                controller_input=series.controller_input.astype(np.float32),
+                leg_force_N=series.leg_force_N.astype(np.float32),
+                events=np.array(series.events, dtype=float).reshape(-1, 3))
+    _atomic(Path(path), write)
+
+
+def read_series(path: Path) -> Series:
+    with np.load(path) as z:
+        return Series(z["time_s"], z["platform_accel"], z["sensor_accel"], z["controller_input"],
+                      z["leg_force_N"], [(float(t), int(i), int(s)) for t, i, s in z["events"]])
+
+
+def new_run_id(plant_label: str, seed: int) -> str:
+    """``20250101T120000Z-simplified-s1`` (UTC)."""
+    stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    return f"{stamp}-{plant_label}-s{seed}"
+
+
+class RunWriter:
+    """Writes one run under ``results/<scenario>/<run-id>/`` as it goes.
+
+    ``add(record)`` rewrites summary.json after every iteration; ``finish`` writes the
+    final summary, the series, the figures and the text table. ``results/<scenario>/latest``
+    points at the newest run (updated when the run starts)."""
+
+    def __init__(self, scenario: Scenario, run: dict[str, Any], results_dir: Path | None = None,
+                 log_decimation: int = 1, sensor_to_dof: np.ndarray | None = None):
+        self.scenario = scenario
+        self.run = dict(run)
+        self.records: list[IterationRecord] = []
+        base = Path(results_dir or RESULTS_DIR) / scenario.name
+        run_id = self.run["run_id"]
+        self.dir = base / run_id
+        n = 1
+        while self.dir.exists():
+            n += 1
+            self.dir = base / f"{run_id}-{n}"
+        self.run["run_id"] = self.dir.name
+        self.dir.mkdir(parents=True)
+        self.log_decimation = log_decimation
+        self.sensor_to_dof = sensor_to_dof      # 6x6, for the controller's view in the spectrum figure
+        self._link_latest(base)
+        self._write_summary(Outcome(status="running"))
+
+    def _link_latest(self, base: Path) -> None:
+        link = base / "latest"
+        tmp = base / f".latest.{os.getpid()}.tmp"
+        tmp.unlink(missing_ok=True)
+        tmp.symlink_to(self.dir.name)
+        os.replace(tmp, link)
+
+    def _write_summary(self, outcome: Outcome) -> None:
+        write_json(self.dir / "summary.json", summary(self.scenario, self.records, outcome, self.run))
+
+    def add(self, record: IterationRecord, outcome: Outcome | None = None) -> None:
+        """Keep ``record`` and rewrite summary.json."""
+        self.records.append(record)
+        self._write_summary(outcome or Outcome(status="running", simulated_time_s=record.time_s))
+
+    def finish(self, outcome: Outcome, series: Series | None, plots: bool = True) -> Path:
+        """Write everything that is left; returns the run directory."""
+        self._write_summary(outcome)
+        write_text(self.dir / "table.txt", format_table(self.scenario, self.records)
+                   + "\n" + format_milestones(self.scenario, self.records))
+        if series is not None and len(series):
+            write_series(self.dir / "series.npz", series.decimated(self.log_decimation))
+            if plots:
+                from . import plots as _plots
+                _plots.write_all(self.dir, self.scenario, self.records, series, self.sensor_to_dof)
+        return self.dir

@@ -1,0 +1,35 @@
+"""trial2 through the hardware adapter and the rig emulator (lockstep) is trial2 with the plant FMU.
+
+The master (``mvp.master.run_closed_loop``) runs the scenario twice: once with
+the simplified plant FMU, once with ``PLANT=rig`` (the adapter FMU, the
+emulator running the same plant behind it). Everything logged -- forces,
+accelerations, what the controller read, its state changes, every iteration's
+measured and true errors -- must be identical to the last bit. Shortened to F0
+and one iteration (about 6 s simulated) to keep the suite fast; the mechanism
+does not depend on the length (``make simulate SCENARIO=trial2 PLANT=rig`` runs
+the full campaign).
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from mvp import scenario as scen
+from mvp.master import resolve_plant, run_closed_loop
+
+
+def test_trial2_through_the_rig_is_bit_identical_to_the_plant(simplified_fmu):
+    base = scen.load("trial2").with_overrides(max_iterations=1)
+    direct = run_closed_loop(base, resolve_plant("simplified"))
+    via_rig = run_closed_loop(base.with_overrides(plant="rig"), resolve_plant("rig"))
+    assert direct.outcome.status == via_rig.outcome.status == "max-iterations"
+    for name in ("time_s", "platform_accel", "sensor_accel", "controller_input", "leg_force_N"):
+        a, b = getattr(direct.series, name), getattr(via_rig.series, name)
+        assert a.shape == b.shape and a.tobytes() == b.tobytes(), name
+    assert direct.series.events == via_rig.series.events
+    assert len(direct.records) == len(via_rig.records) == 2
+    for r, s in zip(direct.records, via_rig.records):
+        for f in dataclasses.fields(r):
+            x, y = getattr(r, f.name), getattr(s, f.name)
+            assert np.array_equal(np.asarray(x), np.asarray(y)), f.name

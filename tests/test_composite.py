@@ -1,0 +1,63 @@
+"""The closed-loop MVP as one FMU (fmpy's container FMU with controller, plant and mounting loads).
+
+Checked: fmpy's validation; the composite's outputs are the fmpy master's logged
+signals, bit for bit, when that master uses the composite's coupling (Jacobi,
+no noise): the container applies the connections in the order that makes its
+``platformAccel`` the value the master logs (see mvp.composite); the interface
+loads are those of a rigid payload, computed here from the accelerations.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+
+from mvp import composite, master, scenario
+from mvp.libcosim_master import with_coupling
+
+STOP_S = 0.6     # into the initial ramp: every DOF moving, the whole loop exercised
+MOUNT_M = 0.02
+
+
+@pytest.fixture(scope="module")
+def trial2():
+    return scenario.load("trial2").with_overrides(noise=False, stop_time_s=STOP_S)
+
+
+@pytest.fixture(scope="module")
+def fmu(tmp_path_factory, trial2):
+    return composite.build(trial2, tmp_path_factory.mktemp("composite") / "MVPClosedLoop.fmu", MOUNT_M)
+
+
+@pytest.fixture(scope="module")
+def runs(fmu, trial2):
+    got = composite.simulate(fmu, STOP_S, trial2.simulation.step_s,
+                             outputs=("platformAccel", "legForce", "interfaceForce", "interfaceMoment"))
+    ref = master.run_closed_loop(with_coupling(trial2, "jacobi"))
+    return got, ref
+
+
+def test_composite_passes_fmpy_validation(fmu):
+    assert validate_fmu(str(fmu)) == []
+
+
+def test_composite_gives_the_accelerations_of_the_separate_fmus(runs):
+    got, ref = runs
+    assert got["platformAccel"].shape == ref.series.platform_accel.shape
+    assert np.max(np.abs(ref.series.platform_accel)) > 1e-3
+    assert np.array_equal(got["platformAccel"], ref.series.platform_accel)
+    assert np.array_equal(got["legForce"], ref.series.leg_force_N)
+
+
+def test_interface_loads_are_the_rigid_payloads(runs, trial2):
+    got, _ = runs
+    p = trial2.plant.parameters
+    m, inertia, zc = p["payloadMass"], np.array(p["payloadInertia"]), p["payloadComHeight"]
+    a = got["platformAccel"]
+    alpha = a[:, 3:]
+    a_com = a[:, :3] + np.cross(alpha, [0.0, 0.0, zc])
+    force = m * a_com
+    moment = inertia * alpha + np.cross([0.0, 0.0, zc - MOUNT_M], force)
+    scale_f, scale_m = np.max(np.abs(force)), np.max(np.abs(moment))
+    assert np.max(np.abs(got["interfaceForce"] - force)) <= 1e-12 * scale_f
+    assert np.max(np.abs(got["interfaceMoment"] - moment)) <= 1e-12 * scale_m
