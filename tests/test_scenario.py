@@ -75,8 +75,8 @@ def test_paper_targets():
     assert t2.lines[2].amplitude == (0.05, 0.05, 0.03, 0.02, 0.03, 0.04)
     assert t2.controller.model["legDamping"] == 0.0 and t2.plant.parameters["payloadMass"] == 10.0
     assert t2.controller.max_iterations == 3 and t2.noise.enabled
-    for name in ("sim-table4", "trial1", "trial2"):         # the paper's scenarios use the paper's law
-        assert scen.load(name).controller.update_law == "fixed"
+    for name in ("sim-table4", "trial1", "trial2"):         # the paper's scenarios, this project's controller
+        assert scen.load(name).controller.update_law == "secant"
     t1 = scen.load("trial1")
     assert [ln.frequency_Hz for ln in t1.lines] == [60.0]
 
@@ -151,8 +151,11 @@ def test_controller_start_values_stack_lines_and_dofs():
     assert v["targetPhase[2]"] == 10 and v["targetAmp[19]"] == 0.0
     assert v["legDamping"] == 0.0 and v["payloadInertia[3]"] == 0.050
     assert np.isclose(v["windowTime"], 1.0)
-    assert v["modelUpdate"] == 0                                   # the paper's law
-    assert scen.controller_start_values(scen.load("trial2-secant"))["modelUpdate"] == 1
+    assert v["modelUpdate"] == 1                                   # this project's secant law
+    paper = scen.load("trial2").with_overrides(update_law="fixed")
+    assert scen.controller_start_values(paper)["modelUpdate"] == 0    # the paper's eq. (12)
+    with pytest.raises(scen.ScenarioError, match="update_law"):
+        scen.load("trial2").with_overrides(update_law="newton")
 
 
 def test_overrides():

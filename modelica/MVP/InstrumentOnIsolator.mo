@@ -44,7 +44,7 @@ model InstrumentOnIsolator "An instrument on a six-axis passive vibration isolat
   output Real deflection[6](unit = {"m", "m", "m", "rad", "rad", "rad"})
     "isolator deflection: instrument relative to the platform, at its centre of mass";
   output Real mountForce[3](each unit = "N") "force the isolator applies to the platform at the mounting point, {B}";
-  output Real mountMoment[3] "moment (N.m; the unit is not declared until mvp.export knows N.m) the isolator applies to the platform about the mounting point, {B}";
+  output Real mountMoment[3](each unit = "N.m") "moment the isolator applies to the platform about the mounting point, {B}";
 
   Real x[6](each start = 0, each fixed = true) "deflection (m, rad)";
   Real v[6](each start = 0, each fixed = true) "deflection rate (m/s, rad/s)";

@@ -22,8 +22,8 @@ model MountingLoads "Force and moment the 6-MVP's platform applies to a rigid pa
   output Real interfaceAccel[6](unit = {"m/s2", "m/s2", "m/s2", "rad/s2", "rad/s2", "rad/s2"})
     "the platform acceleration the loads were computed from (equal to the input; see mvp.composite)";
   output Real interfaceForce[3](each unit = "N") "force on the payload at the mounting surface, {B} axes";
-  output Real interfaceMoment[3]
-    "moment (N.m; the unit is not declared until mvp.export knows N.m) on the payload about the interface point (mountingHeight above O), {B} axes";
+  output Real interfaceMoment[3](each unit = "N.m")
+    "moment on the payload about the interface point (mountingHeight above O), {B} axes";
 protected
   Real comAccel[3](each unit = "m/s2") "acceleration of the payload's centre of mass";
   final parameter Real arm(unit = "m") = payloadComHeight - mountingHeight "centre of mass above the interface point";

@@ -42,6 +42,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--no-noise", action="store_true", help="no accelerometer noise and no ADC")
     s.add_argument("--max-iterations", type=int, help="iterations after F0 instead of the scenario's")
     s.add_argument("--stop-time", type=float, help="time limit in simulated seconds instead of the scenario's")
+    s.add_argument("--update-law", choices=sorted(scen.UPDATE_LAWS),
+                   help="controller update instead of the scenario's: fixed (the paper's eq. 12) | "
+                        "secant (this project's: the model corrected by secant steps)")
     s.add_argument("--out", type=Path, default=RESULTS_DIR,
                    help=f"results directory (default {RESULTS_DIR}); the run goes to <out>/<scenario>/<run-id>")
     s.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -76,7 +79,7 @@ def simulate(args: argparse.Namespace) -> int:
     try:
         sc = scen.load(args.scenario).with_overrides(
             seed=args.seed, noise=False if args.no_noise else None,
-            max_iterations=args.max_iterations, stop_time_s=args.stop_time)
+            max_iterations=args.max_iterations, stop_time_s=args.stop_time, update_law=args.update_law)
         plant = resolve_plant(args.plant or sc.plant.fmu)
         if not plant.rig:                   # with the rig, the scenario's plant is what the emulator runs
             sc = sc.with_overrides(plant=args.plant)
@@ -85,6 +88,8 @@ def simulate(args: argparse.Namespace) -> int:
         print(f"mvp: {exc}", file=sys.stderr)
         return 2
     master = _load_master(args.master)
+    if args.master == "libcosim":       # libcosim's fixed-step algorithm is Jacobi: summary.json says so
+        sc = master.with_coupling(sc, "jacobi")
     run = {"run_id": report.new_run_id(plant.label, sc.noise.seed), "master": args.master,
            "plant_fmu": str(plant.fmu), "controller_fmu": str(resolve_plant(sc.controller.fmu).fmu),
            "command": " ".join(["python -m mvp"] + sys.argv[1:]) if sys.argv else ""}

@@ -129,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--plant", help="plant instead of the scenario's (as for simulate)")
     p.add_argument("--repeat", type=int, default=1, help="plain runs; the fastest is reported")
     p.add_argument("--json", help="also write the figures to this JSON file")
+    p.add_argument("--no-libcosim", action="store_true", help="skip the row timing the same campaign under libcosim")
     args = p.parse_args(argv)
     try:
         r = run(args.scenario, args.plant, args.repeat)
@@ -136,6 +137,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mvp.bench: {exc}", file=sys.stderr)
         return 2
     print(format_figures(r))
+    if not args.no_libcosim:
+        from .libcosim_master import benchmark, format_benchmark
+        print("  other master      " + format_benchmark(benchmark(args.scenario)))
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(r, fh, indent=2)

@@ -162,7 +162,7 @@ class Scenario:
 
     def with_overrides(self, *, plant: str | None = None, seed: int | None = None,
                        noise: bool | None = None, max_iterations: int | None = None,
-                       stop_time_s: float | None = None) -> "Scenario":
+                       stop_time_s: float | None = None, update_law: str | None = None) -> "Scenario":
         """A copy with command-line overrides applied (None: keep the file's value)."""
         s = self
         if plant is not None:
@@ -175,6 +175,10 @@ class Scenario:
             s = dataclasses.replace(s, controller=dataclasses.replace(s.controller, max_iterations=max_iterations))
         if stop_time_s is not None:
             s = dataclasses.replace(s, simulation=dataclasses.replace(s.simulation, stop_time_s=stop_time_s))
+        if update_law is not None:
+            if update_law not in UPDATE_LAWS:
+                raise ScenarioError(s.path, "controller.update_law", f"one of {sorted(UPDATE_LAWS)}", update_law)
+            s = dataclasses.replace(s, controller=dataclasses.replace(s.controller, update_law=update_law))
         return s
 
     def campaign_time_s(self) -> float:
