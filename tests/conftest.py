@@ -24,3 +24,13 @@ def simplified_fmu() -> Path:
 @pytest.fixture(scope="session")
 def prototype_fmu() -> Path:
     return _require("VirtualPrototype")
+
+
+@pytest.fixture(scope="session")
+def controller_fmu() -> Path:
+    return _require("Controller")
+
+
+@pytest.fixture(scope="session")
+def adapter_fmu() -> Path:
+    return _require("HardwareAdapter")

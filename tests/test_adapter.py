@@ -16,7 +16,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.simulation import apply_start_values
 from fmpy.validation import validate_fmu
 
-from mvp.paths import built_fmu, source_fmu
+from mvp.paths import source_fmu
 from mvp.rig import Faults, start_emulator
 
 TS = 1e-4                                   # s, the campaign's sample period
@@ -27,12 +27,6 @@ COUNTERS = ["framesSent", "framesReceived", "framesLost", "framesLate", "framesD
             "framesRejected", "samplesMissed", "retransmissions", "forceLimitHits", "rigStatus"]
 
 
-@pytest.fixture(scope="module")
-def adapter_fmu():
-    path = built_fmu("HardwareAdapter")
-    if not path.exists():
-        pytest.fail(f"{path} is missing: run `make fmus` (make test does)")
-    return path
 
 
 class Slave:

@@ -17,12 +17,6 @@ from mvp.paths import built_fmu
 from mvp.scenario import load
 
 
-@pytest.fixture(scope="session")
-def controller_fmu():
-    path = built_fmu("Controller")
-    if not path.exists():
-        pytest.fail(f"{path} is missing: run `make fmus` (make test does)")
-    return path
 
 
 def quick(name: str = "trial2", *, iterations: int = 2, noise: bool = False, coupling: str = "gauss-seidel",

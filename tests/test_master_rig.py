@@ -10,18 +10,12 @@ import pytest
 
 from mvp import report
 from mvp.master import resolve_plant, run_closed_loop
-from mvp.paths import built_fmu
+
 from mvp.rig import start_emulator
 
 from test_master import quick
 
 
-@pytest.fixture(scope="module")
-def adapter_fmu():
-    path = built_fmu("HardwareAdapter")
-    if not path.exists():
-        pytest.fail(f"{path} is missing: run `make fmus`")
-    return path
 
 
 def test_rig_in_lockstep_gives_the_simplified_plants_bits(simplified_fmu, adapter_fmu, trial2_gs_quick):

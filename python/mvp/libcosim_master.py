@@ -65,7 +65,7 @@ from typing import Any, Callable
 import numpy as np
 from fmpy import read_model_description
 
-from .master import (CONTROLLER_STATUS, TERMINAL_STATES, FMUError, PlantChoice, RunResult, check_fmus,
+from .master import (CONTROLLER_STATUS, FMUError, PlantChoice, RunResult, StatusWatch, check_fmus,
                      plant_context, resolve_plant, vector)
 from .noise import AccelerometerNoise
 from .report import IterationRecord, Outcome, Series, line_phasors, relative_phase_deg, targets
@@ -332,8 +332,8 @@ def _loop(scenario, raw: _Raw, ctrl: Slave, plnt: Slave, noise, n_steps, h, on_r
     recorder = _Recorder(scenario, ctrl, samples, log, h)
     # the configuration tick (at initialisation) leaves iteration 0, state 0 (configured) and no
     # acquisition, as the fmpy master reads them
-    events: list[tuple[float, int, int]] = [(0.0, 0, 0)]
-    last_iteration, last_state, last_acq = 0, 0, 0
+    events: list[tuple[float, int, int]] = []
+    watch = StatusWatch([0, 0, 0], events)
     outcome = Outcome(status="time-limit",
                       message=f"reached stop_time_s = {scenario.simulation.stop_time_s:g} s (libcosim, Jacobi)")
     step_time = 0.0
@@ -361,19 +361,16 @@ def _loop(scenario, raw: _Raw, ctrl: Slave, plnt: Slave, noise, n_steps, h, on_r
             if noise is not None:
                 now.latest_reals(plnt.index, sensor_refs, k + 1, sensor_address)
             now.latest_integers(ctrl.index, status_refs, k + 1, status)
-            if status[2] != last_acq:
-                last_acq = status[2]
-                flush(k + 1)
-                rec = recorder.record(k + 1, last_acq - 1, status[1])
-                records.append(rec)
-                if on_record is not None:
-                    on_record(rec)
-            if status[0] != last_iteration or status[1] != last_state:
-                last_iteration, last_state = status[0], status[1]
-                events.append((t + h, last_iteration, last_state))
-                if last_state in TERMINAL_STATES:
-                    outcome = Outcome(status=TERMINAL_STATES[last_state],
-                                      message=f"controller state {last_state} ({TERMINAL_STATES[last_state]})")
+            if status[:] != watch.last:
+                if status[2] != watch.last[2]:
+                    flush(k + 1)
+                    rec = recorder.record(k + 1, status[2] - 1, status[1])
+                    records.append(rec)
+                    if on_record is not None:
+                        on_record(rec)
+                ended = watch.changed(status, t + h)
+                if ended is not None:
+                    outcome = ended
                     k += 1
                     break
             if k + 1 - flushed >= BLOCK_STEPS:

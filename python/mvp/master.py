@@ -270,7 +270,12 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
         instances: dict[str, Instance] = {}
         wall0 = time.perf_counter()
         try:
-            instances["controller"] = Instance("controller", controller_fmu, controller_start_values(scenario))
+            controller_values = controller_start_values(scenario)
+            if plant.rig and "commandLeadSamples" in plant_extra and "ioDelay" not in scenario.controller.model:
+                # a rig in real-time mode applies each command commandLeadSamples samples late
+                # (fmus/adapter/PROTOCOL.md): the controller compensates that known loop delay
+                controller_values["ioDelay"] = int(plant_extra["commandLeadSamples"]) * h
+            instances["controller"] = Instance("controller", controller_fmu, controller_values)
             plant_values = dict(plant_extra) if plant.rig else plant_start_values(scenario)
             instances["plant"] = Instance("plant", plant.fmu, plant_values)
             setup = time.perf_counter() - wall0
@@ -390,8 +395,7 @@ def _loop(scenario, instances, connections, n_steps, h, on_record, profile, wall
     if not jacobi:
         for f, args in transfers_all:        # the controller's input at t_0 (read by no tick; logged)
             f(*args)
-    last_iteration, last_state, last_acq = status[0], status[1], status[2]
-    events.append((0.0, last_iteration, last_state))
+    watch = StatusWatch(status, events)
 
     records: list[IterationRecord] = []
     ctx = _RecordContext(scenario, ctrl, log, bus, h, sample_lag=1 if jacobi else 0)
@@ -468,18 +472,15 @@ def _loop(scenario, instances, connections, n_steps, h, on_record, profile, wall
                 st = get_int(ctrl_comp, status_vr, n_status, status)
                 if st > 1:
                     _check(st, ctrl, "fmi2GetInteger", t + h)
-            if status[2] != last_acq:
-                last_acq = status[2]
-                rec = ctx.record(k + 1, last_acq - 1, status[1])
-                records.append(rec)
-                if on_record is not None:
-                    on_record(rec)
-            if status[0] != last_iteration or status[1] != last_state:
-                last_iteration, last_state = status[0], status[1]
-                events.append((t + h, last_iteration, last_state))
-                if last_state in TERMINAL_STATES:
-                    outcome = Outcome(status=TERMINAL_STATES[last_state],
-                                      message=f"controller state {last_state} ({TERMINAL_STATES[last_state]})")
+            if status[:] != watch.last:
+                if status[2] != watch.last[2]:
+                    rec = ctx.record(k + 1, status[2] - 1, status[1])
+                    records.append(rec)
+                    if on_record is not None:
+                        on_record(rec)
+                ended = watch.changed(status, t + h)
+                if ended is not None:
+                    outcome = ended
                     k += 1
                     break
         else:
@@ -509,6 +510,30 @@ def _loop(scenario, instances, connections, n_steps, h, on_record, profile, wall
         outcome.exchange_time_s = exchange_time
     return RunResult(records=records, series=series, outcome=outcome, plant=plant,
                      run={"coupling": "jacobi" if jacobi else "gauss-seidel (plant first)"})
+
+
+class StatusWatch:
+    """Follows the controller's (iteration, state, acquisitions) outputs for a master's loop.
+
+    ``last`` is the status last seen (compare ``status[:]`` with it in the hot loop);
+    ``changed`` records an (time, iteration, state) event in ``events`` and returns the
+    campaign's :class:`Outcome` once the state is terminal (None before)."""
+
+    def __init__(self, status, events: list, time_s: float = 0.0):
+        self.last = list(status[:])
+        self.events = events
+        events.append((time_s, self.last[0], self.last[1]))
+
+    def changed(self, status, time_s: float) -> "Outcome | None":
+        iteration, state = status[0], status[1]
+        moved = (iteration, state) != (self.last[0], self.last[1])
+        self.last = list(status[:])
+        if not moved:
+            return None
+        self.events.append((time_s, iteration, state))
+        if state in TERMINAL_STATES:
+            return Outcome(status=TERMINAL_STATES[state], message=f"controller state {state} ({TERMINAL_STATES[state]})")
+        return None
 
 
 class _RecordContext:
