@@ -24,6 +24,7 @@ CONTRACT = {  # name: (causality, FMI type); arrays: the first element
     "ampTolPct": ("parameter", "Real"), "phaseTolDeg": ("parameter", "Real"), "forceLimit": ("parameter", "Real"),
     "sensorToDof[36]": ("parameter", "Real"),
     "modelUpdate": ("parameter", "Integer"), "secantMinStep": ("parameter", "Real"),
+    "ioDelay": ("parameter", "Real"),
     "secantUpdates[8]": ("output", "Real"),
     "sensorAccel[6]": ("input", "Real"), "legForce[6]": ("output", "Real"),
     "iteration": ("output", "Integer"), "state": ("output", "Integer"), "acquisitions": ("output", "Integer"),
@@ -119,6 +120,9 @@ BAD_PARAMETERS = [
     (dict(modelUpdate=2), "modelUpdate"),
     (dict(secantMinStep=-0.01), "secantMinStep"),
     (dict(secantMinStep=math.nan), "secantMinStep"),
+    (dict(ioDelay=-1e-4), "ioDelay"),                # a negative delay
+    (dict(ioDelay=1 / 80.0), "ioDelay"),             # one whole period of the highest line (80 Hz)
+    (dict(ioDelay=math.nan), "ioDelay"),
 ]
 
 

@@ -186,7 +186,8 @@ def law_settings(params: dict, platform: model.Platform, sensor_to_dof: np.ndarr
         ramp_time_s=params["rampTime"], initial_ramp_time_s=params["initialRampTime"],
         max_iterations=params["maxIterations"], amp_tol_pct=params["ampTolPct"],
         phase_tol_deg=params["phaseTolDeg"], force_limit_n=params.get("forceLimit", 50.0),
-        model_update=params.get("modelUpdate", 1), secant_min_step=params.get("secantMinStep", 0.01))
+        model_update=params.get("modelUpdate", 1), secant_min_step=params.get("secantMinStep", 0.01),
+        io_delay_s=params.get("ioDelay", 0.0))
 
 
 # ---- the closed loop ------------------------------------------------------------------------

@@ -40,6 +40,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
   constant Integer problemLegDamping = 23 "legDamping: must be >= 0 N.s/m";
   constant Integer problemModelUpdate = 24 "modelUpdate: must be 0 (the paper's law) or 1 (secant update)";
   constant Integer problemSecantMinStep = 25 "secantMinStep: must be finite and >= 0";
+  constant Integer problemIoDelay = 26 "ioDelay: must be >= 0 s and below one period of the highest active line (1/max lineFreq)";
 
   function parameterProblem "First invalid controller parameter: 0 if none, else one of the problem* codes"
     input Real samplePeriod;
@@ -62,18 +63,21 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     input Real modelParameters[9] "payloadMass, payloadInertia[1..3], payloadComHeight, massScale, inertiaScale, legStiffness, legDamping";
     input Integer modelUpdate;
     input Real secantMinStep;
+    input Real ioDelay(unit = "s");
     output Integer code;
   protected
     Real samples;
     Real periods;
     Boolean bad;
     Real kappa;
+    Real highest "highest active line frequency";
   algorithm
     code := 0;
     bad := false;
     samples := 0.0;
     periods := 0.0;
     kappa := 0.0;
+    highest := 0.0;
     if not (samplePeriod > 0.0 and samplePeriod < 1.0) then
       code := ControlFunctions.problemSamplePeriod;
     elseif nLines < 1 or nLines > 8 then
@@ -110,6 +114,11 @@ package ControlFunctions "Functions of the iterative frequency-response controll
           end if;
         end for;
         kappa := ControlFunctions.conditionNumber(dofPerSensor);
+        for i in 1:8 loop
+          if i <= nLines then
+            highest := max(highest, lineFreq[i]);
+          end if;
+        end for;
         if bad then
           code := ControlFunctions.problemWindowTime;
         elseif not (targetAmp[1] > 0.0 and ControlFunctions.allWithinLines(targetAmp, 0.0, 1.0e6, nLines)) then
@@ -155,6 +164,8 @@ package ControlFunctions "Functions of the iterative frequency-response controll
           code := ControlFunctions.problemModelUpdate;
         elseif not (secantMinStep >= 0.0 and secantMinStep < 1.0e6) then
           code := ControlFunctions.problemSecantMinStep;
+        elseif not (ioDelay >= 0.0 and ioDelay*highest < 1.0) then
+          code := ControlFunctions.problemIoDelay;
         end if;
       end if;
     end if;
@@ -309,6 +320,46 @@ package ControlFunctions "Functions of the iterative frequency-response controll
       end for;
     end for;
   end forcePerAccelIm;
+
+  function delayedRe "Re of every line's H_i e^(+j w_i ioDelay), stacked 48x6: the model of a loop delayed by ioDelay"
+    // A plant seen through a transport delay tau responds G(w) e^(-j w tau), so
+    // the force per acceleration of the loop is H(w) e^(+j w tau).
+    input Real Hre[48, 6];
+    input Real Him[48, 6];
+    input Real lineFreq[8](each unit = "Hz");
+    input Real ioDelay(unit = "s");
+    output Real Gre[48, 6];
+  protected
+    Real a;
+  algorithm
+    for i in 1:8 loop
+      a := 2.0*3.14159265358979323846*lineFreq[i]*ioDelay;
+      for l in 1:6 loop
+        for d in 1:6 loop
+          Gre[(i - 1)*6 + l, d] := Hre[(i - 1)*6 + l, d]*cos(a) - Him[(i - 1)*6 + l, d]*sin(a);
+        end for;
+      end for;
+    end for;
+  end delayedRe;
+
+  function delayedIm "Im of every line's H_i e^(+j w_i ioDelay), stacked 48x6"
+    input Real Hre[48, 6];
+    input Real Him[48, 6];
+    input Real lineFreq[8](each unit = "Hz");
+    input Real ioDelay(unit = "s");
+    output Real Gim[48, 6];
+  protected
+    Real a;
+  algorithm
+    for i in 1:8 loop
+      a := 2.0*3.14159265358979323846*lineFreq[i]*ioDelay;
+      for l in 1:6 loop
+        for d in 1:6 loop
+          Gim[(i - 1)*6 + l, d] := Hre[(i - 1)*6 + l, d]*sin(a) + Him[(i - 1)*6 + l, d]*cos(a);
+        end for;
+      end for;
+    end for;
+  end delayedIm;
 
   function initialPeakForce "Peak-force bound (N) of the first drive level F_0 = H A"
     input Real J[6, 6];

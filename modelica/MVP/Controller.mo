@@ -36,6 +36,19 @@ model Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   // to zero, as in trial1/trial2); the secant law removes most of that error
   // after one or two updates. secantUpdates[i] counts the updates of line i.
   //
+  // The loop's transport delay (ioDelay, s, default 0). A rig applies a command
+  // and measures its response some time after the controller computed it (in
+  // the hardware adapter's real-time mode: commandLeadSamples samples, see
+  // fmus/adapter/PROTOCOL.md); the plant then answers the controller as
+  // G(w) e^(-j w ioDelay), a phase lag of 360 f ioDelay degrees that eq. (11)
+  // lacks (at 100 Hz, 18 samples of 0.1 ms are 65 deg: eq. (12) with the
+  // unrotated H diverges, since |1 - e^(-j 65 deg)| > 1). At the configuration
+  // tick every line's model is therefore rotated, H_i <- H_i e^(+j w_i ioDelay)
+  // (F_0 = H A then anticipates the delay; the secant update starts from the
+  // rotated model). ioDelay must be >= 0 and below one period of the highest
+  // line (parameterProblem 26 otherwise): a longer delay is the same rotation,
+  // so a value that large is taken as a mistake.
+  //
   // Timing: the first tick (at the start time, run by the FMU at
   // fmi2ExitInitializationMode) only configures: it computes J, M and H, the
   // sensor map (sensorToDof, or when that is left all zero the inverse of the
@@ -94,6 +107,8 @@ model Controller "Iterative frequency-response controller of the 6-MVP (paper Se
     "0: the paper's law (eq. 12 with the fixed model H); 1: secant (Broyden) update of each line's H before each update";
   parameter Real secantMinStep = 0.01
     "update line i's model only if |A_j - A_(j-1)| >= secantMinStep*|A_target| of the line (norms over the 6 DOF)";
+  parameter Real ioDelay(unit = "s") = 0.0
+    "known transport delay of the loop from drive to measurement (a rig's I/O latency), 0 <= ioDelay < 1/max lineFreq: each line's model is rotated to H_i e^(+j w_i ioDelay)";
 
   // ---- sensors --------------------------------------------------------------------
   parameter Real sensorToDof[36] = fill(0.0, 36)
@@ -247,12 +262,15 @@ equation
       initialRampTime, maxIterations, ampTolPct, phaseTolDeg, forceLimit,
       ControlFunctions.initialPeakForce(modelJacobian, modelMass, legStiffness, legDamping, lineFreq, nLines,
         targetAmp, targetPhase),
-      modelParameters, modelUpdate, secantMinStep) else pre(parameterProblem);
-    Hre = if configuring then ControlFunctions.forcePerAccelRe(modelJacobian, modelMass,
-      legStiffness, lineFreq, nLines) elseif update then ControlFunctions.secantRe(pre(Hre), pre(Him),
+      modelParameters, modelUpdate, secantMinStep, ioDelay) else pre(parameterProblem);
+    // eq. (11), rotated by the loop's known transport delay: H_i e^(+j w_i ioDelay)
+    Hre = if configuring then ControlFunctions.delayedRe(ControlFunctions.forcePerAccelRe(modelJacobian, modelMass,
+      legStiffness, lineFreq, nLines), ControlFunctions.forcePerAccelIm(modelJacobian, legDamping, lineFreq, nLines),
+      lineFreq, ioDelay) elseif update then ControlFunctions.secantRe(pre(Hre), pre(Him),
       stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine) else pre(Hre);
-    Him = if configuring then ControlFunctions.forcePerAccelIm(modelJacobian,
-      legDamping, lineFreq, nLines) elseif update then ControlFunctions.secantIm(pre(Hre), pre(Him),
+    Him = if configuring then ControlFunctions.delayedIm(ControlFunctions.forcePerAccelRe(modelJacobian, modelMass,
+      legStiffness, lineFreq, nLines), ControlFunctions.forcePerAccelIm(modelJacobian, legDamping, lineFreq, nLines),
+      lineFreq, ioDelay) elseif update then ControlFunctions.secantIm(pre(Hre), pre(Him),
       stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine) else pre(Him);
     targetRe = if configuring then ControlFunctions.targetRe(targetAmp, targetPhase, nLines) else pre(targetRe);
     targetIm = if configuring then ControlFunctions.targetIm(targetAmp, targetPhase, nLines) else pre(targetIm);

@@ -12,6 +12,8 @@ computes in single precision (Rumoca's GALEC C), tick for tick:
   ``(2/N) sum a (sin + j cos)`` over one window of whole periods, rotated to the
   paper's relative phase (Ax at line 1 is the reference);
 - eq. (12): ``F_(j+1) = F_j - K H (A_j - A)``, ``F_0 = H A``, and the stop rules;
+- with ``io_delay_s`` (the FMU's ``ioDelay``), H of every line is first rotated by the
+  loop's known transport delay, ``H_i e^{+j w_i ioDelay}`` (:attr:`LawSettings.model`);
 - with ``model_update = 1`` (the FMU's ``modelUpdate``, its default), before each
   update the model of every line is corrected by a secant (Broyden) step from
   the last two drive levels and their measurements (see :func:`secant_update`).
@@ -68,6 +70,7 @@ class LawSettings:
     force_limit_n: float = 50.0       # forceLimit
     model_update: int = 1             # modelUpdate: 0 the paper's law (fixed H), 1 secant update of H
     secant_min_step: float = 0.01     # secantMinStep: update line i only if |dA_i| >= this * |A_target,i|
+    io_delay_s: float = 0.0           # ioDelay: the loop's known transport delay (see :attr:`model`)
 
     @property
     def n_lines(self) -> int:
@@ -90,6 +93,14 @@ class LawSettings:
     def gains(self) -> np.ndarray:
         lg = np.ones(self.n_lines) if self.line_gain is None else np.asarray(self.line_gain, float)
         return self.gain * lg
+
+    @property
+    def model(self) -> np.ndarray:
+        """The model the law starts from (the FMU's H at its configuration tick): every line's
+        H(w_i) rotated by the loop's transport delay, ``H_i e^{+j w_i ioDelay}`` (a plant behind
+        a delay tau responds ``G e^{-j w tau}``), (nL, 6, 6) complex."""
+        rotation = np.exp(2j * np.pi * self.line_freq_hz * self.io_delay_s)
+        return self.force_per_accel * rotation[:, None, None]
 
     @property
     def target_phasors(self) -> np.ndarray:
@@ -142,9 +153,9 @@ def peak_force_bound(level: np.ndarray) -> float:
 
 def update(level: np.ndarray, measured: np.ndarray, s: LawSettings, H: np.ndarray | None = None) -> np.ndarray:
     """eq. (12): F_(j+1) = F_j - K_j H (A_j - A), per line, (nL, 6) complex (H: the model to use,
-    default the fixed one of the settings)."""
+    default the fixed one of the settings, :attr:`LawSettings.model`)."""
     error = measured - s.target_phasors
-    H = s.force_per_accel if H is None else H
+    H = s.model if H is None else H
     return level - s.gains[:, None] * np.einsum("ild,id->il", H, error)
 
 
@@ -271,11 +282,11 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
     force = np.zeros((n_ticks, 6))
     accel = np.zeros((n_ticks, 6))
     run = LawRun(force, accel)
-    current = np.einsum("ild,id->il", s.force_per_accel, s.target_phasors)   # F_0 = H A
+    current = np.einsum("ild,id->il", s.model, s.target_phasors)   # F_0 = H A (H delay-rotated)
     if peak_force_bound(current) > s.force_limit_n:
         raise ValueError("forceLimit is below the peak leg force of F_0 (the FMU rejects it at initialization)")
     previous = np.zeros_like(current)
-    H = s.force_per_accel.astype(complex).copy()     # the controller's model, updated by the secant
+    H = s.model.astype(complex).copy()               # the controller's model, updated by the secant
     run.secant_updates = np.zeros(s.n_lines, dtype=int)
     last_level = last_clock = None                   # F_(j-1) and its measurement (phase-clock frame)
     iteration, state = 0, RAMPING

@@ -32,6 +32,12 @@ Parameters of the law worth knowing (all documented in the modelDescription.xml)
   0.01) skips a line whose step ``|dA|`` is below that fraction of its target
   norm (noise-sized corrections); output ``secantUpdates[i]`` counts the
   updates of line i. ``mvp.control_law`` is the float64 mirror of both laws.
+- ``ioDelay`` (Real, s, default 0): the loop's known transport delay from drive to
+  measurement (a rig's I/O latency; the master sets it to commandLeadSamples x
+  samplePeriod for the hardware adapter in real-time mode). At the configuration
+  tick every line's model is rotated, ``H_i <- H_i e^{+j w_i ioDelay}``, since a
+  delayed plant answers ``G e^{-j w ioDelay}``. Must be >= 0 and below one period
+  of the highest active line (parameterProblem 26, "ioDelay: ..." in the log).
 - The controller's model of the plant extends ``MVP.PlatformData`` (the plant's
   parameter names and defaults); ``sensorToDof`` left all zero (its default)
   means "invert the sensor matrix of the layout ``sensorRadius``/``sensorHeight``".
