@@ -61,3 +61,24 @@ def test_interface_loads_are_the_rigid_payloads(runs, trial2):
     scale_f, scale_m = np.max(np.abs(force)), np.max(np.abs(moment))
     assert np.max(np.abs(got["interfaceForce"] - force)) <= 1e-12 * scale_f
     assert np.max(np.abs(got["interfaceMoment"] - moment)) <= 1e-12 * scale_m
+
+
+DISABLE_S, ENABLE_STOP_S = 1.2, 2.2   # disabled in the initial ramp (1.5 s); trial2's rampTime is 0.5 s
+
+
+def test_composite_has_an_enable_input_starting_at_1(fmu):
+    from fmpy import read_model_description
+    inputs = {v.name: v for v in read_model_description(str(fmu)).modelVariables if v.causality == "input"}
+    assert list(inputs) == ["enable"]
+    assert inputs["enable"].type == "Real" and float(inputs["enable"].start) == 1.0
+
+
+def test_enable_0_brings_the_platform_to_rest(fmu, trial2):
+    got = composite.simulate(fmu, ENABLE_STOP_S, trial2.simulation.step_s, outputs=("platformAccel", "legForce"),
+                             inputs={"enable": lambda t: 1.0 if t < DISABLE_S else 0.0})
+    t, accel, force = got["time_s"], np.abs(got["platformAccel"]), np.abs(got["legForce"])
+    before = accel[(t > DISABLE_S - 0.1) & (t < DISABLE_S)].max()
+    assert before > 0.05
+    ramp_s = trial2.controller.ramp_s
+    assert np.all(force[t > DISABLE_S + ramp_s + 0.01] == 0.0)          # the ramp done: no drive at all
+    assert accel[t > DISABLE_S + ramp_s + 0.3].max() < 1e-5 * before    # and 0.3 s later the platform is at rest

@@ -26,7 +26,7 @@ CONTRACT = {  # name: (causality, FMI type); arrays: the first element
     "modelUpdate": ("parameter", "Integer"), "secantMinStep": ("parameter", "Real"),
     "ioDelay": ("parameter", "Real"),
     "secantUpdates[8]": ("output", "Real"),
-    "sensorAccel[6]": ("input", "Real"), "legForce[6]": ("output", "Real"),
+    "sensorAccel[6]": ("input", "Real"), "enable": ("input", "Real"), "legForce[6]": ("output", "Real"),
     "iteration": ("output", "Integer"), "state": ("output", "Integer"), "acquisitions": ("output", "Integer"),
     "parameterProblem": ("output", "Integer"), "dofAccel[6]": ("output", "Real"),
     "measAmp[48]": ("output", "Real"), "measPhase[48]": ("output", "Real"), "ampErrPct[48]": ("output", "Real"),

@@ -18,6 +18,7 @@ static const char *state_name(int32_t state) {
     case 5: return "finished: maxIterations reached";
     case 6: return "stopped: the next drive level would exceed forceLimit";
     case 7: return "stopped: a measurement was not finite";
+    case 8: return "disabled: the enable input is low, drive ramped to zero";
     default: return "unknown";
     }
 }
@@ -49,7 +50,7 @@ fmi2Status model_do_samples(ModelData *data, uint32_t samples, const Runtime *rt
     for (uint32_t k = 0; k < samples; k++) {
         Controller_dostep(b);
         if (b->state != data->loggedState) {
-            fmi2Status status = b->state >= 6 ? fmi2Warning : fmi2OK;
+            fmi2Status status = (b->state == 6 || b->state == 7) ? fmi2Warning : fmi2OK;   /* the stops */
             runtime_log(rt, status, status == fmi2Warning ? "logStatusWarning" : "logEvents",
                         "state %d (%s), iteration %d, acquisitions %d, last max errors %.4g pct and %.4g deg",
                         (int)b->state, state_name(b->state), (int)b->iteration, (int)b->acquisitions,

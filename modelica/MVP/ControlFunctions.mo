@@ -781,10 +781,16 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     input Boolean evaluated "the previous tick evaluated a window";
     input Integer decision "the previous tick's decision (if evaluated)";
     input Boolean phaseEnded "the previous tick ended its phase";
+    input Boolean enabled "the previous tick's input enable was >= 0.5";
     output Integer state;
   algorithm
     if previousState == 0 then
-      state := if parameterProblem <> 0 then 7 else 1;
+      state := if parameterProblem <> 0 then 7 elseif not enabled then 8 else 1;
+    elseif not enabled and previousState <> 6 and previousState <> 7
+        and not (evaluated and (decision == 6 or decision == 7)) then
+      state := 8;
+    elseif previousState == 8 then
+      state := 1;
     elseif evaluated then
       state := decision;
     elseif not phaseEnded then

@@ -60,6 +60,25 @@ model Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   // still drives F_j): acquisitions counts up and measAmp ... maxPhaseErrDeg
   // change at that tick; iteration counts up at the first tick of the ramp to
   // F_(j+1). In states 4 and 5 windows follow back to back (monitoring).
+  // The phase tick saturates at 1e9 samples (a stop or a disable held for days).
+  //
+  // The enable input (enable, Real, start 1). While enable >= 0.5 it changes
+  // nothing (the FMU's outputs are bit for bit those of the law above). The
+  // input is read at every tick and acted on from the next one (the state is
+  // computed from pre() values, so one sample of latency). When enable < 0.5
+  // (or NaN) in any state but 6 and 7: the state becomes 8 (disabled), the drive
+  // ramps from the value it had at the tick enable fell down to zero over
+  // rampTime (raised cosine) and is then held at exactly zero; a window being
+  // measured (or one that ended at that tick) is discarded, not evaluated; a
+  // window evaluated at that tick still takes effect (the update to F_(j+1), or
+  // a stop, which has priority over disabling). State 8 is not terminal: the
+  // phase clock runs and the drive levels, the model and the iteration count
+  // are kept. When enable returns to >= 0.5: state 1, a raised-cosine ramp from
+  // the present drive up to the current level F_j (rampTime; initialRampTime if
+  // j = 0), then settling and acquiring as after any ramp, so F_j is measured
+  // again and the iteration goes on from there (from a converged or finished
+  // state too: the new window decides again). A stop (6, 7) is never left.
+  // Disabled at the start time, the controller configures and goes to 8.
   //
   // Stacking: line i, component c (DOF for accelerations, leg for forces) is
   // element k = (i - 1)*6 + c of the 48-vectors (see ControlFunctions).
@@ -78,6 +97,7 @@ model Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   constant Integer finishedIterations = 5 "maxIterations updates done: drive held, monitoring continues";
   constant Integer stoppedForceLimit = 6 "the next drive would exceed forceLimit: ramped down to zero";
   constant Integer stoppedOther = 7 "a measurement was not finite (or parameters were invalid): ramped down to zero";
+  constant Integer disabled = 8 "input enable < 0.5: drive ramped down to zero (rampTime) and held there; not terminal";
 
   // ---- timing -------------------------------------------------------------------
   parameter Real samplePeriod(unit = "s") = 1e-4 "sample period: every doStep advances whole samples";
@@ -125,8 +145,10 @@ model Controller "Iterative frequency-response controller of the 6-MVP (paper Se
 
   // ---- inputs and outputs ---------------------------------------------------------
   input Real sensorAccel[6](each unit = "m/s2") "the six accelerometer signals";
+  input Real enable(start = 1.0)
+    "run (>= 0.5, the default) or disable (< 0.5, or NaN): ramp the drive to zero over rampTime and hold it there; back to >= 0.5: ramp up to the current level, then settle and measure";
   output Real legForce[6](each unit = "N", each start = 0) "actuator force of each leg, held over the next sample";
-  output Integer state(start = configured) "state code: 0 configured, 1 ramping, 2 settling, 3 acquiring, 4 converged, 5 finished iterations, 6 stopped: force limit, 7 stopped: other";
+  output Integer state(start = configured) "state code: 0 configured, 1 ramping, 2 settling, 3 acquiring, 4 converged, 5 finished iterations, 6 stopped: force limit, 7 stopped: other, 8 disabled";
   output Integer iteration(start = 0) "index j of the drive level F_j being applied or ramped to (0: F_0 = H A)";
   output Integer acquisitions(start = 0) "evaluated measurement windows (counts up when new results are out)";
   output Integer parameterProblem(start = 0) "0, or the code of the first invalid parameter (see ControlFunctions.parameterProblem)";
@@ -191,6 +213,9 @@ protected
   Boolean rampingDrive "the drive moves from the previous level to the current one";
   Boolean measuring;
   discrete Boolean windowDone(start = false) "this tick completed a measurement window";
+  discrete Boolean enabledIn(start = true) "input enable >= 0.5 at this tick";
+  Boolean disabling "enable < 0.5 at this tick: the next tick is disabled (or stopped)";
+  Boolean enabling "enable >= 0.5 again in the disabled state: the next tick ramps back up";
 
   // ---- drive levels (phasors of the leg forces, N) --------------------------------------
   discrete Real currentRe[48](each start = 0) "F_j, the level being ramped to or held";
@@ -332,17 +357,24 @@ equation
 
     // ---- state machine (state codes: the constants above) --------------------------------
     state = if not pre(isConfigured) then configured else ControlFunctions.successor(pre(state),
-      pre(parameterProblem), pre(evaluating), pre(decision), pre(phaseEnded));
+      pre(parameterProblem), pre(evaluating), pre(decision), pre(phaseEnded), pre(enabledIn));
     iteration = if not pre(isConfigured) then 0 elseif pre(update) then pre(iteration) + 1 else pre(iteration);
-    tick = if pre(phaseEnded) then 1 else pre(tick) + 1;
+    // saturated (a phase held for days, e.g. disabled or stopped, never wraps the counter)
+    tick = if pre(phaseEnded) then 1 elseif pre(tick) >= 1000000000 then pre(tick) else pre(tick) + 1;
+    // the enable input (read at this tick, acted on from the next: the state is pre()-based)
+    enabledIn = enable >= 0.5;
+    disabling = not enabledIn and state <> configured and state <> stoppedForceLimit and state <> stoppedOther
+      and state <> disabled;
+    enabling = enabledIn and state == disabled;
     evaluating = pre(windowDone);
     // at an evaluation tick the state is still the one the window was measured in: pre(state)
     decision = ControlFunctions.decide(pre(state), nonFinite < 0.5,
       newMaxAmpErr < ampTolPct and newMaxPhaseErr < phaseTolDeg,
       pre(iteration) >= maxIterations, nextPeakForce <= forceLimit);
-    rampingDrive = state == ramping or state == stoppedForceLimit or state == stoppedOther;
+    rampingDrive = state == ramping or state == stoppedForceLimit or state == stoppedOther or state == disabled;
     measuring = state == acquiring or state == converged or state == finishedIterations;
-    windowDone = measuring and tick >= windowSamples;
+    // a window that ends while enable < 0.5 is discarded (never evaluated)
+    windowDone = measuring and tick >= windowSamples and enabledIn;
     update = evaluating and state == acquiring and decision == ramping;
     stopNow = evaluating and (decision == stoppedOther or decision == stoppedForceLimit);
     phaseEnded = configuring
@@ -351,14 +383,18 @@ equation
           and tick >= rampSamples)
       or (state == settling and tick >= settleSamples)
       or windowDone
-      or (evaluating and decision <> state);
+      or (evaluating and decision <> state)
+      or disabling or enabling;
     acquisitions = if pre(windowDone) then pre(acquisitions) + 1 else pre(acquisitions);
 
     // ---- drive: raised-cosine ramp from the previous level to the current one -------
     rampFactor = if rampingDrive then ControlFunctions.raisedCosine(tick,
       if state == ramping and iteration == 0 then initialRampSamples else rampSamples) else 1.0;
-    driveRe = pre(previousRe) + rampFactor*(pre(currentRe) - pre(previousRe));
-    driveIm = pre(previousIm) + rampFactor*(pre(currentIm) - pre(previousIm));
+    // disabled: from the drive at the tick enable fell (previousRe/Im) down to zero, then zero
+    driveRe = if state == disabled then pre(previousRe) - rampFactor*pre(previousRe)
+      else pre(previousRe) + rampFactor*(pre(currentRe) - pre(previousRe));
+    driveIm = if state == disabled then pre(previousIm) - rampFactor*pre(previousIm)
+      else pre(previousIm) + rampFactor*(pre(currentIm) - pre(previousIm));
     legForce = ControlFunctions.synthesize(driveRe, driveIm, sinPhase, cosPhase);
     currentRe = if configuring then (if parameterProblem == 0 then ControlFunctions.applyRe(Hre, Him,
         targetRe, targetIm) else zeros(48))
@@ -366,9 +402,10 @@ equation
     currentIm = if configuring then (if parameterProblem == 0 then ControlFunctions.applyIm(Hre, Him,
         targetRe, targetIm) else zeros(48))
       elseif update then nextIm elseif stopNow then zeros(48) else pre(currentIm);
-    previousRe = if configuring then zeros(48)
+    // disabling/enabling: the next ramp (down to zero, or back up to F_j) starts from this tick's drive
+    previousRe = if configuring then zeros(48) elseif disabling or enabling then driveRe
       elseif update or stopNow or (phaseEnded and rampingDrive) then pre(currentRe) else pre(previousRe);
-    previousIm = if configuring then zeros(48)
+    previousIm = if configuring then zeros(48) elseif disabling or enabling then driveIm
       elseif update or stopNow or (phaseEnded and rampingDrive) then pre(currentIm) else pre(previousIm);
     // the step of the iteration the next secant update will use: F_j and A_j (phase clock)
     lastLevelRe = if configuring then zeros(48) elseif update then pre(currentRe) else pre(lastLevelRe);

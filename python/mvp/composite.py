@@ -27,8 +27,15 @@ Interface of the composite (FMI names; arrays scalarised ``name[i]``):
 
 Every parameter starts at the scenario's value, so the FMU run with its
 defaults is the scenario's campaign (without the accelerometer noise, which is
-Python in the masters). ``enable`` (input) appears, mapped to the controller's
-``enable``, as soon as the controller FMU has such an input (it has none yet).
+Python in the masters).
+
+The input ``enable`` (Real, start 1, mapped to the controller's ``enable``; present
+whenever the controller FMU has that input, which ``fmus/Controller.fmu`` does): at
+>= 0.5 the loop runs the scenario; below 0.5 the controller ramps the leg forces down
+to zero over its ``rampTime`` (``controller.rampTime``) and holds them there (its
+state 8, "disabled"), so the platform accelerations decay to zero with the plant's
+own damping; back at >= 0.5 it ramps up to the drive level it had, settles, and
+goes on iterating (see ``modelica/MVP/Controller.mo``).
 
 Coupling inside the container: fixed step = the controller's sample period;
 every component steps from t_k, then the connections are applied in this
@@ -50,7 +57,7 @@ import tempfile
 import uuid
 import zipfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from fmpy import read_model_description
@@ -212,9 +219,13 @@ def _fix_connection_types(config_path: Path) -> None:
 
 
 def simulate(fmu: Path | str, stop_time_s: float, step_s: float,
-             outputs: tuple[str, ...] = ("platformAccel",)) -> dict[str, np.ndarray]:
+             outputs: tuple[str, ...] = ("platformAccel",),
+             inputs: dict[str, Callable[[float], float]] | None = None) -> dict[str, np.ndarray]:
     """Step the composite FMU with fmpy from 0 to ``stop_time_s`` at ``step_s``; returns
-    ``time_s`` (n+1,) and, per name in ``outputs``, its values (n+1, size) at t_0 .. t_n."""
+    ``time_s`` (n+1,) and, per name in ``outputs``, its values (n+1, size) at t_0 .. t_n.
+
+    ``inputs`` maps a Real input (e.g. ``"enable"``) to a function of time: its value at
+    t_k is set before the step from t_k (and at t_0 in initialization mode)."""
     from fmpy import extract
     from fmpy.fmi2 import FMU2Slave
     md = read_model_description(str(fmu))
@@ -225,6 +236,10 @@ def simulate(fmu: Path | str, stop_time_s: float, step_s: float,
         slave.instantiate()
         slave.setupExperiment(startTime=0.0)
         slave.enterInitializationMode()
+        input_vrs = {v.name: v.valueReference for v in md.modelVariables if v.causality == "input"}
+        schedule = [(input_vrs[name], f) for name, f in (inputs or {}).items()]
+        for vr, f in schedule:
+            slave.setReal([vr], [float(f(0.0))])
         slave.exitInitializationMode()
         names = {o: sorted((v for v in md.modelVariables if _base(v.name) == o),
                            key=lambda v: int(v.name.split("[")[1].rstrip("]")) if "[" in v.name else 0)
@@ -234,6 +249,8 @@ def simulate(fmu: Path | str, stop_time_s: float, step_s: float,
         data = np.zeros((n + 1, len(vrs)))
         data[0] = slave.getReal(vrs)
         for k in range(n):
+            for vr, f in schedule:
+                slave.setReal([vr], [float(f(k * step_s))])
             slave.doStep(currentCommunicationPoint=k * step_s, communicationStepSize=step_s)
             data[k + 1] = slave.getReal(vrs)
         slave.terminate()

@@ -38,6 +38,17 @@ Parameters of the law worth knowing (all documented in the modelDescription.xml)
   tick every line's model is rotated, ``H_i <- H_i e^{+j w_i ioDelay}``, since a
   delayed plant answers ``G e^{-j w ioDelay}``. Must be >= 0 and below one period
   of the highest active line (parameterProblem 26, "ioDelay: ..." in the log).
+- ``enable`` (Real input, start 1): while >= 0.5 the law runs as described (bit for
+  bit as without the input). Below 0.5 (or NaN) the drive ramps from its present
+  value down to zero over ``rampTime`` (raised cosine) and is held at zero in state
+  8 "disabled" (not terminal: monitoring masters keep stepping); a window being
+  measured is discarded. Back at >= 0.5 the drive ramps up to the current level F_j
+  (as state 1, over ``rampTime``, ``initialRampTime`` for F_0), then settles and
+  measures F_j again, and the iteration goes on from there. The input is read at
+  every tick and acted on from the next one (one sample of latency). A stop (states
+  6, 7) is not left by enabling again. GALEC's startup leaves inputs at zero, so the
+  export adds the inputs' non-zero start values to ``Controller_startup``
+  (``_apply_input_starts``).
 - The controller's model of the plant extends ``MVP.PlatformData`` (the plant's
   parameter names and defaults); ``sensorToDof`` left all zero (its default)
   means "invert the sensor matrix of the layout ``sensorRadius``/``sensorHeight``".
@@ -122,7 +133,41 @@ def generate_block(out_dir: Path) -> tuple[Path, Path]:
     """Run the galec-production target; returns (C code folder, Algorithm Code manifest)."""
     _, model = _load_model()
     model.codegen("galec-production").save_all(str(out_dir))
-    return out_dir / "ProductionCode", out_dir / "AlgorithmCode" / "manifest.xml"
+    code_dir, manifest = out_dir / "ProductionCode", out_dir / "AlgorithmCode" / "manifest.xml"
+    _apply_input_starts(code_dir / "MVP_Controller.c", manifest)
+    return code_dir, manifest
+
+
+#: the first statement of the generated ``Controller_startup`` (the input starts go after it)
+_STARTUP_ANCHOR = "void Controller_startup(ControllerState *self) {\n    (void)self;\n" \
+                  "    self->rumoca_galec_error_signal_status = UINT32_C(0);\n"
+
+
+def _apply_input_starts(block_c: Path, manifest: Path) -> None:
+    """Make ``Controller_startup`` give every input with a non-zero start value that value.
+
+    GALEC's startup sets parameters and states but leaves the inputs as they are (zero in a
+    fresh instance), while modelDescription.xml declares the inputs' start values, which a
+    master that never sets an input relies on (``enable``, start 1: the controller runs)."""
+    lines = []
+    for var in ET.parse(manifest).getroot().find("Variables"):
+        if var.get("blockCausality") != "input" or not var.get("start"):
+            continue
+        starts = [float(x) for x in var.get("start").split()]
+        if not any(starts):
+            continue
+        if var.tag != "RealVariable" or len(list(var.iter("Dimension"))) > 1:
+            raise ValueError(f"input {var.get('name')}: only Real scalars and vectors get start values")
+        name = var.get("name")
+        targets = [f"self->{name}"] if not list(var.iter("Dimension")) else \
+            [f"self->{name}[{k}]" for k in range(len(starts))]
+        lines += [f"    {t} = {x!r}f; /* input start (mvp.controller_export) */\n" for t, x in zip(targets, starts)]
+    if not lines:
+        return
+    code = block_c.read_text()
+    if code.count(_STARTUP_ANCHOR) != 1:
+        raise ValueError(f"{block_c.name}: Controller_startup is not as expected; cannot set the input starts")
+    block_c.write_text(code.replace(_STARTUP_ANCHOR, _STARTUP_ANCHOR + "".join(lines)))
 
 
 # ---- 2.-3. the FMU's variables --------------------------------------------------------
