@@ -121,7 +121,7 @@ BAD_PARAMETERS = [
     (dict(secantMinStep=-0.01), "secantMinStep"),
     (dict(secantMinStep=math.nan), "secantMinStep"),
     (dict(ioDelay=-1e-4), "ioDelay"),                # a negative delay
-    (dict(ioDelay=1 / 80.0), "ioDelay"),             # one whole period of the highest line (80 Hz)
+    (dict(ioDelay=1.0, settleTime=1.0), "ioDelay"),  # as long as the settling: the window would see the old level
     (dict(ioDelay=math.nan), "ioDelay"),
 ]
 

@@ -40,7 +40,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
   constant Integer problemLegDamping = 23 "legDamping: must be >= 0 N.s/m";
   constant Integer problemModelUpdate = 24 "modelUpdate: must be 0 (the paper's law) or 1 (secant update)";
   constant Integer problemSecantMinStep = 25 "secantMinStep: must be finite and >= 0";
-  constant Integer problemIoDelay = 26 "ioDelay: must be >= 0 s and below one period of the highest active line (1/max lineFreq)";
+  constant Integer problemIoDelay = 26 "ioDelay: must be >= 0 s and below settleTime (a longer delay would measure the previous drive level)";
 
   function parameterProblem "First invalid controller parameter: 0 if none, else one of the problem* codes"
     input Real samplePeriod;
@@ -164,7 +164,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
           code := ControlFunctions.problemModelUpdate;
         elseif not (secantMinStep >= 0.0 and secantMinStep < 1.0e6) then
           code := ControlFunctions.problemSecantMinStep;
-        elseif not (ioDelay >= 0.0 and ioDelay*highest < 1.0) then
+        elseif not (ioDelay >= 0.0 and ioDelay < settleTime) then
           code := ControlFunctions.problemIoDelay;
         end if;
       end if;

@@ -45,9 +45,9 @@ model Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   // unrotated H diverges, since |1 - e^(-j 65 deg)| > 1). At the configuration
   // tick every line's model is therefore rotated, H_i <- H_i e^(+j w_i ioDelay)
   // (F_0 = H A then anticipates the delay; the secant update starts from the
-  // rotated model). ioDelay must be >= 0 and below one period of the highest
-  // line (parameterProblem 26 otherwise): a longer delay is the same rotation,
-  // so a value that large is taken as a mistake.
+  // rotated model). ioDelay must be >= 0 and below settleTime
+  // (parameterProblem 26 otherwise): with a longer delay the window would
+  // still see the previous drive level.
   //
   // Timing: the first tick (at the start time, run by the FMU at
   // fmi2ExitInitializationMode) only configures: it computes J, M and H, the
@@ -128,7 +128,7 @@ model Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   parameter Real secantMinStep = 0.01
     "update line i's model only if |A_j - A_(j-1)| >= secantMinStep*|A_target| of the line (norms over the 6 DOF)";
   parameter Real ioDelay(unit = "s") = 0.0
-    "known transport delay of the loop from drive to measurement (a rig's I/O latency), 0 <= ioDelay < 1/max lineFreq: each line's model is rotated to H_i e^(+j w_i ioDelay)";
+    "known transport delay of the loop from drive to measurement (a rig's I/O latency), 0 <= ioDelay < settleTime: each line's model is rotated to H_i e^(+j w_i ioDelay)";
 
   // ---- sensors --------------------------------------------------------------------
   parameter Real sensorToDof[36] = fill(0.0, 36)

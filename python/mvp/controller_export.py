@@ -36,8 +36,8 @@ Parameters of the law worth knowing (all documented in the modelDescription.xml)
   measurement (a rig's I/O latency; the master sets it to commandLeadSamples x
   samplePeriod for the hardware adapter in real-time mode). At the configuration
   tick every line's model is rotated, ``H_i <- H_i e^{+j w_i ioDelay}``, since a
-  delayed plant answers ``G e^{-j w ioDelay}``. Must be >= 0 and below one period
-  of the highest active line (parameterProblem 26, "ioDelay: ..." in the log).
+  delayed plant answers ``G e^{-j w ioDelay}``. Must be >= 0 and below settleTime
+  (parameterProblem 26, "ioDelay: ..." in the log).
 - ``enable`` (Real input, start 1): while >= 0.5 the law runs as described (bit for
   bit as without the input). Below 0.5 (or NaN) the drive ramps from its present
   value down to zero over ``rampTime`` (raised cosine) and is held at zero in state
