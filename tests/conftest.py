@@ -34,3 +34,18 @@ def controller_fmu() -> Path:
 @pytest.fixture(scope="session")
 def adapter_fmu() -> Path:
     return _require("HardwareAdapter")
+
+
+@pytest.fixture(scope="session")
+def platform(simplified_fmu):
+    """The platform as Modelica defines it (parameters read from the plant FMU)."""
+    from mvp import model
+    return model.load_platform(simplified_fmu)
+
+
+@pytest.fixture(scope="session")
+def sensor_to_dof(platform):
+    """6-DOF acceleration per accelerometer signal: the inverse of the sensor matrix (6x6)."""
+    import numpy as np
+    from mvp import model
+    return np.linalg.inv(model.sensor_matrix(platform))

@@ -37,16 +37,6 @@ class DelayedPlant:
         return self.run(np.asarray(u, float)[None, :])[0]
 
 
-@pytest.fixture(scope="module")
-def platform(simplified_fmu):
-    return model.load_platform(simplified_fmu)
-
-
-@pytest.fixture(scope="module")
-def sensor_to_dof(platform):
-    return np.linalg.inv(model.sensor_matrix(platform))
-
-
 def delayed_exact_plant(platform, sensor_to_dof, params):
     H = np.array([model.frf_force_per_accel(platform, f) for f in params["lineFreq"][:2]])
     return DelayedPlant(ExactPlant(zoh_plant(platform), params["lineFreq"][:2], H, sensor_to_dof), L)

@@ -19,16 +19,6 @@ from test_controller_support import (ControllerFMU, ExactPlant, controller_param
                                      table, ticks_for, zoh_plant)
 
 
-@pytest.fixture(scope="module")
-def platform(simplified_fmu):
-    return model.load_platform(simplified_fmu)
-
-
-@pytest.fixture(scope="module")
-def sensor_to_dof(platform):
-    return np.linalg.inv(model.sensor_matrix(platform))
-
-
 def test_exact_linear_plant_errors_are_at_the_numerical_floor(platform, sensor_to_dof):
     params = controller_parameters(maxIterations=2)
     H = np.array([model.frf_force_per_accel(platform, f) for f in params["lineFreq"][:2]])

@@ -5,11 +5,6 @@ import pytest
 from mvp import model
 
 
-@pytest.fixture(scope="module")
-def platform():
-    return model.load_platform()
-
-
 def test_parameters_are_read_from_the_exported_model_description(platform):
     # Table 1-2 values arrive through fmus/SimplifiedPlant.fmu, not typed in Python.
     assert platform.platformMass == pytest.approx(6.778)

@@ -19,10 +19,10 @@ import subprocess
 import sys
 import tempfile
 import uuid
-import zipfile
 from pathlib import Path
 
 from . import stamps
+from .fmu_package import directory_files, write_fmu
 from .paths import FMUS_DIR, MODELICA_DIR
 
 PACKAGE_DIR = MODELICA_DIR / "MVP"
@@ -57,18 +57,6 @@ def plant_sources(model: str) -> list[Path]:
     return [PACKAGE_DIR / f for f in PLATFORM_SOURCES] + [PACKAGE_DIR / f"{model}.mo"]
 
 
-def _write_fmu_zip(directory: Path, target: Path) -> None:
-    """Pack ``directory`` as an FMU, reproducibly (sorted entries, fixed dates)."""
-    tmp = target.with_suffix(".fmu.tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-        for path in sorted(p for p in directory.rglob("*") if p.is_file()):
-            info = zipfile.ZipInfo(path.relative_to(directory).as_posix(), date_time=(2020, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            zf.writestr(info, path.read_bytes())
-    tmp.replace(target)
-
-
 def export_plant(model: str) -> Path:
     """Generate ``fmus/<model>.fmu`` from ``modelica/MVP/<model>.mo``."""
     from . import rumoca_fmi
@@ -84,7 +72,7 @@ def export_plant(model: str) -> Path:
         _add_units(fmu_root / "modelDescription.xml", {**json.loads(units), **_array_units(plant_sources(model))})
         _log_refused_values(fmu_root)
         target = FMUS_DIR / f"{model}.fmu"
-        _write_fmu_zip(fmu_root, target)
+        write_fmu(directory_files(fmu_root), target)
     stamps.write_stamp(model, plant_sources(model), f"rumoca {version} fmi2 target (fmu-packaging)")
     return target
 
