@@ -596,7 +596,8 @@ def feedforward_force(scenario: Scenario, time_s: np.ndarray, fmu: Path | None =
     ``initial_ramp_s``: leg forces (n, 6) in N. This is not the controller: no measurement,
     no iteration; it reproduces the paper's Table 3 experiment in open loop."""
     from . import model
-    platform = model.load_platform(fmu, **scenario.controller.model)
+    known = model.parameter_defaults(fmu)       # the controller's model may also set e.g. ioDelay
+    platform = model.load_platform(fmu, **{k: v for k, v in scenario.controller.model.items() if k in known})
     force = np.zeros((len(time_s), 6))
     for line in scenario.lines:
         A = np.asarray(line.amplitude) * np.exp(1j * (np.radians(line.phase_deg) - np.pi / 2))  # sine -> phasor
