@@ -25,7 +25,7 @@ from pathlib import Path
 
 import fmpy
 
-from .fmu_package import RUNTIME_CAUSALITY, c_string, variable_table_c, write_fmu
+from .fmu_package import RUNTIME_CAUSALITY, add_unit_definitions, c_string, variable_table_c, write_fmu
 from .paths import FMUS_DIR, REPO, source_fmu
 from .stamps import write_stamp
 
@@ -101,9 +101,6 @@ def _variables() -> list[Variable]:
 
 VARIABLES = _variables()
 
-UNITS = {"N": {"kg": "1", "m": "1", "s": "-2"}, "m/s2": {"m": "1", "s": "-2"}, "rad/s2": {"rad": "1", "s": "-2"},
-         "s": {"s": "1"}}
-
 
 def sources() -> list[Path]:
     """Every file the adapter FMU is made from (what its stamp records)."""
@@ -135,8 +132,7 @@ def model_description(guid: str, c_sources: list[str]) -> str:
     for name in c_sources:
         ET.SubElement(files, "File", {"name": name})
     units = ET.SubElement(root, "UnitDefinitions")
-    for name in sorted({v.unit for v in VARIABLES if v.unit}):
-        ET.SubElement(ET.SubElement(units, "Unit", {"name": name}), "BaseUnit", UNITS[name])
+    add_unit_definitions(units, {v.unit for v in VARIABLES if v.unit})
     categories = ET.SubElement(root, "LogCategories")
     for name, text in (("logStatusError", "errors: invalid parameters, a rig that does not answer or refuses"),
                        ("logStatusWarning", "warnings: a session ended without the rig's confirmation"),

@@ -67,7 +67,7 @@ from pathlib import Path
 
 import fmpy
 
-from .fmu_package import RUNTIME_CAUSALITY, c_string, variable_table_c, write_fmu
+from .fmu_package import RUNTIME_CAUSALITY, add_unit_definitions, c_string, variable_table_c, write_fmu
 from .paths import FMUS_DIR, MODELICA_DIR, REPO, source_fmu
 from .stamps import write_stamp
 
@@ -79,21 +79,6 @@ PACKAGE_DIR = MODELICA_DIR / "MVP"
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 #: the Modelica files the controller is made from (the plant's files are not)
 MODELICA_SOURCES = ("package.mo", "PlatformData.mo", "Functions.mo", "ControlFunctions.mo", "Controller.mo")
-
-#: SI base-unit exponents (and factor) of every unit the controller uses
-UNITS = {
-    "s": ({"s": 1}, 1.0),
-    "Hz": ({"s": -1}, 1.0),
-    "m": ({"m": 1}, 1.0),
-    "kg": ({"kg": 1}, 1.0),
-    "kg.m2": ({"kg": 1, "m": 2}, 1.0),
-    "m/s2": ({"m": 1, "s": -2}, 1.0),
-    "N": ({"kg": 1, "m": 1, "s": -2}, 1.0),
-    "N/m": ({"kg": 1, "s": -2}, 1.0),
-    "N.s/m": ({"kg": 1, "s": -1}, 1.0),
-    "deg": ({"rad": 1}, 0.017453292519943295),
-    "%": ({}, 0.01),
-}
 
 FMI_CAUSALITY = {"input": "input", "output": "output", "tunableParameter": "parameter"}
 C_TYPES = {"Real": ("VAR_REAL", "STORE_FLOAT32", "float"),
@@ -243,14 +228,7 @@ def model_description(scalars: list[Scalar], guid: str, sources: list[str], samp
     for name in sources:
         ET.SubElement(files, "File", {"name": name})
     units = ET.SubElement(root, "UnitDefinitions")
-    for name in sorted({s.unit for s in scalars if s.unit}):
-        if name not in UNITS:
-            raise ValueError(f"unit {name!r} is not in controller_export.UNITS")
-        exponents, factor = UNITS[name]
-        attrs = {k: str(v) for k, v in exponents.items()}
-        if factor != 1.0:
-            attrs["factor"] = repr(factor)
-        ET.SubElement(ET.SubElement(units, "Unit", {"name": name}), "BaseUnit", attrs)
+    add_unit_definitions(units, {s.unit for s in scalars if s.unit})
     categories = ET.SubElement(root, "LogCategories")
     for name, text in (("logStatusError", "errors, e.g. an invalid parameter at initialization"),
                        ("logStatusWarning", "warnings, e.g. a stop on the force limit"),

@@ -22,7 +22,7 @@ import uuid
 from pathlib import Path
 
 from . import stamps
-from .fmu_package import directory_files, write_fmu
+from .fmu_package import UNITS, add_unit_definitions, directory_files, write_fmu
 from .paths import FMUS_DIR, MODELICA_DIR
 
 PACKAGE_DIR = MODELICA_DIR / "MVP"
@@ -41,15 +41,6 @@ m.codegen("fmi2").save_all(out)
 print(rumoca.version())
 print(json.dumps({n: v.get("unit") for n, v in m.to_dict("flat")["variables"].items() if v.get("unit")}))
 """
-
-#: SI base-unit exponents (kg, m, s, rad) and factor of the units the models declare
-UNIT_DEFINITIONS = {
-    "s": ({"s": 1}, 1.0), "m": ({"m": 1}, 1.0), "kg": ({"kg": 1}, 1.0), "N": ({"kg": 1, "m": 1, "s": -2}, 1.0),
-    "m/s": ({"m": 1, "s": -1}, 1.0), "m/s2": ({"m": 1, "s": -2}, 1.0), "rad": ({"rad": 1}, 1.0),
-    "rad/s": ({"rad": 1, "s": -1}, 1.0), "rad/s2": ({"rad": 1, "s": -2}, 1.0),
-    "deg": ({"rad": 1}, 3.141592653589793 / 180), "kg.m2": ({"kg": 1, "m": 2}, 1.0),
-    "N/m": ({"kg": 1, "s": -2}, 1.0), "N.m": ({"kg": 1, "m": 2, "s": -2}, 1.0), "N.s/m": ({"kg": 1, "s": -1}, 1.0), "Hz": ({"s": -1}, 1.0),
-}
 
 
 def plant_sources(model: str) -> list[Path]:
@@ -124,8 +115,8 @@ def _add_units(md_path: Path, units: dict[str, str | list[str]]) -> None:
             continue
         if isinstance(unit, list):
             unit = unit[int(name.split("[")[1].rstrip("]").split(",")[0]) - 1]
-        if unit not in UNIT_DEFINITIONS:
-            raise ValueError(f"{md_path}: unit {unit!r} of {name} has no entry in UNIT_DEFINITIONS")
+        if unit not in UNITS:
+            raise ValueError(f"{md_path}: unit {unit!r} of {name} has no entry in mvp.fmu_package.UNITS")
         real.set("unit", unit)
         used.add(unit)
     definitions = root.find("UnitDefinitions")
@@ -135,12 +126,7 @@ def _add_units(md_path: Path, units: dict[str, str | list[str]]) -> None:
     used |= {u.get("name") for u in definitions.findall("Unit")}
     for u in list(definitions):
         definitions.remove(u)
-    for unit in sorted(used):
-        exponents, factor = UNIT_DEFINITIONS[unit]
-        element = ET.SubElement(definitions, "Unit", name=unit)
-        base = ET.SubElement(element, "BaseUnit", {k: str(v) for k, v in exponents.items()})
-        if factor != 1.0:
-            base.set("factor", repr(factor))
+    add_unit_definitions(definitions, used)
     ET.indent(tree, "  ")
     tree.write(md_path, encoding="UTF-8", xml_declaration=True)
 

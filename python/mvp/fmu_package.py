@@ -2,6 +2,8 @@
 
 - :func:`write_fmu`: pack files into an FMU reproducibly (sorted entries, fixed
   dates), atomically, so that an unchanged export is byte-identical;
+- :data:`UNITS`, :func:`add_unit_definitions`: the one table of the units the
+  project's FMUs declare, and the modelDescription ``UnitDefinitions`` from it;
 - :func:`c_string`, :data:`RUNTIME_CAUSALITY`, :func:`variable_table_c`: the C
   text of the variable table that the project's FMI runtime reads
   (``fmus/runtime/model.h``), for the FMUs built on it (Controller,
@@ -10,7 +12,30 @@
 from __future__ import annotations
 
 import zipfile
+import xml.etree.ElementTree as ET
 from pathlib import Path
+
+#: every unit a project FMU declares: SI base-unit exponents (kg, m, s, rad) and factor
+UNITS = {
+    "s": ({"s": 1}, 1.0), "Hz": ({"s": -1}, 1.0), "m": ({"m": 1}, 1.0), "kg": ({"kg": 1}, 1.0),
+    "kg.m2": ({"kg": 1, "m": 2}, 1.0), "m/s": ({"m": 1, "s": -1}, 1.0), "m/s2": ({"m": 1, "s": -2}, 1.0),
+    "rad": ({"rad": 1}, 1.0), "rad/s": ({"rad": 1, "s": -1}, 1.0), "rad/s2": ({"rad": 1, "s": -2}, 1.0),
+    "deg": ({"rad": 1}, 3.141592653589793 / 180), "N": ({"kg": 1, "m": 1, "s": -2}, 1.0),
+    "N/m": ({"kg": 1, "s": -2}, 1.0), "N.s/m": ({"kg": 1, "s": -1}, 1.0), "N.m": ({"kg": 1, "m": 2, "s": -2}, 1.0),
+    "%": ({}, 0.01),
+}
+
+
+def add_unit_definitions(definitions: ET.Element, names) -> None:
+    """Append a ``<Unit>`` with its ``<BaseUnit>`` to ``definitions`` for each of ``names``, sorted."""
+    for name in sorted(set(names)):
+        if name not in UNITS:
+            raise ValueError(f"unit {name!r} has no entry in mvp.fmu_package.UNITS")
+        exponents, factor = UNITS[name]
+        base = ET.SubElement(ET.SubElement(definitions, "Unit", {"name": name}), "BaseUnit",
+                             {k: str(v) for k, v in exponents.items()})
+        if factor != 1.0:
+            base.set("factor", repr(factor))
 
 #: modelDescription causality -> the runtime's Causality enumerator
 RUNTIME_CAUSALITY = {"input": "CAUSALITY_INPUT", "output": "CAUSALITY_OUTPUT", "parameter": "CAUSALITY_PARAMETER"}
