@@ -333,7 +333,15 @@ def _loop(scenario, raw: _Raw, ctrl: Slave, plnt: Slave, noise, n_steps, h, on_r
     # the configuration tick (at initialisation) leaves iteration 0, state 0 (configured) and no
     # acquisition, as the fmpy master reads them
     events: list[tuple[float, int, int]] = []
-    watch = StatusWatch([0, 0, 0], events)
+
+    def acquired(index: int, state: int) -> None:      # the acquisition ended before step k + 1
+        flush(k + 1)
+        rec = recorder.record(k + 1, index, state)
+        records.append(rec)
+        if on_record is not None:
+            on_record(rec)
+
+    watch = StatusWatch([0, 0, 0], events, acquired)
     outcome = Outcome(status="time-limit",
                       message=f"reached stop_time_s = {scenario.simulation.stop_time_s:g} s (libcosim, Jacobi)")
     step_time = 0.0
@@ -362,12 +370,6 @@ def _loop(scenario, raw: _Raw, ctrl: Slave, plnt: Slave, noise, n_steps, h, on_r
                 now.latest_reals(plnt.index, sensor_refs, k + 1, sensor_address)
             now.latest_integers(ctrl.index, status_refs, k + 1, status)
             if status[:] != watch.last:
-                if status[2] != watch.last[2]:
-                    flush(k + 1)
-                    rec = recorder.record(k + 1, status[2] - 1, status[1])
-                    records.append(rec)
-                    if on_record is not None:
-                        on_record(rec)
                 ended = watch.changed(status, t + h)
                 if ended is not None:
                     outcome = ended

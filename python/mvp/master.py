@@ -395,10 +395,17 @@ def _loop(scenario, instances, connections, n_steps, h, on_record, profile, wall
     if not jacobi:
         for f, args in transfers_all:        # the controller's input at t_0 (read by no tick; logged)
             f(*args)
-    watch = StatusWatch(status, events)
-
     records: list[IterationRecord] = []
     ctx = _RecordContext(scenario, ctrl, log, bus, h, sample_lag=1 if jacobi else 0)
+
+    def acquired(index: int, state: int) -> None:      # the acquisition ended before step k + 1
+        rec = ctx.record(k + 1, index, state)
+        records.append(rec)
+        if on_record is not None:
+            on_record(rec)
+
+    watch = StatusWatch(status, events, acquired)
+
     fmu_time = {i.name: 0.0 for i in order}
     exchange_time = 0.0
     perf = time.perf_counter
@@ -473,11 +480,6 @@ def _loop(scenario, instances, connections, n_steps, h, on_record, profile, wall
                 if st > 1:
                     _check(st, ctrl, "fmi2GetInteger", t + h)
             if status[:] != watch.last:
-                if status[2] != watch.last[2]:
-                    rec = ctx.record(k + 1, status[2] - 1, status[1])
-                    records.append(rec)
-                    if on_record is not None:
-                        on_record(rec)
                 ended = watch.changed(status, t + h)
                 if ended is not None:
                     outcome = ended
@@ -515,20 +517,24 @@ def _loop(scenario, instances, connections, n_steps, h, on_record, profile, wall
 class StatusWatch:
     """Follows the controller's (iteration, state, acquisitions) outputs for a master's loop.
 
-    ``last`` is the status last seen (compare ``status[:]`` with it in the hot loop);
-    ``changed`` records an (time, iteration, state) event in ``events`` and returns the
+    ``last`` is the status last seen (compare ``status[:]`` with it in the hot loop, and call
+    ``changed`` only when they differ). ``changed`` calls ``on_acquisition(index, state)`` when
+    the acquisitions count moved (index: the completed acquisition, from 0), records a
+    (time, iteration, state) event in ``events`` when iteration or state moved, and returns the
     campaign's :class:`Outcome` once the state is terminal (None before)."""
 
-    def __init__(self, status, events: list, time_s: float = 0.0):
+    def __init__(self, status, events: list, on_acquisition: Callable[[int, int], None], time_s: float = 0.0):
         self.last = list(status[:])
         self.events = events
+        self.on_acquisition = on_acquisition
         events.append((time_s, self.last[0], self.last[1]))
 
     def changed(self, status, time_s: float) -> "Outcome | None":
-        iteration, state = status[0], status[1]
-        moved = (iteration, state) != (self.last[0], self.last[1])
-        self.last = list(status[:])
-        if not moved:
+        iteration, state, acquisitions = status[0], status[1], status[2]
+        previous, self.last = self.last, list(status[:])
+        if acquisitions != previous[2]:
+            self.on_acquisition(acquisitions - 1, state)
+        if (iteration, state) == (previous[0], previous[1]):
             return None
         self.events.append((time_s, iteration, state))
         if state in TERMINAL_STATES:
