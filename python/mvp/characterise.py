@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import model
-from .openloop import DOF_NAMES, Plant, line_phasors
+from .openloop import DOF_NAMES, Plant, initial_forces, line_drive, line_phasors
 
 ONSET_S = 1.0      # raised-cosine ramp of the drive
 SETTLE_S = 2.0     # after the ramp: > 1 time constant of the slowest mode
@@ -35,24 +35,10 @@ STEP_S = 1e-4
 
 def scenario_lines(name: str = "sim-table4") -> tuple[np.ndarray, np.ndarray]:
     """Line frequencies (nL,) in Hz and complex 6-DOF targets (nL, 6) of a scenario."""
+    from .report import targets
     from .scenario import load
-    s = load(name)
-    freqs = np.array([line.frequency_Hz for line in s.lines])
-    targets = np.array([np.asarray(line.amplitude) * np.exp(1j * np.radians(line.phase_deg)) for line in s.lines])
-    return freqs, targets
-
-
-def initial_forces(p: model.Platform, freqs_hz: np.ndarray, targets: np.ndarray) -> np.ndarray:
-    """F0 = H(w) A for each line: complex leg-force phasors (nL, 6), N."""
-    return np.array([model.frf_force_per_accel(p, f) @ a for f, a in zip(freqs_hz, targets)])
-
-
-def drive(freqs_hz: np.ndarray, force_phasors: np.ndarray, n_steps: int, dt_s: float = STEP_S) -> np.ndarray:
-    """Leg forces (n_steps, 6) held over each step: sum of lines Im(F e^{jwt}), raised-cosine onset."""
-    t = dt_s * np.arange(n_steps)
-    envelope = np.where(t < ONSET_S, 0.5 * (1 - np.cos(np.pi * t / ONSET_S)), 1.0)
-    lines = sum(np.imag(np.outer(np.exp(2j * np.pi * f * t), F)) for f, F in zip(freqs_hz, force_phasors))
-    return envelope[:, None] * lines
+    freqs, amplitude, phase_deg = targets(load(name))
+    return freqs, amplitude * np.exp(1j * np.radians(phase_deg))
 
 
 @dataclass
@@ -66,7 +52,7 @@ def respond(plant_fmu: str, freqs_hz: np.ndarray, force_phasors: np.ndarray, **p
     """Drive ``plant_fmu`` and measure its steady-state lines over the last window."""
     n_run = int(round((ONSET_S + SETTLE_S) / STEP_S))
     n_win = int(round(WINDOW_S / STEP_S))
-    forces = drive(freqs_hz, force_phasors, n_run + n_win)
+    forces = line_drive(freqs_hz, force_phasors, STEP_S * np.arange(n_run + n_win), ONSET_S)
     with Plant(plant_fmu, **params) as plant:
         run = plant.run(forces, STEP_S)
     accel, t = run.platform_accel[n_run:], run.time_s[n_run:]

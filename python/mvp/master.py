@@ -588,28 +588,18 @@ class _RecordContext:
 # open loop: the plant alone, driven by a given force history
 
 
-def raised_cosine_ramp(time_s: np.ndarray, ramp_s: float) -> np.ndarray:
-    """0 -> 1 over ``ramp_s`` seconds as (1 - cos(pi t / ramp_s)) / 2, then 1 (shape of ``time_s``)."""
-    if ramp_s <= 0:
-        return np.ones_like(time_s)
-    x = np.clip(np.asarray(time_s) / ramp_s, 0.0, 1.0)
-    return 0.5 * (1.0 - np.cos(np.pi * x))
-
-
 def feedforward_force(scenario: Scenario, time_s: np.ndarray, fmu: Path | None = None) -> np.ndarray:
     """The paper's initial drive F0 = H(w) A for every line, from the *controller's* model
     (``[controller.model]`` over the plant defaults of ``fmu``), with a raised-cosine onset of
     ``initial_ramp_s``: leg forces (n, 6) in N. This is not the controller: no measurement,
     no iteration; it reproduces the paper's Table 3 experiment in open loop."""
     from . import model
+    from .openloop import initial_forces, line_drive
     known = model.parameter_defaults(fmu)       # the controller's model may also set e.g. ioDelay
     platform = model.load_platform(fmu, **{k: v for k, v in scenario.controller.model.items() if k in known})
-    force = np.zeros((len(time_s), 6))
-    for line in scenario.lines:
-        A = np.asarray(line.amplitude) * np.exp(1j * (np.radians(line.phase_deg) - np.pi / 2))  # sine -> phasor
-        F = model.frf_force_per_accel(platform, line.frequency_Hz) @ A
-        force += np.real(F[None, :] * np.exp(1j * 2 * np.pi * line.frequency_Hz * time_s)[:, None])
-    return force * raised_cosine_ramp(time_s, scenario.controller.initial_ramp_s)[:, None]
+    freqs, amplitude, phase_deg = targets(scenario)
+    return line_drive(freqs, initial_forces(platform, freqs, amplitude * np.exp(1j * np.radians(phase_deg))),
+                      np.asarray(time_s), scenario.controller.initial_ramp_s)
 
 
 def run_open_loop(plant_fmu: Path, start_values: dict[str, float], leg_force_N: np.ndarray, step_s: float,

@@ -97,8 +97,31 @@ def line_phasors(signal: np.ndarray, time_s: np.ndarray, f_hz: float) -> np.ndar
     """Complex amplitudes of the line ``f_hz`` in ``signal`` (n, k), sine convention.
 
     ``time_s`` (n,) are the sample times; the window must span a whole number
-    of periods. Returns (k,) phasors P = A e^{j phi} for lines A sin(wt + phi).
+    of periods. Returns (k,) phasors P = A e^{j phi} for lines A sin(wt + phi):
+    j times the cosine-convention phasor of :func:`mvp.report.line_phasors`.
     """
-    w = 2 * np.pi * f_hz
-    n = signal.shape[0]
-    return 2.0 / n * ((np.sin(w * time_s) @ signal) + 1j * (np.cos(w * time_s) @ signal))
+    from .report import line_phasors as cosine_phasors
+    return 1j * cosine_phasors(time_s, signal, [f_hz])[0]
+
+
+def raised_cosine_ramp(time_s: np.ndarray, ramp_s: float) -> np.ndarray:
+    """0 -> 1 over ``ramp_s`` seconds as (1 - cos(pi t / ramp_s)) / 2, then 1 (shape of ``time_s``)."""
+    if ramp_s <= 0:
+        return np.ones_like(time_s)
+    x = np.clip(np.asarray(time_s) / ramp_s, 0.0, 1.0)
+    return 0.5 * (1.0 - np.cos(np.pi * x))
+
+
+def initial_forces(platform, freqs_hz: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """F0 = H(w) A for each line (eq. 11, the model ``platform``): leg-force phasors (nL, 6), N.
+
+    ``targets`` (nL, 6) are sine-convention phasors A e^{j phi} of the 6-DOF accelerations.
+    """
+    from . import model
+    return np.array([model.frf_force_per_accel(platform, f) @ a for f, a in zip(freqs_hz, targets)])
+
+
+def line_drive(freqs_hz: np.ndarray, force_phasors: np.ndarray, time_s: np.ndarray, onset_s: float) -> np.ndarray:
+    """Leg forces (n, 6) at ``time_s``: the sum of lines Im(F e^{jwt}) with a raised-cosine onset."""
+    lines = sum(np.imag(np.outer(np.exp(2j * np.pi * f * time_s), F)) for f, F in zip(freqs_hz, force_phasors))
+    return raised_cosine_ramp(time_s, onset_s)[:, None] * lines
