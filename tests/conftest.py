@@ -49,3 +49,29 @@ def sensor_to_dof(platform):
     import numpy as np
     from mvp import model
     return np.linalg.inv(model.sensor_matrix(platform))
+
+
+@pytest.fixture(scope="session")
+def trial2_at_once(tmp_path_factory) -> Path:
+    """scenarios/trial2.toml without its noise check (the drive starts at t = 0), as a file: for
+    the integration tests (composite, spacecraft, Basilisk) that run a fraction of a campaign."""
+    from mvp.paths import SCENARIOS_DIR
+    text = (SCENARIOS_DIR / "trial2.toml").read_text()
+    lines = [ln for ln in text.splitlines() if not ln.startswith("noise_windows")]
+    # the comment lines that continued the noise_windows comment are harmless TOML comments
+    path = tmp_path_factory.mktemp("scenarios") / "trial2-at-once.toml"
+    path.write_text("\n".join(lines).replace('name = "trial2"', 'name = "trial2-at-once"') + "\n")
+    return path
+
+
+@pytest.fixture(scope="session")
+def identified_quick():
+    """trial2-identified, short: 0.3 s ramps and settling, 0.1 s windows (4, 6 and 10 periods),
+    a 2-window noise check, the six identification patterns, F0 and one update (5.9 s)."""
+    import dataclasses
+    from mvp import scenario
+    s = scenario.load("trial2-identified").with_overrides(max_iterations=1)
+    c = dataclasses.replace(s.controller, initial_ramp_s=0.3, ramp_s=0.3, settle_s=0.3, window_s=0.1,
+                            noise_windows=2)
+    s = dataclasses.replace(s, controller=c)
+    return dataclasses.replace(s, simulation=dataclasses.replace(s.simulation, stop_time_s=s.campaign_time_s()))

@@ -14,14 +14,17 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from mvp import scenario as scen
 from mvp.cosim.campaign import resolve_plant
 from mvp.cosim.fmpy_master import run_closed_loop
 
 
-def test_trial2_through_the_rig_is_bit_identical_to_the_plant(simplified_fmu):
-    base = scen.load("trial2").with_overrides(max_iterations=1)
+@pytest.mark.parametrize("which", ["trial2", "identified"])
+def test_trial2_through_the_rig_is_bit_identical_to_the_plant(simplified_fmu, identified_quick, which):
+    # "identified": the controller's noise check and identification run through the rig too
+    base = scen.load("trial2").with_overrides(max_iterations=1) if which == "trial2" else identified_quick
     direct = run_closed_loop(base, resolve_plant("simplified"))
     via_rig = run_closed_loop(base.with_overrides(plant="rig"), resolve_plant("rig"))
     assert direct.outcome.status == via_rig.outcome.status == "max-iterations"

@@ -147,9 +147,12 @@ def test_the_generated_scenario_is_the_profile(prof, generated):
 
 def test_the_mvp_reproduces_the_generated_profile(generated):
     """Noise-free campaign with short timing (0.3 s ramps and settling, 0.1 s windows: whole periods of
-    the 40 ... 150 Hz lines), trial2's plant, payload and controller model (damping 0, secant update)."""
+    the 40 ... 150 Hz lines), trial2's plant, payload and controller model (damping 0, secant update),
+    the rig identified first: from the unidentified model F0 misses the profile's small off-axis
+    targets (Ary at 40 Hz, 6e-6 rad/s2) by 270 %, beyond the default abort limit (100 %)."""
     s = generated.with_overrides(noise=False, max_iterations=3)
-    c = dataclasses.replace(s.controller, initial_ramp_s=0.3, ramp_s=0.3, settle_s=0.3, window_s=0.1)
+    c = dataclasses.replace(s.controller, initial_ramp_s=0.3, ramp_s=0.3, settle_s=0.3, window_s=0.1,
+                            noise_windows=1, identification=True)
     s = dataclasses.replace(s, controller=c)
     s = dataclasses.replace(s, simulation=dataclasses.replace(s.simulation, stop_time_s=s.campaign_time_s() + 0.1))
     r = fmpy_master.run_closed_loop(s)
@@ -215,16 +218,17 @@ def test_the_per_step_cost_is_reported(passive):
 
 
 @pytest.fixture(scope="module")
-def composite_mount(simplified_fmu, controller_fmu):
-    return bsk.mount(mount_config("composite", rpm=0.0, mvp_scenario="trial2"))
+def composite_mount(simplified_fmu, controller_fmu, trial2_at_once):
+    # trial2 without its noise check, so that the drive is on within MOUNT_S
+    return bsk.mount(mount_config("composite", rpm=0.0, mvp_scenario=str(trial2_at_once)))
 
 
-def test_the_composite_runs_inside_basilisk_as_on_its_own(composite_mount):
+def test_the_composite_runs_inside_basilisk_as_on_its_own(composite_mount, trial2_at_once):
     """The closed-loop composite (trial2) stepped by the mount module gives the same platform
     accelerations as the composite stepped alone (it has no base input)."""
     from mvp.integration import composite
-    sc = scenario.load("trial2").with_overrides(noise=False)
-    fmu = composite.build(sc, bsk.paths.BUILD_DIR / "MVPClosedLoop-trial2.fmu")
+    sc = scenario.load(trial2_at_once).with_overrides(noise=False)
+    fmu = composite.build(sc, bsk.paths.BUILD_DIR / "MVPClosedLoop-trial2-at-once.fmu")
     alone = composite.simulate(fmu, MOUNT_S, 1e-4)
     got = composite_mount.log["platform"]
     assert np.max(np.abs(alone["platformAccel"])) > 1e-4

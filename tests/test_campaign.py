@@ -16,7 +16,8 @@ from mvp.scenario import load
 
 def quick(iterations: int = 1, coupling: str = "jacobi"):
     s = load("trial2").with_overrides(noise=False, max_iterations=iterations)
-    c = dataclasses.replace(s.controller, initial_ramp_s=0.3, ramp_s=0.3, settle_s=0.3, window_s=0.1)
+    c = dataclasses.replace(s.controller, initial_ramp_s=0.3, ramp_s=0.3, settle_s=0.3, window_s=0.1,
+                            noise_windows=None)     # no noise check: the campaign starts at once
     s = dataclasses.replace(s, controller=c)
     return dataclasses.replace(s, simulation=dataclasses.replace(s.simulation, coupling=coupling,
                                                                  stop_time_s=s.campaign_time_s() + 0.1))
@@ -24,8 +25,10 @@ def quick(iterations: int = 1, coupling: str = "jacobi"):
 
 def test_state_codes_come_from_the_controller_model(controller_fmu):
     # the table is read from Controller.mo; the FMU's own description of `state` lists the same codes
-    assert sorted(contract.STATES) == list(range(9))
-    assert contract.TERMINAL_STATES == {4: "converged", 5: "max-iterations", 6: "force-limit", 7: "stopped"}
+    assert sorted(contract.STATES) == list(range(12))
+    assert contract.TERMINAL_STATES == {4: "converged", 5: "max-iterations", 6: "force-limit", 7: "stopped",
+                                        10: "identification-failed", 11: "aborted"}
+    assert contract.STATES[9].name == "noiseCheck" and contract.STATES[9].outcome is None
     assert contract.STATES[8].name == "disabled" and contract.STATES[8].outcome is None
     md = read_model_description(str(controller_fmu))
     state = next(v for v in md.modelVariables if v.name == "state")

@@ -33,6 +33,7 @@ def quick_toml(tmp_path: Path, name: str = "quick", *, iterations: int = 1, nois
     data["name"] = name
     data["controller"].update(max_iterations=iterations, initial_ramp_s=0.3, ramp_s=0.3, settle_s=0.3,
                               window_s=0.1)
+    data["controller"].pop("noise_windows", None)       # no noise check: the campaign starts at once
     data["simulation"]["stop_time_s"] = 0.8 + 0.7 * iterations
     if not noise:
         data.pop("noise", None)

@@ -22,8 +22,9 @@ MOUNT_M = 0.02
 
 
 @pytest.fixture(scope="module")
-def trial2():
-    return scenario.load("trial2").with_overrides(noise=False, stop_time_s=STOP_S)
+def trial2(trial2_at_once):
+    # trial2 without its noise check: the drive starts at once
+    return scenario.load(trial2_at_once).with_overrides(noise=False, stop_time_s=STOP_S)
 
 
 @pytest.fixture(scope="module")
@@ -84,3 +85,18 @@ def test_enable_0_brings_the_platform_to_rest(fmu, trial2):
     ramp_s = trial2.controller.ramp_s
     assert np.all(force[t > DISABLE_S + ramp_s + 0.01] == 0.0)          # the ramp done: no drive at all
     assert accel[t > DISABLE_S + ramp_s + 0.3].max() < 1e-5 * before    # and 0.3 s later the platform is at rest
+
+
+def test_the_composite_runs_the_identification_like_the_separate_fmus(tmp_path, identified_quick):
+    """The closed-loop composite of a campaign with the noise check and the identification
+    (short timing): the same forces and accelerations as the master running the two FMUs."""
+    s = identified_quick.with_overrides(noise=False)
+    fmu = composite.build(s, tmp_path / "MVPClosedLoop-identified.fmu", MOUNT_M)
+    got = composite.simulate(fmu, s.simulation.stop_time_s, s.simulation.step_s,
+                             outputs=("platformAccel", "legForce"))
+    ref = master.run_closed_loop(with_coupling(s, "jacobi"))
+    assert ref.outcome.status == "max-iterations" and ref.run["controller_report"]["ident_problem"] == 0
+    assert np.max(np.abs(ref.series.leg_force_N)) > 0.1
+    n = len(ref.series)              # the master stops at the controller's end; the composite runs on
+    assert np.array_equal(got["legForce"][:n], ref.series.leg_force_N)
+    assert np.array_equal(got["platformAccel"][:n], ref.series.platform_accel)

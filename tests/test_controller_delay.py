@@ -15,31 +15,16 @@ import pytest
 
 from mvp import control_law, model
 from mvp.paths import built_fmu
+from plant_variants import Delayed
 from test_controller_support import (TS, ControllerFMU, ExactPlant, controller_parameters, law_settings,
                                      paired_table, run_loop, table, ticks_for, zoh_plant)
 
 L = 18      # samples: the adapter's commandLeadSamples at realtime_factor 0.25 (issue 5)
 
 
-class DelayedPlant:
-    """``inner`` fed through a delay line of ``samples`` samples (zero before the first input)."""
-
-    def __init__(self, inner, samples: int):
-        self.inner = inner
-        self._line = np.zeros((samples, 6))
-
-    def run(self, u: np.ndarray) -> np.ndarray:
-        ext = np.vstack([self._line, u])
-        self._line = ext[len(u):]
-        return self.inner.run(ext[:len(u)])
-
-    def step(self, u: np.ndarray) -> np.ndarray:
-        return self.run(np.asarray(u, float)[None, :])[0]
-
-
 def delayed_exact_plant(platform, sensor_to_dof, params):
     H = np.array([model.frf_force_per_accel(platform, f) for f in params["lineFreq"][:2]])
-    return DelayedPlant(ExactPlant(zoh_plant(platform), params["lineFreq"][:2], H, sensor_to_dof), L)
+    return Delayed(ExactPlant(zoh_plant(platform), params["lineFreq"][:2], H, sensor_to_dof), L)
 
 
 def run_fmu(params, plant, iterations):

@@ -5,6 +5,7 @@ The FMU is ``fmus/build/Controller.fmu`` (``make fmus``), exported from
 """
 import itertools
 import math
+import re
 
 import numpy as np
 import pytest
@@ -190,7 +191,7 @@ def test_a_non_finite_sample_gives_nan_maxima_and_stops(controller_fmu, sample):
     assert state == 7                                        # stoppedOther: ramped down to zero
     assert math.isnan(max_amp) and math.isnan(max_phase), (max_amp, max_phase)
     assert not np.all(np.isfinite(amp_err))
-    assert any(c == "logStatusWarning" and "state 7" in m and "nan pct and nan deg" in m for _, c, m in log), log
+    assert any(c == "logStatusWarning" and "state 7" in m and re.search(r"nan pct and -?nan deg", m) for _, c, m in log), log
 
 
 def test_a_finite_window_gives_the_largest_error(controller_fmu):

@@ -124,6 +124,9 @@ class ControllerFMU:
     def real(self, name: str) -> float:
         return self._fmu.getReal([self.vr[name]])[0]
 
+    def integer(self, name: str) -> int:
+        return self._fmu.getInteger([self.vr[name]])[0]
+
     def close(self) -> None:
         self._fmu.freeInstance()
         shutil.rmtree(self._dir, ignore_errors=True)
@@ -187,7 +190,12 @@ def law_settings(params: dict, platform: model.Platform, sensor_to_dof: np.ndarr
         max_iterations=params["maxIterations"], amp_tol_pct=params["ampTolPct"],
         phase_tol_deg=params["phaseTolDeg"], force_limit_n=params.get("forceLimit", 50.0),
         model_update=params.get("modelUpdate", 1), secant_min_step=params.get("secantMinStep", 0.01),
-        io_delay_s=params.get("ioDelay", 0.0))
+        io_delay_s=params.get("ioDelay", 0.0), noise_windows=params.get("noiseWindows", 0),
+        identification=params.get("identification", 0), ident_level=params.get("identLevel", 0.5),
+        ident_min_snr=params.get("identMinSnr", 10.0), ident_max_cond=params.get("identMaxCond", 1000.0),
+        warn_err_pct=params.get("warnErrPct", 50.0), abort_err_pct=params.get("abortErrPct", 100.0),
+        growth_tol_pct=params.get("growthTolPct", 0.5), stall_iterations=params.get("stallIterations", 3),
+        window_max_factor=params.get("windowMaxFactor", 16))
 
 
 # ---- the closed loop ------------------------------------------------------------------------

@@ -77,9 +77,19 @@ def test_trial2_with_noise_and_adc_is_the_python_loops_bit_for_bit(coupling):
     assert not np.array_equal(c.series.controller_input, c.series.sensor_accel)
 
 
-@pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
-def test_sim_table4_is_the_python_loops_bit_for_bit(prototype_fmu, coupling):
-    s = quick("sim-table4", iterations=1, coupling=coupling)
+#: the virtual prototype's effects switched off (its finite motion alone): a quarter of the cost per step
+PROTOTYPE_EFFECTS_OFF = dict(actuatorDynamics=0, legCompliance=0, jointBending=0, sensorEffects=0,
+                             acquisitionDynamics=0, manufacturingScatter=0)
+
+
+@pytest.mark.parametrize("coupling, effects", [("gauss-seidel", "as built"), ("jacobi", "off")])
+def test_sim_table4_is_the_python_loops_bit_for_bit(prototype_fmu, coupling, effects):
+    # the prototype as built costs about 1 ms per step: F0's acquisition only with it, one
+    # iteration with its effects off
+    s = quick("sim-table4", iterations=0 if effects == "as built" else 1, coupling=coupling)
+    if effects == "off":
+        s = dataclasses.replace(s, plant=dataclasses.replace(
+            s.plant, parameters={**s.plant.parameters, **PROTOTYPE_EFFECTS_OFF}))
     assert not s.noise.enabled
     py, c = both(s)
     assert py.outcome.status in ("max-iterations", "converged")

@@ -106,3 +106,36 @@ def test_the_cli_writes_the_measurement(tmp_path, simplified_fmu, controller_fmu
     assert [row["frequency_Hz"] for row in summary["against_the_controllers_model"]] == list(LINES)
     with np.load(run / "frf.npz") as z:
         assert z["accel_per_force"].shape == (19, 6, 6)
+
+
+def test_at_the_lines_it_agrees_with_the_controllers_identification(settled, simplified_fmu, controller_fmu):
+    """Two measurements of the same rig: the broadband FRF (multisine, H1) and the controller
+    FMU's own identification at the lines (trial2-identified, noise off, F_0 only). The
+    identification's F_0 = H_identified A is read back from the leg forces over F_0's window;
+    the FRF predicts its response G_frf F_0, which must be the target A: the two agree to
+    0.5 % of each line's target norm (the FRF's 2 s of settling leaves parts in 1e5; the
+    identification's 1 s settling and the controller's float32 most of the rest)."""
+    from mvp.cosim.fmpy_master import run_closed_loop
+    s = load("trial2-identified").with_overrides(noise=False, max_iterations=0)
+    r = run_closed_loop(s)
+    assert r.outcome.status == "max-iterations" and r.run["controller_report"]["ident_problem"] == 0
+    p = campaign.plan(s)
+    first = r.records[0]
+    last_tick = int(round(first.time_s / p.step_s)) - 1
+    rows = np.arange(last_tick - p.window_samples + 1, last_tick + 1)
+    t = rows * p.step_s
+    # leg force held over [t_k, t_k+1) is the controller's output of tick k: its phasor per line
+    force = np.array([[2.0 / len(t) * np.sum(r.series.leg_force_N[rows, leg] * (np.sin(2 * np.pi * f * t)
+                       + 1j * np.cos(2 * np.pi * f * t))) for leg in range(6)] for f in LINES])
+    G = frf.at_frequencies(settled, LINES)
+    predicted = np.einsum("ild,id->il", G, force)          # against the phase clock (t = 0)
+    # the paper's relative phase: every phasor turned by one angle, Ax of line 1 to its target phase
+    target = np.array([np.array(ln.amplitude) * np.exp(1j * np.radians(ln.phase_deg)) for ln in s.lines])
+    predicted *= np.exp(-1j * (np.angle(predicted[0, 0]) - np.angle(target[0, 0])))
+    err = np.linalg.norm(predicted - target, axis=1) / np.linalg.norm(target, axis=1)
+    achieved = first.true_amplitude * np.exp(1j * np.radians(first.true_phase_deg))
+    achieved_err = np.linalg.norm(achieved - target, axis=1) / np.linalg.norm(target, axis=1)
+    print("\n  |G_frf F0 - A| / |A| per line:", [f"{100 * e:.3f} %" for e in err],
+          " achieved:", [f"{100 * e:.3f} %" for e in achieved_err])
+    assert np.all(err < 5e-3), err
+    assert np.all(achieved_err < 5e-3), achieved_err

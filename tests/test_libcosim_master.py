@@ -13,6 +13,8 @@ Shortened trial2 (F0 and one iteration, 6 s simulated) to keep the test fast;
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -23,9 +25,10 @@ from mvp import scenario  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def comparison():
-    sc = scenario.load("trial2").with_overrides(max_iterations=1)
-    return lm.compare_with_fmpy(sc, coupling="jacobi")
+def comparison(identified_quick):
+    # trial2 with its noise check and the identification before F0 (short timing): libcosim runs
+    # them as fmpy does
+    return lm.compare_with_fmpy(identified_quick, coupling="jacobi")
 
 
 def test_libcosim_runs_the_campaign_to_the_same_end(comparison):
@@ -66,6 +69,7 @@ def test_step_size_must_be_whole_nanoseconds():
 def test_without_noise_the_sensor_path_is_a_libcosim_connection():
     from mvp.cosim import fmpy_master as master
     sc = scenario.load("trial2").with_overrides(noise=False, stop_time_s=0.3)
+    sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, noise_windows=None))  # drive at once
     a = master.run_closed_loop(lm.with_coupling(sc, "jacobi"))
     b = lm.run_closed_loop(sc)
     assert b.outcome.status == a.outcome.status == "time-limit"

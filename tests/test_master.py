@@ -24,7 +24,8 @@ def quick(name: str = "trial2", *, iterations: int = 2, noise: bool = False, cou
           stop_time_s: float | None = None, seed: int | None = None):
     """``name`` with a short campaign: 0.3 s ramps and settling, 0.1 s windows."""
     s = load(name).with_overrides(noise=None if noise else False, seed=seed, max_iterations=iterations)
-    c = dataclasses.replace(s.controller, initial_ramp_s=0.3, ramp_s=0.3, settle_s=0.3, window_s=0.1)
+    c = dataclasses.replace(s.controller, initial_ramp_s=0.3, ramp_s=0.3, settle_s=0.3, window_s=0.1,
+                            noise_windows=None)     # no noise check: the campaign starts at once
     s = dataclasses.replace(s, controller=c)
     stop = stop_time_s if stop_time_s is not None else s.campaign_time_s() + 0.1
     return dataclasses.replace(s, simulation=dataclasses.replace(s.simulation, coupling=coupling, stop_time_s=stop))

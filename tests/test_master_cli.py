@@ -20,7 +20,7 @@ def test_simulate_writes_the_run_and_prints_progress_and_table(tmp_path, simplif
     data = tomllib.loads((SCENARIOS_DIR / "trial2.toml").read_text())
     data["name"] = "quick-trial2"
     data["controller"].update(max_iterations=1, initial_ramp_s=0.3, ramp_s=0.3, settle_s=0.3, window_s=0.1)
-    data["simulation"]["stop_time_s"] = 2.0
+    data["simulation"]["stop_time_s"] = 2.5      # the noise check (8 x 0.1 s), F0 and F1
     path = tmp_path / "quick-trial2.toml"
     path.write_text(_dumps(data))
     out = tmp_path / "results"

@@ -107,14 +107,18 @@ def test_every_file_is_in_its_package_order():
 
 
 def test_examples_are_in_the_examples_package():
-    # every complete model or block outside MVP.Examples is exported as an FMU; anything else
-    # (an example, a test model) belongs in MVP.Examples
+    # every complete model or block outside MVP.Examples is exported as an FMU or is a component
+    # of one (the virtual prototype's effects, PrototypeEffects.*); anything else (an example, a
+    # test model) belongs in MVP.Examples
     from mvp.fmu.export import MODELICA_MODELS
     exported = set(MODELICA_MODELS) | {"Controller"}
+    components = {m for model in exported for m in
+                  re.findall(r"^\s*(?:\w+\.)*(\w+)\s+\w+\s*\(", (PACKAGE / f"{model}.mo").read_text(), re.M)}
     for path, kind, name, own in ALL:
         partial = re.match(r"\s*partial\b", own) is not None
         if kind in ("model", "block") and not partial and path.parent.name != "Examples":
-            assert name in exported, f"{path.relative_to(MODELICA_DIR)}: {name} is not exported: move it to MVP.Examples"
+            assert name in exported | components, \
+                f"{path.relative_to(MODELICA_DIR)}: {name} is not exported: move it to MVP.Examples"
     assert any(path.parent.name == "Examples" and kind == "model" for path, kind, _, _ in ALL)
 
 

@@ -53,8 +53,11 @@ def test_fmu_loads_and_steps_in_libcosim(name, request):
     with Plant(path) as plant:
         for _ in range(100):
             accel_fmpy = plant.step([1.0, 0, 0, 0, 0, 0], dt)[:6]
-    # Same FMU, same steps, same force held: the same numbers.
-    np.testing.assert_allclose(accel_libcosim, accel_fmpy, rtol=1e-12)
+    # Same FMU, same steps, same force held: the same numbers. The prototype's fast dynamics make its
+    # own error-controlled integrator take substeps, whose last one ends at the communication point:
+    # libcosim's points (integer nanoseconds) and fmpy's (a sum of steps) differ in the last bits,
+    # which moves the substeps and the result by about 1e-7, within the integrator's tolerance (1e-6).
+    np.testing.assert_allclose(accel_libcosim, accel_fmpy, rtol=1e-12 if name == "SimplifiedPlant" else 1e-5)
 
 
 def _zoh_model(p: model.Platform, dt: float):

@@ -1,4 +1,8 @@
-"""The virtual prototype against the simplified plant (paper Table 3), and its nonlinearity."""
+"""The virtual prototype against the simplified plant (paper Table 3), and its nonlinearity.
+
+Its finite motion alone (every effect of modelica/MVP/PrototypeEffects.mo switched off), so that
+these show the kinematics; each effect is checked against its own transfer function in
+tests/test_prototype_effects.py, and the per-effect Table 3 here."""
 import numpy as np
 import pytest
 
@@ -7,13 +11,13 @@ from mvp import characterise
 
 @pytest.fixture(scope="module")
 def micro():
-    return characterise.compare(scale=1.0)
+    return characterise.compare(scale=1.0, **characterise.EFFECTS_OFF)
 
 
 @pytest.fixture(scope="module")
 def large():
     # 1000 x the sim-table4 targets: 10-60 m/s^2, up to 0.25 mm of motion
-    return characterise.compare(scale=1000.0)
+    return characterise.compare(scale=1000.0, **characterise.EFFECTS_OFF)
 
 
 def test_prototype_agrees_with_simplified_plant_at_micro_vibration_levels(micro):
@@ -35,3 +39,24 @@ def test_prototype_departs_at_large_amplitude(micro, large):
     assert large["VirtualPrototype"].harmonic_ratio > 5e-3
     assert large["VirtualPrototype"].harmonic_ratio / micro["VirtualPrototype"].harmonic_ratio == pytest.approx(1000, rel=0.2)
     assert large["SimplifiedPlant"].harmonic_ratio < 1e-9
+
+
+def test_per_effect_table_has_every_effect_and_the_paper_beside_it():
+    result = characterise.effect_table()
+    text = characterise.format_effect_table(result)
+    print(text)
+    rows = result["rows"]
+    assert set(f"{name} alone" for name in characterise.EFFECTS) <= set(rows)
+    # every effect off: the simplified plant to parts in 1e9 (linearised, no hold)
+    for kind in ("true", "measured"):
+        amp, ph = rows["every effect off"][kind]
+        assert np.max(np.abs(amp)) < 1e-5 and np.max(np.abs(ph)) < 1e-5
+    # the sensors and the acquisition change only what is measured, not the platform's motion
+    for label in ("accelerometers alone", "acquisition (anti-alias, delay) alone"):
+        amp, ph = rows[label]["true"]
+        assert np.max(np.abs(amp)) < 1e-5 and np.max(np.abs(ph)) < 1e-5
+    # the converter delay and the anti-alias filter: phase only, about 360 f (N T + sqrt(2)/(2 pi fa)) deg
+    amp, ph = rows["acquisition (anti-alias, delay) alone"]["measured"]
+    assert np.max(np.abs(amp)) < 1e-3
+    assert 4 < np.max(np.abs(ph[0])) < 6 and 6 < np.max(np.abs(ph[1])) < 9
+    assert "6 %" in text and "4.49 deg" in text

@@ -93,6 +93,17 @@ def test_handshake_checks_period_channels_and_mode(simplified_fmu):
         c.close(), other.close()
 
 
+def lockstep_answers(client, forces: np.ndarray, sizes: list[int]) -> np.ndarray:
+    """Send ``forces`` in commands of ``sizes`` samples; the answers' sensor values, stacked."""
+    got, j = [], 0
+    for size in sizes:
+        answer = client.command(j, forces[j:j + size])
+        assert (answer.kind, answer.first_sample, answer.sample_count) == (Kind.SENSOR, j, size)
+        got.append(answer.values)
+        j += size
+    return np.vstack(got)
+
+
 def test_lockstep_answers_are_the_plant_bit_for_bit(simplified_fmu):
     """Commands of 1, 7 and 64 samples per frame; the answers equal a direct fmpy run exactly."""
     forces = drive(600)
@@ -100,19 +111,30 @@ def test_lockstep_answers_are_the_plant_bit_for_bit(simplified_fmu):
     with start_emulator(simplified_fmu, PARAMS, sample_period=TS) as rig:
         c = Client(rig.port)
         assert c.hello().kind == Kind.WELCOME
-        got, j = [], 0
-        for size in [1] * 50 + [7] * 50 + [64] * 3:
-            answer = c.command(j, forces[j:j + size])
-            assert (answer.kind, answer.first_sample, answer.sample_count) == (Kind.SENSOR, j, size)
-            got.append(answer.values)
-            j += size
-        got = np.vstack(got)
+        got = lockstep_answers(c, forces, [1] * 50 + [7] * 50 + [64] * 3)
+        j = len(got)
         # a repeated command (the adapter lost our answer) gets the same answer, without stepping
         again = c.command(j - 64, forces[j - 64:j])
         assert again.values.tobytes() == got[-64:].tobytes()
         c.close()
     assert got.tobytes() == want[:j].tobytes()
     assert rig.stats()["rig"]["commands_repeated"] == 1
+
+
+def test_the_emulator_serves_the_virtual_prototype_like_any_plant_fmu(prototype_fmu):
+    """The prototype with its default effects behind the rig protocol: lockstep answers equal a
+    direct run of the same FMU bit for bit (300 samples: its states include the actuators' currents,
+    the leg modes and the sensor chain, all carried across frames by the emulator's one instance)."""
+    forces = drive(300, amplitude_N=0.1)
+    want = direct_plant_run(prototype_fmu, forces)
+    with start_emulator(prototype_fmu, PARAMS, sample_period=TS) as rig:
+        c = Client(rig.port)
+        assert c.hello().kind == Kind.WELCOME
+        got = lockstep_answers(c, forces, [1] * 20 + [7] * 20 + [64] * 2)
+        c.close()
+    j = len(got)
+    assert got.tobytes() == want[:j].tobytes()
+    assert np.abs(want[:j, 6:]).max() > 0          # the acquired signals came through the sensor chain
 
 
 def test_invalid_command_frames_are_counted_and_never_applied(simplified_fmu):

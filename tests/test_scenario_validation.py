@@ -208,7 +208,8 @@ def test_a_short_time_limit_from_the_command_line_runs_with_a_warning():
     s = scen.load("trial2").with_overrides(stop_time_s=0.3)
     assert s.simulation.stop_time_s == 0.3
     (w,) = scen.warnings(s)
-    assert "before anything is measured" in w and "3.5001 s" in w
+    # the noise check (4 windows of 1 s, drive off), the initial ramp, settling, one window
+    assert "before anything is measured" in w and "11.5002 s: noise check, initial ramp" in w
 
 
 def test_the_cross_field_check_runs_again_on_the_overridden_scenario():
@@ -245,8 +246,9 @@ REFUSED = [
     ([("force_limit_N = 20.0", "force_limit_N = 1e9")], "", "controller.force_limit_N", "< 1e+09"),
     ([("phase_tolerance_deg = 0.0", "phase_tolerance_deg = 1e6")], "", "controller.phase_tolerance_deg", "< 1e+06"),
     ([("step_s = 1e-4", "step_s = 1.0")], "", "simulation.step_s", "< 1"),
-    # one tick evaluates the window: a limit at initial ramp + settling + window measures nothing
-    ([("stop_time_s = 25.0", "stop_time_s = 3.5")], "", "simulation.stop_time_s", "3.5001 s"),
+    # one tick evaluates the window: a limit at noise check + initial ramp + settling + window
+    # measures nothing
+    ([("stop_time_s = 120.0", "stop_time_s = 11.5")], "", "simulation.stop_time_s", "11.5002 s"),
 ]
 
 
@@ -263,8 +265,8 @@ ACCEPTED = [
     [("legDamping = 0.0", "legDamping = 0.0\nioDelay = 0.999")],
     [("legDamping = 0.0", "legDamping = 0.0\nioDelay = 0.0")],
     [("settle_s = 1.0", "settle_s = 1e-4")],
-    [("stop_time_s = 25.0", "stop_time_s = 3.5001")],
-    [("stop_time_s = 25.0", "stop_time_s = 1e7")],
+    [("stop_time_s = 120.0", "stop_time_s = 11.5002")],
+    [("stop_time_s = 120.0", "stop_time_s = 1e7")],
 ]
 
 
@@ -285,11 +287,20 @@ def test_the_rig_lead_is_checked_only_when_it_becomes_the_controllers_delay(tmp_
 # ---- the campaign's time and the warnings -----------------------------------------------
 
 def test_campaign_time():
-    s = scen.load("trial2")          # 1.5 + 1 + 1, then 3 x (0.5 + 1 + 1); 4 evaluating ticks, 1 final tick
-    assert s.campaign_time_s() == 11.0005
-    assert s.first_acquisition_s() == 3.5001
-    assert s.with_overrides(max_iterations=0).campaign_time_s() == 3.5002
-    assert s.with_overrides(max_iterations=100).campaign_time_s() == 3.5 + 100 * 2.5 + 0.0102
+    # the noise check: 8 windows of 1 s and the tick evaluating the last; then 1.5 + 1 + 1, then
+    # 3 x (0.5 + 1 + 1); 4 evaluating ticks, 1 final tick
+    s = scen.load("trial2")
+    # with noise the finishing may double the windows from iteration 1 on (up to 16 s): 2, 4, 8
+    assert s.campaign_time_s() == 30.0006
+    assert s.with_overrides(noise=False).campaign_time_s() == 19.0006
+    assert s.first_acquisition_s() == 11.5002
+    assert s.with_overrides(max_iterations=0).campaign_time_s() == 11.5003
+    assert s.with_overrides(max_iterations=100, noise=False).campaign_time_s() == 11.5 + 100 * 2.5 + 0.0103
+    assert s.with_overrides(max_iterations=100).campaign_time_s() == round(11.5 + 100 * 2.5 + 1466 + 0.0103, 4)
+    # with the identification: six pattern levels (the first ramped over 1.5 s, then 0.5 s, each
+    # settled 1 s and measured 1 s, plus its evaluating tick); F0 is then ramped over 0.5 s
+    ident = scen.load("trial2-identified")
+    assert ident.first_acquisition_s() == round(8.0001 + 3.5001 + 5 * 2.5001 + 2.5001, 4)
 
 
 def test_campaign_time_is_what_the_controller_fmu_needs(tmp_path, simplified_fmu, controller_fmu):
@@ -299,7 +310,7 @@ def test_campaign_time_is_what_the_controller_fmu_needs(tmp_path, simplified_fmu
              ("max_iterations = 3", "max_iterations = 1")]
     s = scen.load(_write(tmp_path, "short", *short)).with_overrides(noise=False)
     needed, h = s.campaign_time_s(), s.simulation.step_s
-    assert needed == 1.4003          # 0.7 + 0.7, 2 evaluating ticks, 1 final tick
+    assert needed == 2.2004          # noise check 8 x 0.1 + 1 tick, 0.7 + 0.7, 2 evaluating ticks, 1 final tick
     # the controller's own ending ("max-iterations", or "diverged" as the master judges so short a
     # settling) at the campaign time; one step earlier every window is evaluated but the run ends
     # at the time limit; one more step earlier the last window is not evaluated
@@ -308,15 +319,15 @@ def test_campaign_time_is_what_the_controller_fmu_needs(tmp_path, simplified_fmu
         r = run_closed_loop(s.with_overrides(stop_time_s=round(needed - steps_short * h, 12)))
         ends[steps_short] = (r.outcome.status != "time-limit", len(r.records))
     assert ends == {0: (True, 2), 1: (False, 2), 2: (False, 1)}
-    assert s.first_acquisition_s() == 0.7001
+    assert s.first_acquisition_s() == 1.5002
 
 
 def test_a_time_limit_shorter_than_the_campaign_is_a_warning(tmp_path):
-    s = scen.load(_write(tmp_path, "short", ("stop_time_s = 25.0", "stop_time_s = 5.0")))
-    assert scen.warnings(s) == ["simulation.stop_time_s = 5 s is shorter than the campaign needs (11.0005 s for "
+    s = scen.load(_write(tmp_path, "short", ("stop_time_s = 120.0", "stop_time_s = 13.0")))
+    assert scen.warnings(s) == ["simulation.stop_time_s = 13 s is shorter than the campaign needs (30.0006 s for "
                                 "3 iterations): the run will end at the time limit"]
-    (w,) = scen.warnings(scen.load("trial2").with_overrides(max_iterations=1, stop_time_s=5.0))
-    assert "(6.0003 s for 1 iteration)" in w
+    (w,) = scen.warnings(scen.load("trial2").with_overrides(max_iterations=1, stop_time_s=13.0))
+    assert "(15.0004 s for 1 iteration)" in w
 
 
 def test_long_time_limits_and_the_shipped_scenarios_give_no_warning():
@@ -333,7 +344,7 @@ def test_a_tolerance_that_cannot_stop_the_campaign_is_a_warning(tmp_path):
     (w,) = scen.warnings(scen.load(p))
     assert "amplitude_tolerance_pct = 1 has no effect while controller.phase_tolerance_deg = 0" in w
     p = _write(tmp_path, "both", ("amplitude_tolerance_pct = 0.0", "amplitude_tolerance_pct = 1.0"),
-               ("phase_tolerance_deg = 0.0", "phase_tolerance_deg = 1.0"), ("stop_time_s = 25.0", "stop_time_s = 5.0"))
+               ("phase_tolerance_deg = 0.0", "phase_tolerance_deg = 1.0"), ("stop_time_s = 120.0", "stop_time_s = 13.0"))
     (w,) = scen.warnings(scen.load(p))
     assert w.endswith("the run will end at the time limit unless it converges earlier")
 

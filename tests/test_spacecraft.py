@@ -14,6 +14,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from mvp import scenario
 from mvp.integration import spacecraft
 from mvp.scenario import ScenarioError
 
@@ -23,8 +24,10 @@ STOP_S = 3.5     # trial2's F0: initial ramp, settling, one window
 
 
 @pytest.fixture(scope="module")
-def sc():
-    return dataclasses.replace(spacecraft.load("instrument-on-isolator"), stop_time_s=STOP_S)
+def sc(trial2_at_once):
+    # trial2 without its noise check, so that F0 is on within STOP_S
+    s = spacecraft.load("instrument-on-isolator")
+    return dataclasses.replace(s, stop_time_s=STOP_S, mvp=scenario.load(trial2_at_once).with_overrides(noise=False))
 
 
 @pytest.fixture(scope="module")

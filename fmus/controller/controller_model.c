@@ -8,6 +8,10 @@
 #include "controller_model.h"
 
 /* State codes of MVP.Controller (output `state`), for the log. */
+static const char *const DOF_NAMES[6] = {"x", "y", "z", "rx", "ry", "rz"};
+
+static int is_stop(int32_t state) { return state == 6 || state == 7 || state == 10 || state == 11; }
+
 static const char *state_name(int32_t state) {
     switch (state) {
     case 0: return "configured";
@@ -19,6 +23,9 @@ static const char *state_name(int32_t state) {
     case 6: return "stopped: the next drive level would exceed forceLimit";
     case 7: return "stopped: a measurement was not finite";
     case 8: return "disabled: the enable input is low, drive ramped to zero";
+    case 9: return "noise check: drive off, measuring the acquisition's floor";
+    case 10: return "stopped: the identification failed";
+    case 11: return "aborted by a guard";
     default: return "unknown";
     }
 }
@@ -26,6 +33,7 @@ static const char *state_name(int32_t state) {
 void model_set_start_values(ModelData *data) {
     Controller_startup(&data->block);
     data->loggedState = data->block.state;
+    data->reasonLogged = 0;
 }
 
 fmi2Status model_exit_initialization(ModelData *data, const Runtime *rt) {
@@ -45,17 +53,63 @@ fmi2Status model_exit_initialization(ModelData *data, const Runtime *rt) {
 
 double model_sample_period(const ModelData *data) { return (double)data->block.samplePeriod; }
 
+/* Why the controller stopped, in words: the line, the DOF and the numbers. */
+static void log_stop_reason(const ControllerState *b, const Runtime *rt) {
+    if (b->state == 10) {
+        int32_t i = b->identLine >= 1 && b->identLine <= 8 ? b->identLine : 1;
+        if (b->identProblem == 1)
+            runtime_log(rt, fmi2Warning, "logStatusWarning",
+                        "identification failed at line %d (%.6g Hz): signal-to-noise ratio %.3g is below identMinSnr %.3g "
+                        "(raise identLevel or windowTime, or lower the noise)",
+                        (int)i, (double)b->lineFreq[i - 1], (double)b->identSnr[i - 1], (double)b->identMinSnr);
+        else
+            runtime_log(rt, fmi2Warning, "logStatusWarning",
+                        "identification failed at line %d (%.6g Hz): the responses' condition number %.3g is above "
+                        "identMaxCond %.3g (the rig barely responds in some direction at this frequency)",
+                        (int)i, (double)b->lineFreq[i - 1], (double)b->identCond[i - 1], (double)b->identMaxCond);
+    } else if (b->state == 11) {
+        int32_t k = b->worstIndex >= 1 && b->worstIndex <= 48 ? b->worstIndex - 1 : 0;
+        if (b->abortReason == 1)
+            runtime_log(rt, fmi2Warning, "logStatusWarning",
+                        "aborted: line %d, DOF %s amplitude error %.4g pct is beyond abortErrPct %.4g",
+                        (int)(k / 6 + 1), DOF_NAMES[k % 6], (double)b->ampErrPct[k], (double)b->abortErrPct);
+        else if (b->abortReason == 2)
+            runtime_log(rt, fmi2Warning, "logStatusWarning",
+                        "aborted: the error norm grew again after a step back (%.4g pct at iteration %d); "
+                        "the rig does not respond as the controller's model says",
+                        (double)b->errorNormPct, (int)b->iteration);
+        else
+            runtime_log(rt, fmi2Warning, "logStatusWarning",
+                        "aborted: no improvement in %d updates while a line-DOF is beyond warnErrPct %.4g pct "
+                        "(error norm %.4g pct)", (int)b->stallIterations, (double)b->warnErrPct,
+                        (double)b->errorNormPct);
+    }
+}
+
 fmi2Status model_do_samples(ModelData *data, uint32_t samples, const Runtime *rt) {
     ControllerState *b = &data->block;
     for (uint32_t k = 0; k < samples; k++) {
+        int32_t warnings = b->warnings;
         Controller_dostep(b);
+        if (b->warnings != warnings) {
+            int32_t w = b->worstIndex >= 1 && b->worstIndex <= 48 ? b->worstIndex - 1 : 0;
+            runtime_log(rt, fmi2Warning, "logStatusWarning",
+                        "acquisition %d: line %d, DOF %s amplitude error %.4g pct is beyond warnErrPct %.4g",
+                        (int)b->acquisitions, (int)(w / 6 + 1), DOF_NAMES[w % 6], (double)b->ampErrPct[w],
+                        (double)b->warnErrPct);
+        }
         if (b->state != data->loggedState) {
-            fmi2Status status = (b->state == 6 || b->state == 7) ? fmi2Warning : fmi2OK;   /* the stops */
+            fmi2Status status = is_stop(b->state) ? fmi2Warning : fmi2OK;
             runtime_log(rt, status, status == fmi2Warning ? "logStatusWarning" : "logEvents",
                         "state %d (%s), iteration %d, acquisitions %d, last max errors %.4g pct and %.4g deg",
                         (int)b->state, state_name(b->state), (int)b->iteration, (int)b->acquisitions,
                         (double)b->maxAmpErrPct, (double)b->maxPhaseErrDeg);
             data->loggedState = b->state;
+        }
+        /* the reasons are outputs one tick after the stop's first tick */
+        if (is_stop(b->state) && b->state >= 10 && !data->reasonLogged && (b->identProblem != 0 || b->abortReason != 0)) {
+            log_stop_reason(b, rt);
+            data->reasonLogged = 1;
         }
     }
     return fmi2OK;

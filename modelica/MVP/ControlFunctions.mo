@@ -41,6 +41,16 @@ package ControlFunctions "Functions of the iterative frequency-response controll
   constant Integer problemModelUpdate = 24 "modelUpdate: must be 0 (the paper's law) or 1 (secant update)";
   constant Integer problemSecantMinStep = 25 "secantMinStep: must be finite and >= 0";
   constant Integer problemIoDelay = 26 "ioDelay: must be >= 0 s and below settleTime (a longer delay would measure the previous drive level)";
+  constant Integer problemNoiseWindows = 27 "noiseWindows: must be 0..1000, and >= 1 with identification = 1 (the signal-to-noise check needs the floor)";
+  constant Integer problemIdentification = 28 "identification: must be 0 (the model's H) or 1 (identify H at the lines before F_0)";
+  constant Integer problemIdentLevel = 29 "identLevel: must be > 0 and <= 2, and the identification patterns must stay below forceLimit";
+  constant Integer problemIdentMinSnr = 30 "identMinSnr: must be finite and >= 0";
+  constant Integer problemIdentMaxCond = 31 "identMaxCond: must be >= 1";
+  constant Integer problemWarnErrPct = 32 "warnErrPct: must be > 0 %";
+  constant Integer problemAbortErrPct = 33 "abortErrPct: must be >= warnErrPct";
+  constant Integer problemGrowthTolPct = 34 "growthTolPct: must be finite and >= 0 %";
+  constant Integer problemStallIterations = 35 "stallIterations: must be >= 1";
+  constant Integer problemWindowMaxFactor = 36 "windowMaxFactor: must be 1..64 (the longest window, in windowTime)";
 
   function parameterProblem "First invalid controller parameter: 0 if none, else one of the problem* codes"
     input Real samplePeriod;
@@ -64,6 +74,17 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     input Integer modelUpdate;
     input Real secantMinStep;
     input Real ioDelay(unit = "s");
+    input Integer noiseWindows;
+    input Integer identification;
+    input Real identLevel;
+    input Real identPeakForce(unit = "N") "peak leg force of the identification patterns (see identificationPeakForce)";
+    input Real identMinSnr;
+    input Real identMaxCond;
+    input Real warnErrPct;
+    input Real abortErrPct;
+    input Real growthTolPct;
+    input Integer stallIterations;
+    input Integer windowMaxFactor;
     output Integer code;
   protected
     Real samples;
@@ -166,6 +187,26 @@ package ControlFunctions "Functions of the iterative frequency-response controll
           code := ControlFunctions.problemSecantMinStep;
         elseif not (ioDelay >= 0.0 and ioDelay < settleTime) then
           code := ControlFunctions.problemIoDelay;
+        elseif noiseWindows < 0 or noiseWindows > 1000 or (identification == 1 and noiseWindows < 1) then
+          code := ControlFunctions.problemNoiseWindows;
+        elseif not (identification == 0 or identification == 1) then
+          code := ControlFunctions.problemIdentification;
+        elseif not (identLevel > 0.0 and identLevel <= 2.0 and (identification == 0 or identPeakForce <= forceLimit)) then
+          code := ControlFunctions.problemIdentLevel;
+        elseif not (identMinSnr >= 0.0 and identMinSnr < 1.0e30) then
+          code := ControlFunctions.problemIdentMinSnr;
+        elseif not (identMaxCond >= 1.0) then
+          code := ControlFunctions.problemIdentMaxCond;
+        elseif not (warnErrPct > 0.0 and warnErrPct < 1.0e30) then
+          code := ControlFunctions.problemWarnErrPct;
+        elseif not (abortErrPct >= warnErrPct) then
+          code := ControlFunctions.problemAbortErrPct;
+        elseif not (growthTolPct >= 0.0 and growthTolPct < 1.0e30) then
+          code := ControlFunctions.problemGrowthTolPct;
+        elseif stallIterations < 1 then
+          code := ControlFunctions.problemStallIterations;
+        elseif windowMaxFactor < 1 or windowMaxFactor > 64 then
+          code := ControlFunctions.problemWindowMaxFactor;
         end if;
       end if;
     end if;
@@ -489,24 +530,30 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     end for;
   end lineStack;
 
-  function secantApplies "Per line: 1.0 if |dA| >= minStep*|A_target| and |dA|, |A_target| > 0 (norms over the 6 DOF), else 0.0"
-    // A line without targets (inactive, or all zero) is never updated.
+  function secantApplies "Per line: 1.0 if |dA| >= minStep*|A_target|, |dA|^2 >= 50 E|n|^2 and |dA|, |A_target| > 0 (norms over the 6 DOF), else 0.0"
+    // A line without targets (inactive, or all zero) is never updated. noisePower is the
+    // floor of one windowTime window (0 without a noise check): a step dA is the difference
+    // of two windows, whose noise has E|dn|^2 <= 2 E|n|^2; a step below 5 times that RMS
+    // would teach the model the noise (the secant's relative error is |dn|/|dA|).
     input Real dARe[48];
     input Real dAIm[48];
     input Real targetRe[48];
     input Real targetIm[48];
     input Real minStep;
+    input Real noisePower[48];
     output Real w[8];
   protected
     Real Q[48, 8];
     Real n[8];
     Real t[8];
+    Real f[8];
   algorithm
     Q := ControlFunctions.lineSpread();
     n := transpose(Q)*(dARe .* dARe + dAIm .* dAIm);
     t := transpose(Q)*(targetRe .* targetRe + targetIm .* targetIm);
+    f := transpose(Q)*noisePower;
     for i in 1:8 loop
-      w[i] := if t[i] > 0.0 and n[i] > 0.0 and n[i] >= minStep*minStep*t[i] then 1.0 else 0.0;
+      w[i] := if t[i] > 0.0 and n[i] > 0.0 and n[i] >= minStep*minStep*t[i] and n[i] >= 50.0*f[i] then 1.0 else 0.0;
     end for;
   end secantApplies;
 
@@ -791,7 +838,444 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     end for;
   end nonFiniteMark;
 
+  // ---- identification, noise check, guards and finishing ---------------------------------
+  // The identification (identification = 1) measures six pattern levels per line at once:
+  // pattern p of line i is the force the model asks for a response identLevel |A_target,i|
+  // in DOF p alone, F_ip = identLevel |A_target,i| H_model,i e_p; with A_i the six measured
+  // responses (columns, phase-clock frame) and F_i the six patterns, H_i = F_i A_i^-1.
+  // Stacked like H: M[(i - 1)*6 + c, p] is component c of line i in pattern p. Complex
+  // 6x6 inverses go through the real 12x12 form [[Re, -Im], [Im, Re]].
+
+  function lineNorms "Euclidean norm of each line's six components"
+    input Real re[48];
+    input Real im[48];
+    output Real n[8];
+  protected
+    Real s;
+  algorithm
+    for i in 1:8 loop
+      s := 0.0;
+      for c in 1:6 loop
+        s := s + re[(i - 1)*6 + c]*re[(i - 1)*6 + c] + im[(i - 1)*6 + c]*im[(i - 1)*6 + c];
+      end for;
+      n[i] := sqrt(s);
+    end for;
+  end lineNorms;
+
+  function scaleRows "M with every row of line i multiplied by v[i]"
+    input Real M[48, 6];
+    input Real v[8];
+    output Real S[48, 6];
+  algorithm
+    for i in 1:8 loop
+      for c in 1:6 loop
+        for p in 1:6 loop
+          S[(i - 1)*6 + c, p] := v[i]*M[(i - 1)*6 + c, p];
+        end for;
+      end for;
+    end for;
+  end scaleRows;
+
+  function column "Column p of a stacked 48x6 matrix (a drive level of pattern p)"
+    input Real M[48, 6];
+    input Integer p;
+    output Real v[48];
+  algorithm
+    for k in 1:48 loop
+      v[k] := M[k, max(1, min(6, p))];
+    end for;
+  end column;
+
+  function storeColumn "M with column p replaced by v"
+    input Real M[48, 6];
+    input Real v[48];
+    input Integer p;
+    output Real S[48, 6];
+  algorithm
+    for k in 1:48 loop
+      for q in 1:6 loop
+        S[k, q] := if q == p then v[k] else M[k, q];
+      end for;
+    end for;
+  end storeColumn;
+
+  function identificationPeakForce "Largest peak-force bound (N) of the six identification patterns"
+    input Real J[6, 6];
+    input Real M[6, 6];
+    input Real legStiffness(unit = "N/m");
+    input Real legDamping(unit = "N.s/m");
+    input Real lineFreq[8](each unit = "Hz");
+    input Integer nLines;
+    input Real targetAmp[48];
+    input Real targetPhase[48](each unit = "deg");
+    input Real identLevel;
+    output Real bound(unit = "N");
+  protected
+    Real Hre[48, 6];
+    Real Him[48, 6];
+    Real level[8];
+    Real s;
+  algorithm
+    Hre := ControlFunctions.forcePerAccelRe(J, M, legStiffness, lineFreq, nLines);
+    Him := ControlFunctions.forcePerAccelIm(J, legDamping, lineFreq, nLines);
+    level := identLevel*ControlFunctions.lineNorms(ControlFunctions.targetRe(targetAmp, targetPhase, nLines),
+      ControlFunctions.targetIm(targetAmp, targetPhase, nLines));
+    bound := 0.0;
+    for p in 1:6 loop
+      for l in 1:6 loop
+        s := 0.0;
+        for i in 1:8 loop
+          s := s + level[i]*sqrt(Hre[(i - 1)*6 + l, p]*Hre[(i - 1)*6 + l, p] + Him[(i - 1)*6 + l, p]*Him[(i - 1)*6 + l, p]);
+        end for;
+        bound := max(bound, s);
+      end for;
+    end for;
+  end identificationPeakForce;
+
+  function realForm "The real 12x12 form [[Re, -Im], [Im, Re]] of line i's 6x6 block"
+    input Real Mre[48, 6];
+    input Real Mim[48, 6];
+    input Integer i;
+    output Real R[12, 12];
+  algorithm
+    for r in 1:6 loop
+      for c in 1:6 loop
+        R[r, c] := Mre[(i - 1)*6 + r, c];
+        R[r, c + 6] := -Mim[(i - 1)*6 + r, c];
+        R[r + 6, c] := Mim[(i - 1)*6 + r, c];
+        R[r + 6, c + 6] := Mre[(i - 1)*6 + r, c];
+      end for;
+    end for;
+  end realForm;
+
+  function identifiedRe "Re of every active line's H_i = F_i A_i^-1, stacked 48x6 (inactive lines: 0)"
+    input Real Fre[48, 6];
+    input Real Fim[48, 6];
+    input Real Are[48, 6];
+    input Real Aim[48, 6];
+    input Integer nLines;
+    output Real Hre[48, 6];
+  protected
+    Real X[12, 12];
+    Real s;
+  algorithm
+    Hre := zeros(48, 6);
+    for i in 1:8 loop
+      if i <= nLines then
+        X := Functions.inverse(ControlFunctions.realForm(Are, Aim, i));
+        // A^-1 = X[1:6, 1:6] + j X[7:12, 1:6]; Re(F A^-1) = Fre Xre - Fim Xim
+        for r in 1:6 loop
+          for c in 1:6 loop
+            s := 0.0;
+            for m in 1:6 loop
+              s := s + Fre[(i - 1)*6 + r, m]*X[m, c] - Fim[(i - 1)*6 + r, m]*X[m + 6, c];
+            end for;
+            Hre[(i - 1)*6 + r, c] := s;
+          end for;
+        end for;
+      end if;
+    end for;
+  end identifiedRe;
+
+  function identifiedIm "Im of every active line's H_i = F_i A_i^-1, stacked 48x6 (inactive lines: 0)"
+    input Real Fre[48, 6];
+    input Real Fim[48, 6];
+    input Real Are[48, 6];
+    input Real Aim[48, 6];
+    input Integer nLines;
+    output Real Him[48, 6];
+  protected
+    Real X[12, 12];
+    Real s;
+  algorithm
+    Him := zeros(48, 6);
+    for i in 1:8 loop
+      if i <= nLines then
+        X := Functions.inverse(ControlFunctions.realForm(Are, Aim, i));
+        // Im(F A^-1) = Fre Xim + Fim Xre
+        for r in 1:6 loop
+          for c in 1:6 loop
+            s := 0.0;
+            for m in 1:6 loop
+              s := s + Fre[(i - 1)*6 + r, m]*X[m + 6, c] + Fim[(i - 1)*6 + r, m]*X[m, c];
+            end for;
+            Him[(i - 1)*6 + r, c] := s;
+          end for;
+        end for;
+      end if;
+    end for;
+  end identifiedIm;
+
+  function identificationCond "Per active line: ||A_i||_F ||A_i^-1||_F of the measured responses (0 for inactive lines)"
+    input Real Are[48, 6];
+    input Real Aim[48, 6];
+    input Integer nLines;
+    output Real kappa[8];
+  protected
+    Real R[12, 12];
+    Real X[12, 12];
+    Real a;
+    Real b;
+  algorithm
+    kappa := zeros(8);
+    for i in 1:8 loop
+      if i <= nLines then
+        R := ControlFunctions.realForm(Are, Aim, i);
+        X := Functions.inverse(R);
+        a := 0.0;
+        b := 0.0;
+        for r in 1:12 loop
+          for c in 1:12 loop
+            a := a + R[r, c]*R[r, c];
+            b := b + X[r, c]*X[r, c];
+          end for;
+        end for;
+        // the real form doubles both squared norms
+        kappa[i] := sqrt(a*b)/2.0;
+      end if;
+    end for;
+  end identificationCond;
+
+  function identificationSnr "Per active line: RMS response norm of a pattern over the RMS noise norm of a window"
+    input Real Are[48, 6];
+    input Real Aim[48, 6];
+    input Real noisePower[48] "E|n|^2 of one window's phasor, per line and DOF";
+    input Integer nLines;
+    output Real snr[8];
+  protected
+    Real signal;
+    Real noise;
+  algorithm
+    snr := zeros(8);
+    for i in 1:8 loop
+      if i <= nLines then
+        signal := 0.0;
+        noise := 0.0;
+        for c in 1:6 loop
+          noise := noise + noisePower[(i - 1)*6 + c];
+          for p in 1:6 loop
+            signal := signal + Are[(i - 1)*6 + c, p]*Are[(i - 1)*6 + c, p] + Aim[(i - 1)*6 + c, p]*Aim[(i - 1)*6 + c, p];
+          end for;
+        end for;
+        snr[i] := sqrt((signal/6.0)/max(noise, 1.0e-30));
+      end if;
+    end for;
+  end identificationSnr;
+
+  function identificationProblem "0 if every active line passes, 1: a line's SNR is below minSnr, 2: its condition number above maxCond"
+    input Real snr[8];
+    input Real kappa[8];
+    input Real minSnr;
+    input Real maxCond;
+    input Integer nLines;
+    output Integer code;
+  algorithm
+    code := 0;
+    for i in 1:8 loop
+      if code == 0 and i <= nLines then
+        if not (snr[i] >= minSnr) then
+          code := 1;
+        elseif not (kappa[i] <= maxCond) then
+          code := 2;
+        end if;
+      end if;
+    end for;
+  end identificationProblem;
+
+  function identificationLine "The first active line that fails the identification's checks (0: none)"
+    input Real snr[8];
+    input Real kappa[8];
+    input Real minSnr;
+    input Real maxCond;
+    input Integer nLines;
+    output Integer line;
+  algorithm
+    line := 0;
+    for i in 1:8 loop
+      if line == 0 and i <= nLines then
+        if not (snr[i] >= minSnr and kappa[i] <= maxCond) then
+          line := i;
+        end if;
+      end if;
+    end for;
+  end identificationLine;
+
+  function errorNormPct "100 max over lines of |A_i - A_target,i|/|A_target,i| (norms over the six DOF; lines without target skipped)"
+    input Real errRe[48];
+    input Real errIm[48];
+    input Real targetRe[48];
+    input Real targetIm[48];
+    output Real e(unit = "%");
+  protected
+    Real ne[8];
+    Real nt[8];
+  algorithm
+    ne := ControlFunctions.lineNorms(errRe, errIm);
+    nt := ControlFunctions.lineNorms(targetRe, targetIm);
+    e := 0.0;
+    for i in 1:8 loop
+      if nt[i] > 0.0 then
+        e := max(e, 100.0*ne[i]/nt[i]);
+      end if;
+    end for;
+  end errorNormPct;
+
+  function noiseLimited "Per line 1.0 if the error is noise sized, |e_i|^2 <= 4 sum_d E|n_id|^2 (1/window + 1/max(1, weight_i)) (and noise was measured), else 0.0"
+    // The error of a window `window` long holds that window's noise (E|n|^2/window, noisePower
+    // being the floor of one windowTime window) and the drive's own, left by the measurements
+    // it was averaged from (E|n|^2/S, S = weight, at least one window); twice the RMS of that
+    // sum is exceeded by pure noise with a probability below 1e-5.
+    input Real errRe[48];
+    input Real errIm[48];
+    input Real noisePower[48];
+    input Real window;
+    input Real weight[8];
+    output Real limited[8];
+  protected
+    Real e;
+    Real n;
+  algorithm
+    for i in 1:8 loop
+      e := 0.0;
+      n := 0.0;
+      for c in 1:6 loop
+        e := e + errRe[(i - 1)*6 + c]*errRe[(i - 1)*6 + c] + errIm[(i - 1)*6 + c]*errIm[(i - 1)*6 + c];
+        n := n + noisePower[(i - 1)*6 + c];
+      end for;
+      limited[i] := if n > 0.0 and e <= 4.0*n*(1.0/window + 1.0/max(weight[i], 1.0)) then 1.0 else 0.0;
+    end for;
+  end noiseLimited;
+
+  function averageWeight "Per line: summed window length of the noise-limited windows being averaged"
+    input Real previous[8];
+    input Real limited[8];
+    input Real window "this window's length, in windowTime";
+    output Real weight[8];
+  algorithm
+    for i in 1:8 loop
+      weight[i] := if limited[i] > 0.5 then previous[i] + window else window;
+    end for;
+  end averageWeight;
+
+  function nextWindowFactor "The next window's length in windowTime: doubled (up to maxFactor) when every active line is noise limited, else kept"
+    input Integer window;
+    input Real limited[8];
+    input Integer nLines;
+    input Integer maxFactor;
+    output Integer next;
+  protected
+    Boolean all;
+  algorithm
+    all := true;
+    for i in 1:8 loop
+      if i <= nLines and limited[i] < 0.5 then
+        all := false;
+      end if;
+    end for;
+    next := if all then min(2*window, maxFactor) else window;
+  end nextWindowFactor;
+
+  function tQuantile975 "Student's t 97.5 % quantile for dof degrees of freedom (Cornish-Fisher series)"
+    input Real dof;
+    output Real t;
+  protected
+    Real z;
+  algorithm
+    z := 1.959964;
+    t := z + (z*z*z + z)/(4.0*dof) + (5.0*z*z*z*z*z + 16.0*z*z*z + 3.0*z)/(96.0*dof*dof)
+      + (3.0*z*z*z*z*z*z*z + 19.0*z*z*z*z*z + 17.0*z*z*z - 15.0*z)/(384.0*dof*dof*dof);
+  end tQuantile975;
+
+  function amplitudeCiPct "95 % half-width of each amplitude error (%): t sigma/target, sigma^2 = E|n|^2/2 per component"
+    input Real noisePower[48] "E|n|^2 of this window's phasor";
+    input Real targetAmp[48];
+    input Integer nLines;
+    input Integer noiseWindows "the floor's windows: 2 noiseWindows degrees of freedom";
+    output Real ci[48](each unit = "%");
+  protected
+    Real t;
+    Real lineMax;
+  algorithm
+    t := ControlFunctions.tQuantile975(2.0*max(1, noiseWindows));
+    for i in 1:8 loop
+      lineMax := 0.0;
+      for c in 1:6 loop
+        lineMax := max(lineMax, targetAmp[(i - 1)*6 + c]);
+      end for;
+      for c in 1:6 loop
+        ci[(i - 1)*6 + c] := if i > nLines or lineMax <= 0.0 or noiseWindows < 1 then 0.0
+          else 100.0*t*sqrt(noisePower[(i - 1)*6 + c]/2.0)/(if targetAmp[(i - 1)*6 + c] > 0.0
+            then targetAmp[(i - 1)*6 + c] else lineMax);
+      end for;
+    end for;
+  end amplitudeCiPct;
+
+  function phaseCiDeg "95 % half-width of each relative phase error (deg), the reference's (Ax, line 1) noise included"
+    input Real noisePower[48];
+    input Real re[48] "measured phasors";
+    input Real im[48];
+    input Real targetAmp[48];
+    input Integer nLines;
+    input Integer noiseWindows;
+    output Real ci[48](each unit = "deg");
+  protected
+    Real t;
+    Real refVar;
+    Real v;
+  algorithm
+    t := ControlFunctions.tQuantile975(2.0*max(1, noiseWindows));
+    refVar := (noisePower[1]/2.0)/max(re[1]*re[1] + im[1]*im[1], 1.0e-30);
+    for k in 1:48 loop
+      v := (noisePower[k]/2.0)/max(re[k]*re[k] + im[k]*im[k], 1.0e-30) + refVar;
+      ci[k] := if k == 1 or k > 6*nLines or targetAmp[k] <= 0.0 or noiseWindows < 1 then 0.0
+        else t*sqrt(v)*180.0/3.14159265358979323846;
+    end for;
+  end phaseCiDeg;
+
+  function guardErrorsPct "100 (measured - target)/max(target, a tenth of the line's largest target): the guards' amplitude errors"
+    input Real amp[48];
+    input Real targetAmp[48];
+    input Integer nLines;
+    output Real e[48](each unit = "%");
+  protected
+    Real lineMax;
+  algorithm
+    for i in 1:8 loop
+      lineMax := 0.0;
+      for c in 1:6 loop
+        lineMax := max(lineMax, targetAmp[(i - 1)*6 + c]);
+      end for;
+      for c in 1:6 loop
+        e[(i - 1)*6 + c] := if i > nLines or lineMax <= 0.0 then 0.0
+          else 100.0*(amp[(i - 1)*6 + c] - targetAmp[(i - 1)*6 + c])/max(targetAmp[(i - 1)*6 + c], 0.1*lineMax);
+      end for;
+    end for;
+  end guardErrorsPct;
+
+  function argMaxAbs "Index k of the largest |x[k]| (1 if all are zero or NaN)"
+    input Real x[48];
+    output Integer k;
+  protected
+    Real m;
+  algorithm
+    k := 1;
+    m := -1.0;
+    for j in 1:48 loop
+      if abs(x[j]) > m then
+        m := abs(x[j]);
+        k := j;
+      end if;
+    end for;
+  end argMaxAbs;
+
   // ---- the state machine's successor and decision functions ------------------------------
+
+  function isStop "True for the terminal stop states 6, 7, 10 and 11 (ramped down to zero, never left)"
+    input Integer state;
+    output Boolean stop;
+  algorithm
+    stop := state == 6 or state == 7 or state == 10 or state == 11;
+  end isStop;
 
   function successor "State of this tick from the previous tick's state machine (MVP.Controller state codes)"
     input Integer previousState;
@@ -800,15 +1284,16 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     input Integer decision "the previous tick's decision (if evaluated)";
     input Boolean phaseEnded "the previous tick ended its phase";
     input Boolean enabled "the previous tick's input enable was >= 0.5";
+    input Boolean noiseCheckDue "the noise check has windows left to measure";
     output Integer state;
   algorithm
     if previousState == 0 then
-      state := if parameterProblem <> 0 then 7 elseif not enabled then 8 else 1;
-    elseif not enabled and previousState <> 6 and previousState <> 7
-        and not (evaluated and (decision == 6 or decision == 7)) then
+      state := if parameterProblem <> 0 then 7 elseif not enabled then 8 elseif noiseCheckDue then 9 else 1;
+    elseif not enabled and not ControlFunctions.isStop(previousState)
+        and not (evaluated and ControlFunctions.isStop(decision)) then
       state := 8;
     elseif previousState == 8 then
-      state := 1;
+      state := if noiseCheckDue then 9 else 1;
     elseif evaluated then
       state := decision;
     elseif not phaseEnded then
@@ -823,27 +1308,51 @@ package ControlFunctions "Functions of the iterative frequency-response controll
   end successor;
 
   function decide "State after an evaluated window (MVP.Controller state codes)"
-    input Integer state "3 acquiring, 4 converged, 5 finished (monitoring)";
+    input Integer state "3 acquiring, 4 converged, 5 finished (monitoring), 9 noise check";
+    input Integer pattern "identification pattern measured (1..6), 0 for a drive level";
     input Boolean valid "every measured phasor is finite";
+    input Boolean noiseDone "this was the last window of the noise check";
+    input Boolean identified "after pattern 6: every line's SNR and condition number pass";
+    input Boolean identWithinLimit "the identified F_0 stays below forceLimit";
+    input Boolean overAbortLimit "a line-DOF's |amplitude error| is beyond abortErrPct";
     input Boolean withinTolerance;
     input Boolean lastIteration "maxIterations updates are done";
+    input Boolean grewAgain "the error grew again after a step back";
+    input Boolean stalled "no improvement for stallIterations updates while beyond warnErrPct";
     input Boolean nextWithinLimit "F_(j+1) stays below forceLimit";
     output Integer decision;
   algorithm
     if not valid then
       decision := 7;
+    elseif state == 9 then
+      decision := if noiseDone then 1 else 9;
+    elseif pattern > 0 then
+      decision := if pattern < 6 then 1 elseif not identified then 10 elseif not identWithinLimit then 6 else 1;
+    elseif overAbortLimit then
+      decision := 11;
     elseif state <> 3 then
       decision := state;
     elseif withinTolerance then
       decision := 4;
     elseif lastIteration then
       decision := 5;
+    elseif grewAgain or stalled then
+      decision := 11;
     elseif not nextWithinLimit then
       decision := 6;
     else
       decision := 1;
     end if;
   end decide;
+
+  function abortCode "Why a drive-level window aborts (output abortReason): 1 limit, 2 growth, 3 stall, else 0"
+    input Boolean overAbortLimit;
+    input Boolean grewAgain;
+    input Boolean stalled;
+    output Integer code;
+  algorithm
+    code := if overAbortLimit then 1 elseif grewAgain then 2 elseif stalled then 3 else 0;
+  end abortCode;
 
   function peakForceBound "Largest sum over lines of |F_il| over the legs: a bound on the peak leg force (N)"
     // |sum_i |F_il| sin(w_i t + arg F_il)| <= sum_i |F_il|; between two levels,

@@ -49,6 +49,55 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   // (ControlFunctions.problemIoDelay otherwise): with a longer delay the window
   // would still see the previous drive level.
   //
+  // The noise check (noiseWindows, default 0). Before the first drive the controller
+  // measures noiseWindows back-to-back windows with the drive off (state 9): per line and
+  // DOF the mean |phasor|^2 is the acquisition's floor E|n|^2 of one windowTime window
+  // (output noiseAccel = its square root), and the mean 6-DOF acceleration its DC (dcAccel).
+  // The floor gives every later window its 95 % intervals (ampCiPct, phaseCiDeg: Student's t
+  // with 2 noiseWindows degrees of freedom times the noise of one phasor component; a
+  // relative phase carries the reference's noise too; 0 without a noise check), the
+  // identification its signal-to-noise ratio, the step control its allowance and the
+  // finishing its test of "noise sized".
+  //
+  // The identification (identification = 1; needs noiseWindows >= 1). After the noise check
+  // and before F_0, six pattern levels are driven, all lines at once (lines of different
+  // frequency are orthogonal over a window): pattern p of line i is the force the
+  // controller's model asks for a response identLevel*|A_target,i| in DOF p alone,
+  // F_ip = identLevel |A_target,i| H_model,i e_p (independent whatever the model; near
+  // the rig, the responses are near a multiple of the identity, the best conditioned
+  // case). Each pattern is ramped in (initialRampTime for the first, rampTime after),
+  // settled and measured like a drive level (states 1-3, output identPattern = p); the
+  // responses A_i (phase clock, so the loop's delay is in them) give H_i = F_i A_i^-1
+  // through the real 12x12 form. Checks per line: SNR = RMS response norm of a pattern over
+  // the RMS noise norm of a window (identSnr) >= identMinSnr, and the condition number
+  // ||A_i||_F ||A_i^-1||_F (identCond) <= identMaxCond; else state 10 with identProblem
+  // (1 SNR, 2 condition) and identLine, and the FMU logs the line, its frequency and the
+  // numbers. F_0 = H A and every update then use the identified H (not rotated by ioDelay:
+  // the measured responses hold the delay); the secant update still refines it.
+  //
+  // The guards (every drive-level window), on amplitude errors relative to the DOF's target,
+  // or to a tenth of its line's largest target when that is more (a DOF with a tiny target is
+  // not aborted for a tiny absolute error). warnErrPct: a line-DOF's |amplitude error|
+  // beyond it counts a warning (output warnings; the FMU logs the line and DOF, worstIndex).
+  // abortErrPct: beyond it the controller aborts (state 11, abortReason 1), in the
+  // monitoring states too. Step control, with the error norm errorNormPct = 100 max over
+  // lines of |A_i - A_target,i|/|A_target,i|: when an update leaves it above the best level's
+  // by more than max(growthTolPct, 3 x the floor's norm), the next level goes back to the
+  // best level with half the step the (updated) model asks for, F = F_best - K/2 H e_best;
+  // if the error grows again after that, abort (abortReason 2); after stallIterations updates
+  // without a new best while a line-DOF is beyond warnErrPct, abort (abortReason 3). An abort
+  // ramps the drive to zero over rampTime like the other stops.
+  //
+  // Noise-aware finishing (with a noise check). A line is noise sized when its error
+  // |e_i|^2 <= 4 sum_d E|n_id|^2 (1/W + 1/S_i): the window's own noise (W its length in
+  // windowTime) plus the drive's, left by the S_i windows it was averaged from. A
+  // noise-sized line's update then averages: gain K W/(S_i + W) (S_i grows by W per
+  // noise-sized update, and is reset to W by one that is not), so the drive converges to
+  // the mean of its corrections and the true error keeps falling instead of staying at the
+  // noise of one window; when every line is noise sized the next window is twice as long
+  // (windowFactor, up to windowMaxFactor). The secant update skips a step whose |dA|^2 is
+  // below 50 E|n|^2 (the difference of two windows would teach the model the noise).
+  //
   // Parameter checks. At the configuration tick ControlFunctions.parameterProblem
   // returns 0 or the code of the first invalid parameter, one of the problem*
   // constants of ControlFunctions: that list is the one table of codes and
@@ -76,7 +125,12 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   // measured over windowTime; the window is evaluated at the next tick (which
   // still drives F_j): acquisitions counts up and measAmp ... maxPhaseErrDeg
   // change at that tick; iteration counts up at the first tick of the ramp to
-  // F_(j+1). In states 4 and 5 windows follow back to back (monitoring).
+  // F_(j+1). In states 4 and 5 windows follow back to back (monitoring). With a noise check,
+  // its windows come first (ticks 1 .. noiseWindows*N, evaluated back to back, the last at
+  // the tick after), then the identification's six pattern levels if any (identPattern
+  // counts up at the first tick of each ramp, like iteration), then F_0 (ramped over
+  // rampTime after an identification). Only drive-level windows count as acquisitions and
+  // change measAmp ... phaseCiDeg.
   // The phase tick saturates at 1e9 samples (a stop or a disable held for days).
   //
   // The enable input (enable, Real, start 1). While enable >= 0.5 it changes
@@ -115,6 +169,9 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   constant Integer stoppedForceLimit = 6 "the next drive would exceed forceLimit: ramped down to zero";
   constant Integer stoppedOther = 7 "a measurement was not finite (or parameters were invalid): ramped down to zero";
   constant Integer disabled = 8 "input enable < 0.5: drive ramped down to zero (rampTime) and held there; not terminal";
+  constant Integer noiseCheck = 9 "drive off, measuring the acquisition's floor over noiseWindows windows before the first drive";
+  constant Integer stoppedIdentification = 10 "identification failed (identProblem, identLine say why and where): ramped down to zero";
+  constant Integer aborted = 11 "a guard tripped (abortReason: error beyond abortErrPct, growth after a step back, or a stall): ramped down to zero";
 
   // ---- timing -------------------------------------------------------------------
   parameter Real samplePeriod(unit = "s") = 1e-4 "sample period: every doStep advances whole samples";
@@ -147,6 +204,23 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   parameter Real ioDelay(unit = "s") = 0.0
     "known transport delay of the loop from drive to measurement (a rig's I/O latency), 0 <= ioDelay < settleTime: each line's model is rotated to H_i e^(+j w_i ioDelay)";
 
+  // ---- noise check, identification, guards, finishing (see the header) -------------
+  parameter Integer noiseWindows = 0
+    "drive-off windows that measure the acquisition's floor before the first drive (0: none; >= 1 with identification = 1)";
+  parameter Integer identification = 0
+    "0: F_0 from the model's H; 1: identify H at the lines first (six pattern levels per line, all lines at once)";
+  parameter Real identLevel = 0.5 "each identification pattern's predicted response, as a fraction of the line's target norm";
+  parameter Real identMinSnr = 10 "stop (state 10) if a line's identification signal-to-noise ratio is below";
+  parameter Real identMaxCond = 1000 "stop (state 10) if a line's measured response matrix has a condition number above";
+  parameter Real warnErrPct(unit = "%") = 50 "warning (output warnings) when a line-DOF's |amplitude error| is beyond";
+  parameter Real abortErrPct(unit = "%") = 100 "abort (state 11) when a line-DOF's |amplitude error| is beyond";
+  parameter Real growthTolPct(unit = "%") = 0.5
+    "the error norm may grow by max(growthTolPct, 3 x its noise) before the step control steps back";
+  parameter Integer stallIterations = 3
+    "abort (state 11) after this many updates without improvement while beyond warnErrPct";
+  parameter Integer windowMaxFactor = 16
+    "noise-limited finishing: the window doubles up to this many windowTime (1: never)";
+
   // ---- sensors --------------------------------------------------------------------
   parameter Real sensorToDof[36] = fill(0.0, 36)
     "6-DOF acceleration = sensorToDof * sensorAccel, row-major; all zero (default): the inverse of the sensor matrix of the platform's layout (sensorRadius, sensorHeight), computed at the configuration tick";
@@ -165,7 +239,7 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   input Real enable(start = 1.0)
     "run (>= 0.5, the default) or disable (< 0.5, or NaN): ramp the drive to zero over rampTime and hold it there; back to >= 0.5: ramp up to the current level, then settle and measure";
   output Real legForce[6](each unit = "N", each start = 0) "actuator force of each leg, held over the next sample";
-  output Integer state(start = configured) "state code: 0 configured, 1 ramping, 2 settling, 3 acquiring, 4 converged, 5 finished iterations, 6 stopped: force limit, 7 stopped: other, 8 disabled";
+  output Integer state(start = configured) "state code: 0 configured, 1 ramping, 2 settling, 3 acquiring, 4 converged, 5 finished iterations, 6 stopped: force limit, 7 stopped: other, 8 disabled, 9 noise check, 10 stopped: identification failed, 11 aborted by a guard";
   output Integer iteration(start = 0) "index j of the drive level F_j being applied or ramped to (0: F_0 = H A)";
   output Integer acquisitions(start = 0) "evaluated measurement windows (counts up when new results are out)";
   output Integer parameterProblem(start = 0) "0, or the code of the first invalid parameter (see ControlFunctions.parameterProblem)";
@@ -177,6 +251,20 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   output Real maxAmpErrPct(unit = "%", start = 0) "largest |ampErrPct| of the last window (NaN if a measurement was not finite)";
   output Real maxPhaseErrDeg(unit = "deg", start = 0) "largest |phaseErrDeg| of the last window (NaN if a measurement was not finite)";
   output Real secantUpdates[8](each start = 0) "secant updates applied to each line's model so far (modelUpdate = 1)";
+  output Integer identPattern(start = 0) "identification pattern being applied or measured, 1..6; 0 otherwise";
+  output Integer identProblem(start = 0) "0, or why the identification stopped: 1 signal-to-noise below identMinSnr, 2 condition number above identMaxCond";
+  output Integer identLine(start = 0) "the line of identProblem (1-based)";
+  output Real identSnr[8](each start = 0) "identification signal-to-noise ratio per line";
+  output Real identCond[8](each start = 0) "condition number of each line's measured response matrix";
+  output Real noiseAccel[48](each start = 0) "RMS noise of one window's phasor per line and DOF, sqrt(E|n|^2), from the noise check";
+  output Real dcAccel[6](each start = 0) "mean 6-DOF acceleration over the noise check (m/s2, rad/s2)";
+  output Real ampCiPct[48](each unit = "%", each start = 0) "95 % half-width of each amplitude error of the last window (0 without noiseWindows)";
+  output Real phaseCiDeg[48](each unit = "deg", each start = 0) "95 % half-width of each phase error of the last window (0 without noiseWindows)";
+  output Real errorNormPct(unit = "%", start = 0) "100 max over lines of |A_i - A_target,i|/|A_target,i| of the last window";
+  output Integer warnings(start = 0) "evaluated windows with a line-DOF's |amplitude error| beyond warnErrPct";
+  output Integer worstIndex(start = 1) "k = (line - 1)*6 + DOF of the largest |amplitude error| of the last window";
+  output Integer abortReason(start = 0) "0, or why state 11: 1 error beyond abortErrPct, 2 growth after a step back, 3 stall";
+  output Integer windowFactor(start = 1) "length of the next drive-level window, in windowTime";
 
 protected
   // ---- the controller's model at q = 0 (as MVP.PlatformParameters, from parameters only) ----
@@ -279,6 +367,54 @@ protected
   Real nextIm[48];
   Real nextPeakForce(unit = "N") "peak-force bound of F_(j+1)";
 
+  // ---- noise check and identification --------------------------------------------------
+  discrete Integer noiseCount(start = 0) "noise-check windows evaluated";
+  discrete Real noisePower[48](each start = 0) "sum over the noise-check windows of |phasor|^2";
+  discrete Real dcSum[6](each start = 0) "sum of dofAccel over the noise check";
+  Real noiseBase[48] "E|n|^2 of one windowTime window's phasor (mean over the noise check)";
+  discrete Real patternRe[48, 6](each start = 0) "identification pattern forces, column p = pattern p";
+  discrete Real patternIm[48, 6](each start = 0);
+  discrete Real respRe[48, 6](each start = 0) "their measured responses (phase clock), column p";
+  discrete Real respIm[48, 6](each start = 0);
+  Real fullRespRe[48, 6] "the responses with the window just evaluated";
+  Real fullRespIm[48, 6];
+  Real newSnr[8];
+  Real newCond[8];
+  Real identHre[48, 6] "H_i = F_i A_i^-1, after the sixth pattern";
+  Real identHim[48, 6];
+  Real identRe[48] "F_0 = H A with the identified H";
+  Real identIm[48];
+  discrete Integer identCode(start = 0);
+  discrete Integer identLineCode(start = 0);
+  Boolean identStep "an identification window passed: ramp to the next pattern, or to F_0";
+  Boolean levelEvaluation "the window evaluated now is a drive level's";
+  discrete Boolean levelWindowDone(start = false) "this tick completed a drive level's window";
+
+  // ---- guards and finishing ---------------------------------------------------------------
+  Real guardErr[48](each unit = "%") "amplitude errors as the guards judge them";
+  Real newGuardErr(unit = "%") "their largest magnitude";
+  Real errRe[48] "A_j - A (relative phase)";
+  Real errIm[48];
+  Real newErrorNorm(unit = "%");
+  Real windowNoise[48] "E|n|^2 of the evaluated window's phasor";
+  Real noiseNorm(unit = "%") "errorNormPct of the floor of one windowTime window";
+  Real limitedLine[8] "1.0 where the line's error is noise sized";
+  Real newWeight[8];
+  Real gainsNow[48] "this update's gain per element: K_i W/sum W";
+  Real grewFlag "1.0 if this window's error norm grew beyond the best one's by more than the allowance";
+  Real stallFlag "1.0 if no improvement for stallIterations updates while beyond warnErrPct";
+  discrete Real bestNorm(start = 1e30);
+  discrete Real bestLevelRe[48](each start = 0) "the drive level with the smallest error norm so far";
+  discrete Real bestLevelIm[48](each start = 0);
+  discrete Real bestErrRe[48](each start = 0) "its error";
+  discrete Real bestErrIm[48](each start = 0);
+  discrete Real growths(start = 0) "updates in a row that stepped back";
+  discrete Real sinceBest(start = 0) "updates since the best level";
+  discrete Real weight[8](each start = 0) "per line, summed length of the averaged noise-limited windows";
+  discrete Integer nextFactor(start = 1);
+  discrete Integer abortCode(start = 0);
+  discrete Boolean warnNow(start = false);
+
 equation
   when sample(0, samplePeriod) then
     // ---- configuration (first tick) ----------------------------------------------
@@ -304,16 +440,25 @@ equation
       initialRampTime, maxIterations, ampTolPct, phaseTolDeg, forceLimit,
       ControlFunctions.initialPeakForce(modelJacobian, modelMass, legStiffness, legDamping, lineFreq, nLines,
         targetAmp, targetPhase),
-      modelParameters, modelUpdate, secantMinStep, ioDelay) else pre(parameterProblem);
+      modelParameters, modelUpdate, secantMinStep, ioDelay, noiseWindows, identification, identLevel,
+      ControlFunctions.identificationPeakForce(modelJacobian, modelMass, legStiffness, legDamping, lineFreq, nLines,
+        targetAmp, targetPhase, identLevel),
+      identMinSnr, identMaxCond, warnErrPct, abortErrPct, growthTolPct, stallIterations, windowMaxFactor)
+      else pre(parameterProblem);
     // eq. (11), rotated by the loop's known transport delay: H_i e^(+j w_i ioDelay)
     Hre = if configuring then ControlFunctions.delayedRe(ControlFunctions.forcePerAccelRe(modelJacobian, modelMass,
       legStiffness, lineFreq, nLines), ControlFunctions.forcePerAccelIm(modelJacobian, legDamping, lineFreq, nLines),
-      lineFreq, ioDelay) elseif update then ControlFunctions.secantRe(pre(Hre), pre(Him),
+      lineFreq, ioDelay) elseif identStep and identPattern == 6 then identHre elseif update then ControlFunctions.secantRe(pre(Hre), pre(Him),
       stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine) else pre(Hre);
     Him = if configuring then ControlFunctions.delayedIm(ControlFunctions.forcePerAccelRe(modelJacobian, modelMass,
       legStiffness, lineFreq, nLines), ControlFunctions.forcePerAccelIm(modelJacobian, legDamping, lineFreq, nLines),
-      lineFreq, ioDelay) elseif update then ControlFunctions.secantIm(pre(Hre), pre(Him),
+      lineFreq, ioDelay) elseif identStep and identPattern == 6 then identHim elseif update then ControlFunctions.secantIm(pre(Hre), pre(Him),
       stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine) else pre(Him);
+    // the identification patterns: the model's force for identLevel |A_target,i| in DOF p alone
+    patternRe = if configuring then ControlFunctions.scaleRows(Hre, identLevel*ControlFunctions.lineNorms(targetRe, targetIm))
+      else pre(patternRe);
+    patternIm = if configuring then ControlFunctions.scaleRows(Him, identLevel*ControlFunctions.lineNorms(targetRe, targetIm))
+      else pre(patternIm);
     targetRe = if configuring then ControlFunctions.targetRe(targetAmp, targetPhase, nLines) else pre(targetRe);
     targetIm = if configuring then ControlFunctions.targetIm(targetAmp, targetPhase, nLines) else pre(targetIm);
     gainPerLine = if configuring then gain*ControlFunctions.perLine(lineGain) else pre(gainPerLine);
@@ -339,8 +484,9 @@ equation
     // sum x cos(phi_t) = N/2 A sin(phi). The relative phase (paper Sec. 4.3) rotates
     // every phasor by -(phase of Ax at line 1 - its target phase).
     referenceAngle = atan2(pre(sumCos[1]), pre(sumSin[1])) - targetPhase[1]*pi/180;
-    relRe = (2.0/pre(windowSamples))*(pre(sumSin)*cos(referenceAngle) + pre(sumCos)*sin(referenceAngle));
-    relIm = (2.0/pre(windowSamples))*(pre(sumCos)*cos(referenceAngle) - pre(sumSin)*sin(referenceAngle));
+    // (a drive level's window lasts windowFactor windows of windowTime)
+    relRe = (2.0/(pre(windowSamples)*pre(windowFactor)))*(pre(sumSin)*cos(referenceAngle) + pre(sumCos)*sin(referenceAngle));
+    relIm = (2.0/(pre(windowSamples)*pre(windowFactor)))*(pre(sumCos)*cos(referenceAngle) - pre(sumSin)*sin(referenceAngle));
     newAmp = ControlFunctions.magnitudes(relRe, relIm);
     newPhase = ControlFunctions.phasesDeg(relRe, relIm);
     newAmpErr = ControlFunctions.amplitudeErrorsPct(newAmp, targetAmp, nLines);
@@ -354,78 +500,202 @@ equation
     // F_(j-1) -> F_j and its measurements against the phase clock, per line
     // H_i + (dF - H_i dA) dA^H/(dA^H dA) where |dA| >= secantMinStep |A_target|.
     // Evaluated only at evaluation ticks (pre(windowDone)); applied if `update`.
-    clockRe = (2.0/pre(windowSamples))*pre(sumSin);
-    clockIm = (2.0/pre(windowSamples))*pre(sumCos);
+    clockRe = (2.0/(pre(windowSamples)*pre(windowFactor)))*pre(sumSin);
+    clockIm = (2.0/(pre(windowSamples)*pre(windowFactor)))*pre(sumCos);
     stepForceRe = pre(currentRe) - pre(lastLevelRe);
     stepForceIm = pre(currentIm) - pre(lastLevelIm);
     stepAccelRe = clockRe - pre(lastClockRe);
     stepAccelIm = clockIm - pre(lastClockIm);
     secantLine = if pre(windowDone) and modelUpdate == 1 and pre(iteration) >= 1
-      then ControlFunctions.secantApplies(stepAccelRe, stepAccelIm, pre(targetRe), pre(targetIm), secantMinStep)
+      then ControlFunctions.secantApplies(stepAccelRe, stepAccelIm, pre(targetRe), pre(targetIm), secantMinStep,
+        noiseBase)
       else zeros(8);
-    // eq. (12): F_(j+1) = F_j - K_j H (A_j - A), H the (secant-updated) model; evaluation ticks only
-    nextRe = if pre(windowDone) then pre(currentRe) - pre(gainPerLine) .* ControlFunctions.applyRe(
+    // ---- the noise check (drive off): the floor per line and DOF, and the DC ---------------
+    noisePower = if configuring then zeros(48) elseif pre(windowDone) and pre(state) == noiseCheck
+      then pre(noisePower) + clockRe .* clockRe + clockIm .* clockIm else pre(noisePower);
+    noiseCount = if not pre(isConfigured) then 0 elseif pre(windowDone) and pre(state) == noiseCheck
+      then pre(noiseCount) + 1 else pre(noiseCount);
+    noiseBase = pre(noisePower)/max(1, noiseWindows);
+    dcSum = if configuring then zeros(6) elseif state == noiseCheck then pre(dcSum) + dofAccel else pre(dcSum);
+    dcAccel = dcSum/max(1, noiseWindows*windowSamples);
+    noiseAccel = sqrt(noisePower/max(1, noiseWindows));
+
+    // ---- the identification: responses of the six patterns, then H_i = F_i A_i^-1 ----------
+    // (at an evaluation tick identPattern is still the pattern measured: it counts up at
+    // the first tick of the next ramp, like iteration)
+    fullRespRe = if pre(windowDone) and pre(identPattern) > 0 then ControlFunctions.storeColumn(pre(respRe), clockRe,
+      pre(identPattern)) else pre(respRe);
+    fullRespIm = if pre(windowDone) and pre(identPattern) > 0 then ControlFunctions.storeColumn(pre(respIm), clockIm,
+      pre(identPattern)) else pre(respIm);
+    respRe = if configuring then zeros(48, 6) else fullRespRe;
+    respIm = if configuring then zeros(48, 6) else fullRespIm;
+    newSnr = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identificationSnr(fullRespRe,
+      fullRespIm, noiseBase, nLines) else pre(identSnr);
+    newCond = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identificationCond(fullRespRe,
+      fullRespIm, nLines) else pre(identCond);
+    identHre = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identifiedRe(pre(patternRe),
+      pre(patternIm), fullRespRe, fullRespIm, nLines) else pre(Hre);
+    identHim = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identifiedIm(pre(patternRe),
+      pre(patternIm), fullRespRe, fullRespIm, nLines) else pre(Him);
+    identRe = if pre(windowDone) and pre(identPattern) == 6
+      then ControlFunctions.applyRe(identHre, identHim, pre(targetRe), pre(targetIm)) else pre(currentRe);
+    identIm = if pre(windowDone) and pre(identPattern) == 6
+      then ControlFunctions.applyIm(identHre, identHim, pre(targetRe), pre(targetIm)) else pre(currentIm);
+    identSnr = if configuring then zeros(8) else newSnr;
+    identCond = if configuring then zeros(8) else newCond;
+    identCode = if pre(windowDone) and pre(identPattern) == 6
+      then ControlFunctions.identificationProblem(newSnr, newCond, identMinSnr, identMaxCond, nLines) else pre(identCode);
+    identLineCode = if pre(windowDone) and pre(identPattern) == 6
+      then ControlFunctions.identificationLine(newSnr, newCond, identMinSnr, identMaxCond, nLines) else pre(identLineCode);
+
+    // ---- guards and noise-aware finishing (drive-level windows) ----------------------------
+    // the guards judge a DOF whose target is below a tenth of its line's largest by that tenth
+    guardErr = ControlFunctions.guardErrorsPct(newAmp, targetAmp, nLines);
+    newGuardErr = ControlFunctions.maxAbs(guardErr);
+    errRe = relRe - pre(targetRe);
+    errIm = relIm - pre(targetIm);
+    newErrorNorm = ControlFunctions.errorNormPct(errRe, errIm, pre(targetRe), pre(targetIm));
+    windowNoise = noiseBase/pre(windowFactor);
+    noiseNorm = ControlFunctions.errorNormPct(sqrt(noiseBase), zeros(48), pre(targetRe), pre(targetIm));
+    limitedLine = ControlFunctions.noiseLimited(errRe, errIm, noiseBase, pre(windowFactor), pre(weight));
+    newWeight = ControlFunctions.averageWeight(pre(weight), limitedLine, pre(windowFactor));
+    gainsNow = pre(gainPerLine) .* ControlFunctions.perLine(pre(windowFactor) ./ newWeight);
+    grewFlag = if pre(windowDone) and pre(iteration) >= 1
+      and newErrorNorm > pre(bestNorm) + max(growthTolPct, 3.0*noiseNorm) then 1.0 else 0.0;
+    stallFlag = if pre(sinceBest) + 1 >= stallIterations and not newErrorNorm < pre(bestNorm)
+      and newGuardErr > warnErrPct then 1.0 else 0.0;
+    // eq. (12): F_(j+1) = F_j - K_j H (A_j - A), H the (secant-updated) model; evaluation ticks
+    // only. After a growth (grewFlag): back to the best level with half the step the model asks.
+    nextRe = if pre(windowDone) then (1.0 - grewFlag)*(pre(currentRe) - gainsNow .* ControlFunctions.applyRe(
         ControlFunctions.secantRe(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
         ControlFunctions.secantIm(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
-        relRe - pre(targetRe), relIm - pre(targetIm)) else pre(currentRe);
-    nextIm = if pre(windowDone) then pre(currentIm) - pre(gainPerLine) .* ControlFunctions.applyIm(
+        errRe, errIm)) + grewFlag*(pre(bestLevelRe) - 0.5*gainsNow .* ControlFunctions.applyRe(
         ControlFunctions.secantRe(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
         ControlFunctions.secantIm(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
-        relRe - pre(targetRe), relIm - pre(targetIm)) else pre(currentIm);
+        pre(bestErrRe), pre(bestErrIm))) else pre(currentRe);
+    nextIm = if pre(windowDone) then (1.0 - grewFlag)*(pre(currentIm) - gainsNow .* ControlFunctions.applyIm(
+        ControlFunctions.secantRe(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
+        ControlFunctions.secantIm(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
+        errRe, errIm)) + grewFlag*(pre(bestLevelIm) - 0.5*gainsNow .* ControlFunctions.applyIm(
+        ControlFunctions.secantRe(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
+        ControlFunctions.secantIm(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
+        pre(bestErrRe), pre(bestErrIm))) else pre(currentIm);
     nextPeakForce = ControlFunctions.peakForceBound(nextRe, nextIm);
 
     // ---- state machine (state codes: the constants above) --------------------------------
     state = if not pre(isConfigured) then configured else ControlFunctions.successor(pre(state),
-      pre(parameterProblem), pre(evaluating), pre(decision), pre(phaseEnded), pre(enabledIn));
+      pre(parameterProblem), pre(evaluating), pre(decision), pre(phaseEnded), pre(enabledIn),
+      pre(noiseCount) < noiseWindows);
     iteration = if not pre(isConfigured) then 0 elseif pre(update) then pre(iteration) + 1 else pre(iteration);
+    identPattern = if not pre(isConfigured) then identification elseif pre(identStep)
+      then (if pre(identPattern) < 6 then pre(identPattern) + 1 else 0) else pre(identPattern);
     // saturated (a phase held for days, e.g. disabled or stopped, never wraps the counter)
     tick = if pre(phaseEnded) then 1 elseif pre(tick) >= 1000000000 then pre(tick) else pre(tick) + 1;
     // the enable input (read at this tick, acted on from the next: the state is pre()-based)
     enabledIn = enable >= 0.5;
     disabling = not enabledIn and state <> configured and state <> stoppedForceLimit and state <> stoppedOther
-      and state <> disabled;
+      and state <> stoppedIdentification and state <> aborted and state <> disabled;
     enabling = enabledIn and state == disabled;
     evaluating = pre(windowDone);
     // at an evaluation tick the state is still the one the window was measured in: pre(state)
-    decision = ControlFunctions.decide(pre(state), nonFinite < 0.5,
+    decision = ControlFunctions.decide(pre(state), pre(identPattern), nonFinite < 0.5,
+      pre(noiseCount) + 1 >= noiseWindows,
+      ControlFunctions.identificationProblem(newSnr, newCond, identMinSnr, identMaxCond, nLines) == 0,
+      ControlFunctions.peakForceBound(identRe, identIm) <= forceLimit,
+      newGuardErr > abortErrPct,
       newMaxAmpErr < ampTolPct and newMaxPhaseErr < phaseTolDeg,
-      pre(iteration) >= maxIterations, nextPeakForce <= forceLimit);
-    rampingDrive = state == ramping or state == stoppedForceLimit or state == stoppedOther or state == disabled;
-    measuring = state == acquiring or state == converged or state == finishedIterations;
-    // a window that ends while enable < 0.5 is discarded (never evaluated)
-    windowDone = measuring and tick >= windowSamples and enabledIn;
-    update = evaluating and state == acquiring and decision == ramping;
-    stopNow = evaluating and (decision == stoppedOther or decision == stoppedForceLimit);
+      pre(iteration) >= maxIterations, grewFlag > 0.5 and pre(growths) >= 1, stallFlag > 0.5,
+      nextPeakForce <= forceLimit);
+    rampingDrive = state == ramping or state == stoppedForceLimit or state == stoppedOther
+      or state == stoppedIdentification or state == aborted or state == disabled;
+    measuring = state == acquiring or state == converged or state == finishedIterations or state == noiseCheck;
+    // a window that ends while enable < 0.5 is discarded (never evaluated); a drive level's
+    // window lasts windowFactor windows (1 for the noise check and the identification)
+    windowDone = measuring and tick >= windowSamples*windowFactor and enabledIn;
+    levelWindowDone = windowDone and identPattern == 0 and state <> noiseCheck;
+    levelEvaluation = evaluating and identPattern == 0 and state <> noiseCheck;
+    identStep = evaluating and state == acquiring and identPattern > 0 and decision == ramping;
+    update = evaluating and state == acquiring and identPattern == 0 and decision == ramping;
+    stopNow = evaluating and (decision == stoppedOther or decision == stoppedForceLimit
+      or decision == stoppedIdentification or decision == aborted);
     phaseEnded = configuring
-      or (state == ramping and iteration == 0 and tick >= initialRampSamples)
-      or ((state == ramping and iteration > 0 or state == stoppedForceLimit or state == stoppedOther)
-          and tick >= rampSamples)
+      or (state == ramping and iteration == 0 and identPattern == identification and tick >= initialRampSamples)
+      or ((state == ramping and not (iteration == 0 and identPattern == identification)
+           or state == stoppedForceLimit or state == stoppedOther or state == stoppedIdentification
+           or state == aborted) and tick >= rampSamples)
       or (state == settling and tick >= settleSamples)
       or windowDone
       or (evaluating and decision <> state)
       or disabling or enabling;
-    acquisitions = if pre(windowDone) then pre(acquisitions) + 1 else pre(acquisitions);
+    acquisitions = if pre(levelWindowDone) then pre(acquisitions) + 1 else pre(acquisitions);
+    // the guards' reports (one tick after the evaluation, from pre() values)
+    warnNow = pre(levelWindowDone) and newGuardErr > warnErrPct;
+    warnings = if pre(warnNow) then pre(warnings) + 1 else pre(warnings);
+    worstIndex = if pre(levelWindowDone) then ControlFunctions.argMaxAbs(guardErr) else pre(worstIndex);
+    abortCode = if pre(levelWindowDone) then ControlFunctions.abortCode(newGuardErr > abortErrPct,
+      grewFlag > 0.5 and pre(growths) >= 1, stallFlag > 0.5) else pre(abortCode);
+    abortReason = if pre(evaluating) and pre(decision) == aborted and pre(abortReason) == 0 then pre(abortCode)
+      else pre(abortReason);
+    identProblem = if pre(evaluating) and pre(decision) == stoppedIdentification then pre(identCode)
+      else pre(identProblem);
+    identLine = if pre(evaluating) and pre(decision) == stoppedIdentification then pre(identLineCode)
+      else pre(identLine);
+    nextFactor = if pre(levelWindowDone) then ControlFunctions.nextWindowFactor(pre(windowFactor), limitedLine, nLines,
+      windowMaxFactor) else pre(nextFactor);
+    windowFactor = if not pre(isConfigured) then 1 elseif pre(update) then pre(nextFactor) else pre(windowFactor);
+    // the step control's memory, at updates
+    bestNorm = if configuring then 1e30 elseif update and newErrorNorm < pre(bestNorm) then newErrorNorm
+      else pre(bestNorm);
+    bestLevelRe = if configuring then zeros(48) elseif update and newErrorNorm < pre(bestNorm) then pre(currentRe)
+      else pre(bestLevelRe);
+    bestLevelIm = if configuring then zeros(48) elseif update and newErrorNorm < pre(bestNorm) then pre(currentIm)
+      else pre(bestLevelIm);
+    bestErrRe = if configuring then zeros(48) elseif update and newErrorNorm < pre(bestNorm) then errRe
+      else pre(bestErrRe);
+    bestErrIm = if configuring then zeros(48) elseif update and newErrorNorm < pre(bestNorm) then errIm
+      else pre(bestErrIm);
+    growths = if configuring then 0.0 elseif update then grewFlag*(pre(growths) + 1.0) else pre(growths);
+    sinceBest = if configuring then 0.0 elseif update then (if newErrorNorm < pre(bestNorm) then 0.0
+      else pre(sinceBest) + 1.0) else pre(sinceBest);
+    weight = if configuring then zeros(8) elseif update then newWeight else pre(weight);
 
     // ---- drive: raised-cosine ramp from the previous level to the current one -------
     rampFactor = if rampingDrive then ControlFunctions.raisedCosine(tick,
-      if state == ramping and iteration == 0 then initialRampSamples else rampSamples) else 1.0;
+      if state == ramping and iteration == 0 and identPattern == identification then initialRampSamples
+      else rampSamples) else 1.0;
     // disabled: from the drive at the tick enable fell (previousRe/Im) down to zero, then zero
+    // the noise check: drive off
     driveRe = if state == disabled then pre(previousRe) - rampFactor*pre(previousRe)
+      elseif state == noiseCheck then zeros(48)
       else pre(previousRe) + rampFactor*(pre(currentRe) - pre(previousRe));
     driveIm = if state == disabled then pre(previousIm) - rampFactor*pre(previousIm)
+      elseif state == noiseCheck then zeros(48)
       else pre(previousIm) + rampFactor*(pre(currentIm) - pre(previousIm));
     legForce = ControlFunctions.synthesize(driveRe, driveIm, sinPhase, cosPhase);
-    currentRe = if configuring then (if parameterProblem == 0 then ControlFunctions.applyRe(Hre, Him,
-        targetRe, targetIm) else zeros(48))
+    // the first level: F_0 = H A, or with identification = 1 pattern 1; after pattern p < 6
+    // pattern p + 1, after pattern 6 F_0 with the identified H. (A blend, not an
+    // if-expression on the parameter: Rumoca's GALEC target folds such a branch with the
+    // parameter's default value.)
+    currentRe = if configuring then (if parameterProblem <> 0 then zeros(48)
+        else identification*ControlFunctions.column(patternRe, 1)
+          + (1 - identification)*ControlFunctions.applyRe(Hre, Him, targetRe, targetIm))
+      elseif identStep then (if identPattern < 6 then ControlFunctions.column(pre(patternRe), identPattern + 1)
+        else identRe)
       elseif update then nextRe elseif stopNow then zeros(48) else pre(currentRe);
-    currentIm = if configuring then (if parameterProblem == 0 then ControlFunctions.applyIm(Hre, Him,
-        targetRe, targetIm) else zeros(48))
+    currentIm = if configuring then (if parameterProblem <> 0 then zeros(48)
+        else identification*ControlFunctions.column(patternIm, 1)
+          + (1 - identification)*ControlFunctions.applyIm(Hre, Him, targetRe, targetIm))
+      elseif identStep then (if identPattern < 6 then ControlFunctions.column(pre(patternIm), identPattern + 1)
+        else identIm)
       elseif update then nextIm elseif stopNow then zeros(48) else pre(currentIm);
     // disabling/enabling: the next ramp (down to zero, or back up to F_j) starts from this tick's drive
+    // (a stop during the noise check ramps down from the drive it had: zero)
     previousRe = if configuring then zeros(48) elseif disabling or enabling then driveRe
-      elseif update or stopNow or (phaseEnded and rampingDrive) then pre(currentRe) else pre(previousRe);
+      elseif stopNow and state == noiseCheck then zeros(48)
+      elseif update or identStep or stopNow or (phaseEnded and rampingDrive) then pre(currentRe) else pre(previousRe);
     previousIm = if configuring then zeros(48) elseif disabling or enabling then driveIm
-      elseif update or stopNow or (phaseEnded and rampingDrive) then pre(currentIm) else pre(previousIm);
+      elseif stopNow and state == noiseCheck then zeros(48)
+      elseif update or identStep or stopNow or (phaseEnded and rampingDrive) then pre(currentIm) else pre(previousIm);
     // the step of the iteration the next secant update will use: F_j and A_j (phase clock)
     lastLevelRe = if configuring then zeros(48) elseif update then pre(currentRe) else pre(lastLevelRe);
     lastLevelIm = if configuring then zeros(48) elseif update then pre(currentIm) else pre(lastLevelIm);
@@ -446,12 +716,17 @@ equation
     compCos = (sumCos - (if tick == 1 then zeros(48) else pre(sumCos))) - yCos;
 
     // ---- reported results of the last evaluated window ---------------------------------
-    measAmp = if evaluating then newAmp else pre(measAmp);
-    measPhase = if evaluating then newPhase else pre(measPhase);
-    ampErrPct = if evaluating then newAmpErr else pre(ampErrPct);
-    phaseErrDeg = if evaluating then newPhaseErr else pre(phaseErrDeg);
-    maxAmpErrPct = if evaluating then newMaxAmpErr else pre(maxAmpErrPct);
-    maxPhaseErrDeg = if evaluating then newMaxPhaseErr else pre(maxPhaseErrDeg);
+    measAmp = if levelEvaluation then newAmp else pre(measAmp);
+    measPhase = if levelEvaluation then newPhase else pre(measPhase);
+    ampErrPct = if levelEvaluation then newAmpErr else pre(ampErrPct);
+    phaseErrDeg = if levelEvaluation then newPhaseErr else pre(phaseErrDeg);
+    maxAmpErrPct = if levelEvaluation then newMaxAmpErr else pre(maxAmpErrPct);
+    maxPhaseErrDeg = if levelEvaluation then newMaxPhaseErr else pre(maxPhaseErrDeg);
+    errorNormPct = if levelEvaluation then newErrorNorm else pre(errorNormPct);
+    ampCiPct = if levelEvaluation then ControlFunctions.amplitudeCiPct(windowNoise, targetAmp, nLines, noiseWindows)
+      else pre(ampCiPct);
+    phaseCiDeg = if levelEvaluation then ControlFunctions.phaseCiDeg(windowNoise, relRe, relIm, targetAmp, nLines,
+      noiseWindows) else pre(phaseCiDeg);
   end when;
   annotation(Documentation(info = "<html>
 <p>The iterative frequency-response controller of the 6-MVP (paper Sec. 4.2, eq. 12) as one
@@ -461,8 +736,12 @@ clock, reconstructs the 6-DOF acceleration from the six accelerometers, measures
 phasor over a window of whole periods after a raised-cosine ramp and a settling time, and updates
 the drive: F_0 = H A, F_(j+1) = F_j - K_j H (A_j - A), with H(w) of eq. (11) from the controller's
 own model of the plant (the parameters of <b>PlatformData</b>), by default corrected line by line by
-a secant (Broyden) step (modelUpdate = 1). It stops at convergence, after maxIterations, or safely
-(ramp to zero) on the force limit or a non-finite measurement. Exported through Rumoca's GALEC C
+a secant (Broyden) step (modelUpdate = 1). Optionally it first measures the acquisition's noise
+floor with the drive off (noiseWindows) and identifies H at the lines from six drive patterns
+(identification = 1). Guards warn and abort on errors beyond limits, step back when an update
+makes the error grow, and abort if it grows again; once the errors are noise sized the updates
+average and the windows lengthen. It stops at convergence, after maxIterations, or safely
+(ramp to zero) on the force limit, a non-finite measurement, a failed identification or a guard. Exported through Rumoca's GALEC C
 target (single precision) as fmus/Controller.fmu. The comments at the top of Controller.mo describe
 the law, the timing, the enable input and the delay compensation in full.</p>
 <h4>Interface</h4>
@@ -471,7 +750,7 @@ the law, the timing, the enable input and the delay compensation in full.</p>
 <tr><td>sensorAccel[6]</td><td>input</td><td>m/s2</td><td>the six accelerometer signals</td></tr>
 <tr><td>enable</td><td>input</td><td>1</td><td>&ge; 0.5 (start 1): run; &lt; 0.5 or NaN: ramp the drive to zero and hold (state 8)</td></tr>
 <tr><td>legForce[6]</td><td>output</td><td>N</td><td>actuator force of each leg, held over the next sample</td></tr>
-<tr><td>state</td><td>output</td><td>code</td><td>0 configured, 1 ramping, 2 settling, 3 acquiring, 4 converged, 5 finished iterations, 6 stopped: force limit, 7 stopped: non-finite measurement or invalid parameters, 8 disabled</td></tr>
+<tr><td>state</td><td>output</td><td>code</td><td>0 configured, 1 ramping, 2 settling, 3 acquiring, 4 converged, 5 finished iterations, 6 stopped: force limit, 7 stopped: non-finite measurement or invalid parameters, 8 disabled, 9 noise check, 10 stopped: identification failed, 11 aborted by a guard</td></tr>
 <tr><td>iteration</td><td>output</td><td>count</td><td>index j of the drive level F_j being applied</td></tr>
 <tr><td>acquisitions</td><td>output</td><td>count</td><td>evaluated measurement windows</td></tr>
 <tr><td>parameterProblem</td><td>output</td><td>code</td><td>0, or the code of the first invalid parameter (the problem* constants of ControlFunctions; the FMU's log gives the text)</td></tr>
@@ -480,13 +759,20 @@ the law, the timing, the enable input and the delay compensation in full.</p>
 <tr><td>ampErrPct[48], phaseErrDeg[48]</td><td>output</td><td>%, deg</td><td>signed errors of the last window</td></tr>
 <tr><td>maxAmpErrPct, maxPhaseErrDeg</td><td>output</td><td>%, deg</td><td>largest absolute errors of the last window; NaN when a measurement was not finite</td></tr>
 <tr><td>secantUpdates[8]</td><td>output</td><td>count</td><td>secant updates applied to each line's model</td></tr>
+<tr><td>identPattern, identProblem, identLine</td><td>output</td><td>code</td><td>the identification's pattern (1..6, 0 otherwise); why it stopped (1 SNR, 2 condition) and where</td></tr>
+<tr><td>identSnr[8], identCond[8]</td><td>output</td><td>1</td><td>identification signal-to-noise ratio and condition number per line</td></tr>
+<tr><td>noiseAccel[48], dcAccel[6]</td><td>output</td><td>m/s2, rad/s2</td><td>the noise check's floor (RMS of one window's phasor) per line and DOF, and its mean acceleration</td></tr>
+<tr><td>ampCiPct[48], phaseCiDeg[48]</td><td>output</td><td>%, deg</td><td>95 % half-widths of the last window's errors (0 without a noise check)</td></tr>
+<tr><td>errorNormPct, warnings, worstIndex, abortReason, windowFactor</td><td>output</td><td>%, count, index, code, 1</td><td>the guards' error norm, warning count, worst line-DOF, why state 11 (1 limit, 2 growth, 3 stall), next window length</td></tr>
 </table>
 <h4>Parameters</h4>
 <p>Timing (s): samplePeriod, settleTime (&gt; 0), windowTime (whole samples and whole periods of
 every line), rampTime, initialRampTime. Lines: nLines (1..8), lineFreq[8] (Hz), targetAmp[48]
 (m/s2, rad/s2), targetPhase[48] (deg, the paper's relative phase). Iteration: gain, lineGain[8],
 maxIterations, ampTolPct (%), phaseTolDeg (deg), forceLimit (N), modelUpdate, secantMinStep,
-ioDelay (s, 0 &le; ioDelay &lt; settleTime). Sensors: sensorToDof[36] (all zero: the inverse of the
+ioDelay (s, 0 &le; ioDelay &lt; settleTime). Noise check and identification: noiseWindows,
+identification (0/1), identLevel, identMinSnr, identMaxCond. Guards and finishing: warnErrPct,
+abortErrPct (%), growthTolPct (%), stallIterations, windowMaxFactor. Sensors: sensorToDof[36] (all zero: the inverse of the
 layout's sensor matrix). The controller's model of the plant: every parameter of
 <b>PlatformData</b>. An invalid value stops the FMU at initialization with parameterProblem and a
 log message naming the parameter.</p>

@@ -1,5 +1,5 @@
 within MVP;
-model VirtualPrototype "Nonlinear 6-MVP: finite motion, exact leg kinematics and leg inertia at the current pose"
+model VirtualPrototype "The 6-MVP rig as built: finite motion, actuators and amplifiers, compliant legs and joints, sensors, acquisition, scatter"
   // What it adds to SimplifiedPlant (it stands where the paper used ADAMS):
   //  - finite rotations: X-Y-Z fixed angles, R = Rz*Ry*Rx, angular velocity in {B};
   //  - leg lengths and directions from the current pose; each leg's spring and
@@ -10,25 +10,119 @@ model VirtualPrototype "Nonlinear 6-MVP: finite motion, exact leg kinematics and
   //    centripetal acceleration of the upper joints (last term of eq. 4); the
   //    legs' own velocity-product terms (from the rate of change of their
   //    effective mass) are neglected;
-  //  - accelerometers that move with the platform, centripetal terms included.
+  //  - accelerometers that move with the platform, centripetal terms included;
+  //  - the rig's own dynamics (PrototypeEffects), each with one switch or scale:
+  //    actuatorDynamics, legCompliance, jointBending, sensorEffects,
+  //    acquisitionDynamics, manufacturingScatter (on by default) and baseCompliance
+  //    (optional, off by default). All 0: the finite-motion model alone.
   extends PlatformParameters;
-  input Real legForce[6](each unit = "N", each start = 0) "actuator forces, positive extending";
+  input Real legForce[6](each unit = "N", each start = 0) "commanded actuator forces, positive extending";
   output Real platformAccel[6](unit = {"m/s2", "m/s2", "m/s2", "rad/s2", "rad/s2", "rad/s2"})
     "acceleration of O and angular acceleration, in {B}: x, y, z, rx, ry, rz";
-  output Real sensorAccel[6](each unit = "m/s2") "accelerometer signals";
+  output Real sensorAccel[6](each unit = "m/s2") "accelerometer signals as acquired";
   output Real legLength[6](each unit = "m") "current leg lengths";
+  output Real actuatorForce[6](each unit = "N") "forces the actuators apply";
+
+  // ---- Switches and scales of the rig's effects (1: as built, 0: off) ------
+  parameter Real actuatorDynamics = 1 "voice coils and current amplifiers (0: applied force = command)";
+  parameter Real legCompliance = 1 "each leg's first axial mode (0: rigid legs)";
+  parameter Real jointBending = 1 "factor on the flexure joints' bending stiffness (0: ideal joints)";
+  parameter Real sensorEffects = 1
+    "factor on the accelerometers' sensitivity, transverse and alignment errors; > 0 also their mounted resonance";
+  parameter Real acquisitionDynamics = 1 "anti-alias filter and converter delay (0: none)";
+  parameter Real manufacturingScatter = 1 "factor on the per-leg stiffness, damping and mass deviations";
+  parameter Real prototypeSeed = 1 "seed of every drawn deviation (any real number)";
+  parameter Real baseCompliance = 0 "the base as a seismic block on isolator mounts (0: rigid base, the default)";
+
+  // ---- Voice-coil actuators and amplifiers (10-50 N class datasheets) -------
+  parameter Real forceConstant(unit = "N/A") = 10 "nominal force constant Kf (= back-EMF constant, V.s/m)";
+  parameter Real coilResistance(unit = "Ohm") = 4 "coil resistance";
+  parameter Real coilInductance(unit = "H") = 2e-3 "coil inductance";
+  parameter Real currentLoopBandwidth(unit = "Hz") = 2000 "closed current loop bandwidth of the amplifier";
+  parameter Real backEmfScale = 1 "factor on the back-EMF";
+  parameter Real forceConstantTolerance = 0.10 "half-width of the drawn per-actuator force-constant deviation";
+  parameter Real forceConstantDeviation[6] = zeros(6) "given per-actuator force-constant deviations (relative)";
+
+  // ---- Compliant legs and joints --------------------------------------------
+  parameter Real legSeriesStiffness(unit = "N/m") = 1.6e7 "axial stiffness of the rod in series with the flexure";
+  parameter Real legSeriesDampingRatio = 0.02 "damping ratio of the leg's axial mode";
+  parameter Real flexureBendingStiffness(unit = "N.m/rad") = 36 "bending stiffness of one flexure joint";
+
+  // ---- Manufacturing scatter (per leg, relative) ----------------------------
+  parameter Real legStiffnessTolerance = 0.03 "half-width of the drawn deviation of k";
+  parameter Real legDampingTolerance = 0.10 "half-width of the drawn deviation of c";
+  parameter Real legMassTolerance = 0.01 "half-width of the drawn deviation of the legs' masses";
+  parameter Real legStiffnessDeviation[6] = zeros(6) "given deviations of k";
+  parameter Real legDampingDeviation[6] = zeros(6) "given deviations of c";
+  parameter Real legMassDeviation[6] = zeros(6) "given deviations of the rod's and actuator's masses";
+
+  // ---- Accelerometers (seismic IEPE, 1-10 V/g class) and acquisition --------
+  parameter Real sensitivityTolerance = 0.01 "half-width of the drawn sensitivity error (after calibration)";
+  parameter Real transverseSensitivity = 0.01 "half-width of each drawn across-axis component";
+  parameter Real sensorMisalignment(unit = "deg") = 0.5 "half-width of each drawn tilt component";
+  parameter Real sensorResonance(unit = "Hz") = 10000 "mounted resonance";
+  parameter Real sensorResonanceDamping = 0.02 "damping ratio of the mounted resonance";
+  parameter Real antiAliasFrequency(unit = "Hz") = 4000 "-3 dB of the 2-pole Butterworth anti-alias filter";
+  parameter Real converterDelaySamples = 2 "converter delay in samples";
+  parameter Real acquisitionSamplePeriod(unit = "s") = 1e-4 "the acquisition's sample period";
+
+  // ---- Optional: the base as a seismic block on isolator mounts -------------
+  parameter Real baseMass(unit = "kg") = 500 "seismic block";
+  parameter Real baseInertia[3](each unit = "kg.m2") = {43, 43, 83} "about the block's centre of mass";
+  parameter Real baseComDepth(unit = "m") = 0.1 "block's centre of mass below the {B} origin";
+  parameter Real mountHorizontalFrequency(unit = "Hz") = 2 "isolator mounts, x, y, rz";
+  parameter Real mountVerticalFrequency(unit = "Hz") = 2.5 "isolator mounts, z, rx, ry";
+  parameter Real mountDampingRatio = 0.08 "isolator mounts";
+
   Real position[3](each start = 0, each fixed = true, each unit = "m") "displacement of O in {B}";
   Real angles[3](each start = 0, each fixed = true, each unit = "rad") "X-Y-Z fixed angles rx, ry, rz";
   Real velocity[3](each start = 0, each fixed = true, each unit = "m/s") "velocity of O in {B}";
   Real omega[3](each start = 0, each fixed = true, each unit = "rad/s") "angular velocity in {B}";
+  PrototypeEffects.VoiceCoilActuators actuators(final on = actuatorDynamics, final forceConstant = forceConstant,
+    final coilResistance = coilResistance, final coilInductance = coilInductance,
+    final currentLoopBandwidth = currentLoopBandwidth, final backEmfScale = backEmfScale,
+    final forceConstantDeviation = kfDeviation);
+  PrototypeEffects.CompliantLegs legs(final on = legCompliance, final rodMass = rodMassPerLeg,
+    final legStiffness = legStiffnessPerLeg, final legDamping = legDampingPerLeg,
+    final seriesStiffness = legSeriesStiffness, final seriesDampingRatio = legSeriesDampingRatio);
+  PrototypeEffects.SensorChain sensors(final sensorOn = (if sensorEffects > 0 then 1 else 0),
+    final acquisitionOn = acquisitionDynamics, final resonanceFrequency = sensorResonance,
+    final resonanceDamping = sensorResonanceDamping, final antiAliasFrequency = antiAliasFrequency,
+    final delaySamples = converterDelaySamples, final samplePeriod = acquisitionSamplePeriod);
+  PrototypeEffects.SeismicBase seismicBase(final on = baseCompliance, final mass = baseMass,
+    final inertia = baseInertia, final comDepth = baseComDepth, final horizontalFrequency = mountHorizontalFrequency,
+    final verticalFrequency = mountVerticalFrequency, final dampingRatio = mountDampingRatio);
 protected
+  final parameter Real baseLegJacobian[6, 6] = PrototypeEffects.baseJacobian(upperJoint, baseJoint, height)
+    "leg length rates per base velocity, at rest";
   final parameter Real restLength[6](each unit = "m") = Functions.legLengths(upperJoint, baseJoint);
+  // per-leg deviations: one quantity number each, so that their draws are independent
+  final parameter Real kfDeviation[6] = PrototypeEffects.scatter(forceConstantDeviation, forceConstantTolerance,
+    prototypeSeed, 1, 1);
+  final parameter Real kDeviation[6] = PrototypeEffects.scatter(legStiffnessDeviation, legStiffnessTolerance,
+    prototypeSeed, 2, manufacturingScatter);
+  final parameter Real cDeviation[6] = PrototypeEffects.scatter(legDampingDeviation, legDampingTolerance,
+    prototypeSeed, 3, manufacturingScatter);
+  final parameter Real mDeviation[6] = PrototypeEffects.scatter(legMassDeviation, legMassTolerance,
+    prototypeSeed, 4, manufacturingScatter);
+  final parameter Real legStiffnessPerLeg[6](each unit = "N/m") = legStiffness*(ones(6) + kDeviation);
+  final parameter Real legDampingPerLeg[6](each unit = "N.s/m") = legDamping*(ones(6) + cDeviation);
+  final parameter Real rodMassPerLeg[6](each unit = "kg") = rodMass*(ones(6) + mDeviation);
+  // with compliant legs the rod's axial mass is the leg mode's, not the platform's
+  final parameter Real rodAxialShare = 1 - legCompliance;
+  final parameter Real bendingMatrix[6, 6] = PrototypeEffects.flexureBendingMatrix(upperJoint, baseJoint,
+    jointBending*flexureBendingStiffness);
+  final parameter Real sensorAxis[6, 3] = PrototypeEffects.sensorAxes(sensorDirection, sensitivityTolerance,
+    transverseSensitivity, sensorMisalignment*pi/180, prototypeSeed, sensorEffects)
+    "accelerometer axes as mounted, times their sensitivity, in {P}";
+  final parameter Real prototypeMassMatrix[6, 6] = Functions.bodyMassMatrix(bodyMass, {0, 0, bodyComHeight}, bodyInertia)
+    + PrototypeEffects.legMassMatrixPerLeg(upperJoint, baseJoint, rodMass, actuatorMass, rodCentreDistance,
+      actuatorCentreDistance, rodInertia, actuatorInertia, mDeviation, rodAxialShare) "M at q = 0, as built";
   Real R[3, 3] "rotation {P} -> {B}";
   Real arm[6, 3](each unit = "m") "upper joints relative to O, in {B}";
   Real base[6, 3](each unit = "m") "base joints relative to the current O, in {B}";
   Real J[6, 6] "Jacobian at the current pose";
   Real legRate[6](each unit = "m/s");
-  Real legAxialForce[6](each unit = "N") "total force along each leg, pushing the platform away from the base";
   Real com[3](each unit = "m") "body centre of mass relative to O, in {B}";
   Real inertiaCom[3, 3](each unit = "kg.m2") "body inertia about its centre of mass, in {B}";
   Real inertiaO[3, 3](each unit = "kg.m2") "body inertia about O, in {B}";
@@ -42,24 +136,33 @@ protected
   // per step (about 1e-5 at micro-vibration levels, 1e-2 at millimetres), so
   // two steps leave at most 1e-6 relative; a general solver in the generated C
   // costs ten times more.
-  final parameter Real massMatrixInverse[6, 6] = Functions.inverse(massMatrix);
+  final parameter Real massMatrixInverse[6, 6] = Functions.inverse(prototypeMassMatrix);
 equation
   R = Functions.rotationXYZ(angles);
   arm = Functions.rotateRows(R, upperJoint);
-  base = Functions.shiftRows(baseJoint, position);
+  base = PrototypeEffects.movedBaseJoints(baseJoint, height, seismicBase.displacement, position);
   J = Functions.jacobian(arm, base);
   legLength = Functions.legLengths(arm, base);
-  legRate = J*cat(1, velocity, omega);
-  legAxialForce = legForce - legStiffness*(legLength - restLength) - legDamping*legRate;
+  legRate = J*cat(1, velocity, omega) - baseLegJacobian*seismicBase.rate;
+  // the legs push the block away from the platform (small base motion: the Jacobian at rest)
+  seismicBase.force = -transpose(baseLegJacobian)*legs.legAxialForce;
+  actuators.forceCommand = legForce;
+  actuators.legRate = legs.rodRate;
+  actuatorForce = actuators.force;
+  legs.actuatorForce = actuators.force;
+  legs.legExtension = legLength - restLength;
+  legs.legRate = legRate;
   com = R*{0, 0, bodyComHeight};
   inertiaCom = R*bodyInertia*transpose(R);
   inertiaO = inertiaCom + bodyMass*transpose(Functions.skew(com))*Functions.skew(com);
-  massCurrent = Functions.bodyMassMatrix(bodyMass, com, inertiaCom) + Functions.legMassMatrix(arm, base,
-    rodMass, actuatorMass, rodCentreDistance, actuatorCentreDistance, rodInertia, actuatorInertia);
+  massCurrent = Functions.bodyMassMatrix(bodyMass, com, inertiaCom) + PrototypeEffects.legMassMatrixPerLeg(arm,
+    base, rodMass, actuatorMass, rodCentreDistance, actuatorCentreDistance, rodInertia, actuatorInertia,
+    mDeviation, rodAxialShare);
   velocityTerms = cat(1, bodyMass*cross(omega, cross(omega, com)), cross(omega, inertiaO*omega))
     + Functions.legCentripetal(arm, base, omega, rodMass, actuatorMass, rodCentreDistance,
       actuatorCentreDistance, rodInertia, actuatorInertia);
-  generalisedForce = transpose(J)*legAxialForce - velocityTerms;
+  // the flexures' bending is linear in q at these amplitudes (micrometres, microradians)
+  generalisedForce = transpose(J)*legs.legAxialForce - velocityTerms - bendingMatrix*cat(1, position, angles);
   accelFirst = massMatrixInverse*generalisedForce;
   accelSecond = accelFirst + massMatrixInverse*(generalisedForce - massCurrent*accelFirst);
   platformAccel = accelSecond + massMatrixInverse*(generalisedForce - massCurrent*accelSecond);
@@ -67,25 +170,54 @@ equation
   der(velocity) = {platformAccel[1], platformAccel[2], platformAccel[3]};
   der(omega) = {platformAccel[4], platformAccel[5], platformAccel[6]};
   der(angles) = Functions.anglesRate(angles, omega);
-  sensorAccel = Functions.sensorReadings(R, sensorPosition, sensorDirection, platformAccel, omega);
+  sensors.u = Functions.sensorReadings(R, sensorPosition, sensorAxis, platformAccel, omega);
+  sensorAccel = sensors.y;
   annotation(Documentation(info = "<html>
-<p>The nonlinear 6-MVP, where the paper used ADAMS: finite rotations (X-Y-Z fixed angles,
-R = Rz Ry Rx), leg lengths and directions from the current pose with each leg's spring and damper
-along the current leg about its unstressed length, the body's Newton&ndash;Euler equations about O
-with R I R' and the gyroscopic and centripetal terms, the legs' inertia (eq. 3) at the current pose
-with the centripetal acceleration of the upper joints (eq. 4), and accelerometers that move with the
-platform. The legs' own velocity-product terms are neglected (second order in the leg's angular
-rate). At micro-vibration amplitudes it agrees with <b>SimplifiedPlant</b> to parts in 1e9.
-Exported as fmus/VirtualPrototype.fmu.</p>
+<p>The 6-MVP rig as built, where the paper used ADAMS. Its mechanics: finite rotations (X-Y-Z fixed
+angles, R = Rz Ry Rx), leg lengths and directions from the current pose with each leg's spring and
+damper along the current leg about its unstressed length, the body's Newton&ndash;Euler equations
+about O with R I R' and the gyroscopic and centripetal terms, the legs' inertia (eq. 3) at the
+current pose with the centripetal acceleration of the upper joints (eq. 4), and accelerometers that
+move with the platform. The legs' own velocity-product terms are neglected (second order in the
+leg's angular rate). Exported as fmus/VirtualPrototype.fmu.</p>
+<p>And what a real rig has that eqs. (1)&ndash;(6) leave out (<b>PrototypeEffects</b>), each with
+one switch or scale, all on (1) by default:</p>
+<table border=1 cellpadding=3>
+<tr><th>switch</th><th>effect</th><th>its parameters (defaults)</th></tr>
+<tr><td>actuatorDynamics</td><td>voice coils behind PI current amplifiers (<b>VoiceCoilActuators</b>)</td>
+<td>forceConstant 10 N/A, coilResistance 4 Ohm, coilInductance 2 mH, currentLoopBandwidth 2 kHz,
+backEmfScale 1, forceConstantTolerance 0.10 (drawn) or forceConstantDeviation[6]</td></tr>
+<tr><td>legCompliance</td><td>each leg's first axial mode (<b>CompliantLegs</b>)</td>
+<td>legSeriesStiffness 1.6e7 N/m, legSeriesDampingRatio 0.02 (mode at about 790 Hz)</td></tr>
+<tr><td>jointBending</td><td>factor on the flexure joints' bending stiffness (<b>flexureBendingMatrix</b>)</td>
+<td>flexureBendingStiffness 36 N.m/rad per joint and axis</td></tr>
+<tr><td>sensorEffects</td><td>factor on the accelerometers' errors (<b>sensorAxes</b>); &gt; 0: their mounted
+resonance (<b>SensorChain</b>)</td><td>sensitivityTolerance 0.01, transverseSensitivity 0.01,
+sensorMisalignment 0.5 deg (each drawn per component), sensorResonance 10 kHz, sensorResonanceDamping 0.02</td></tr>
+<tr><td>acquisitionDynamics</td><td>anti-alias filter and converter delay (<b>SensorChain</b>)</td>
+<td>antiAliasFrequency 4 kHz (2-pole Butterworth), converterDelaySamples 2, acquisitionSamplePeriod 100 us</td></tr>
+<tr><td>baseCompliance</td><td>optional, default 0: the base as a seismic block on isolator mounts
+(<b>SeismicBase</b>)</td><td>baseMass 500 kg, baseInertia {43, 43, 83} kg.m2, baseComDepth 0.1 m,
+mountHorizontalFrequency 2 Hz, mountVerticalFrequency 2.5 Hz, mountDampingRatio 0.08</td></tr>
+<tr><td>manufacturingScatter</td><td>factor on the per-leg deviations (<b>scatter</b>)</td>
+<td>legStiffnessTolerance 0.03, legDampingTolerance 0.10, legMassTolerance 0.01 (drawn), or
+legStiffnessDeviation[6], legDampingDeviation[6], legMassDeviation[6]</td></tr>
+</table>
+<p>Drawn deviations are uniform within &plusmn; their tolerance, reproducible from prototypeSeed,
+each quantity from its own stream; given deviations add to them. The flexures' bending acts
+linearly on q (micrometres and microradians). With every switch at 0 the prototype is the
+finite-motion model alone, which agrees with <b>SimplifiedPlant</b> to parts in 1e9 at
+micro-vibration amplitudes. The sources of the defaults are in each block's documentation.</p>
 <h4>Interface</h4>
 <table border=1 cellpadding=3>
 <tr><th>variable</th><th>causality</th><th>unit</th><th>meaning</th></tr>
-<tr><td>legForce[6]</td><td>input</td><td>N</td><td>actuator force of leg i, positive extending</td></tr>
+<tr><td>legForce[6]</td><td>input</td><td>N</td><td>commanded actuator force of leg i, positive extending</td></tr>
 <tr><td>platformAccel[6]</td><td>output</td><td>m/s2 (1..3), rad/s2 (4..6)</td><td>6-DOF acceleration of the {P} origin O, in {B}: x, y, z, rx, ry, rz</td></tr>
-<tr><td>sensorAccel[6]</td><td>output</td><td>m/s2</td><td>the six single-axis accelerometer signals</td></tr>
+<tr><td>sensorAccel[6]</td><td>output</td><td>m/s2</td><td>the six single-axis accelerometer signals, as acquired</td></tr>
 </table>
 <p>Parameters: those of <b>PlatformData</b> (payload, massScale, inertiaScale, legStiffness,
-legDamping, ...).</p>
-<p>Additional output: legLength[6] (m), the current leg lengths.</p>
+legDamping, ...) and the effects' above.</p>
+<p>Additional outputs: legLength[6] (m), the current leg lengths; actuatorForce[6] (N), the forces
+the actuators apply.</p>
 </html>"));
 end VirtualPrototype;

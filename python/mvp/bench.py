@@ -291,6 +291,23 @@ def composite_host_row(name: str = "trial2", steps: int = 5000) -> str:
             f"step; libcosim / fmpy = {b / a:.2f} (goal <= 2)")
 
 
+def prototype_row(name: str = "trial2", prototype: str = "trial2-prototype") -> str:
+    """The trial2 campaign on the virtual prototype (its default effects: scenarios/trial2-prototype.toml)
+    beside the same campaign on the simplified plant, one run each through the stepping core, one after
+    the other in this process (the prototype's campaign takes minutes: its fastest dynamics make the
+    FMU's own integrator take several substeps per 100 us step)."""
+    walls = {}
+    for label, scenario_name in (("simplified", name), ("prototype", prototype)):
+        sc = scen.load(scenario_name)
+        wall, r = _timed_run(sc, resolve_plant(sc.plant.fmu), loop="core")
+        walls[label] = (wall, r.outcome.simulated_time_s, r.outcome.steps)
+    (ws, ss, ns), (wp, sp, npr) = walls["simplified"], walls["prototype"]
+    return (f"{name} campaign: SimplifiedPlant {ws:.2f} s wall for {ss:.2f} s simulated ({1e6 * ws / max(1, ns):.1f} us "
+            f"per step), VirtualPrototype ({prototype}, every effect on) {wp:.2f} s wall for {sp:.2f} s simulated "
+            f"({1e6 * wp / max(1, npr):.1f} us per step); prototype / simplified = {wp / ws:.1f} in wall time, "
+            f"{(wp / max(1, npr)) / (ws / max(1, ns)):.1f} per step")
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m mvp bench", description=__doc__.splitlines()[0])
     p.add_argument("scenario", nargs="?", default="trial2")
@@ -304,6 +321,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--factor", type=float, help="with --rig-runs: the rig's clock factor instead of the scenario's")
     p.add_argument("--json", help="also write the figures to this JSON file")
     p.add_argument("--no-libcosim", action="store_true", help="skip the row timing the same campaign under libcosim")
+    p.add_argument("--no-prototype", action="store_true",
+                   help="skip the row timing the campaign on the virtual prototype (takes minutes)")
     args = p.parse_args(argv)
     if args.rig_runs:
         runs = rig_runs(args.rig_runs, args.lead, args.factor)
@@ -325,6 +344,8 @@ def main(argv: list[str] | None = None) -> int:
         from mvp.cosim.libcosim_master import benchmark, format_benchmark
         print("  other master      " + format_benchmark(benchmark(args.scenario)))
         print("  composite guest   " + composite_host_row(args.scenario))
+    if not args.no_prototype and args.scenario == "trial2" and not args.plant:
+        print("  virtual prototype " + prototype_row(args.scenario), flush=True)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(r, fh, indent=2)

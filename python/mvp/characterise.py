@@ -1,4 +1,4 @@
-"""The virtual prototype against the simplified plant, as the paper's Table 3 does.
+"""The virtual prototype against the simplified plant, as the paper's Table 3 does, effect by effect.
 
 Both plant FMUs are driven open loop with the initial forces of the control
 law, F0 = H(w) A (eq. 11, from the simplified model with the plant's own
@@ -15,7 +15,17 @@ at a few thousand the platform moves by tenths of a millimetre and the virtual
 prototype's finite kinematics show, as amplitude and phase differences that
 grow in proportion to the amplitude and as harmonics of the lines.
 
-    python -m mvp characterise [--scenario sim-table4] [--scale 1 1000 3000]
+The virtual prototype carries the rig's own dynamics (``modelica/MVP/PrototypeEffects.mo``:
+actuators and amplifiers, compliant legs, flexure bending, sensors, acquisition, manufacturing
+scatter), each with one switch. :func:`effect_table` shows what each contributes at the
+sim-table4 lines: every effect on, each effect alone and every effect off, for the true
+platform acceleration and for what the controller measures (the accelerometers through the
+nominal sensor map), each against the simplified plant. It uses the FMU linearised at rest
+(:mod:`mvp.cosim.linear`, exact at these amplitudes and free of the co-simulation hold); the
+co-simulated rows (``--cosim``) add the hold, which acts on both plants alike. The finite-motion
+tables (``--scale``) run with every effect off, so that they show the kinematics alone.
+
+    python -m mvp characterise [--scenario sim-table4] [--effects] [--cosim] [--scale 1 1000 3000]
 """
 from __future__ import annotations
 
@@ -26,6 +36,19 @@ import numpy as np
 
 from mvp import model
 from mvp.cosim.openloop import DOF_NAMES, Plant, initial_forces, line_drive, line_phasors
+
+#: the virtual prototype's effects, each with its switch (1: on as built, 0: off); FMU parameters
+EFFECTS = {
+    "actuators and amplifiers": "actuatorDynamics",
+    "compliant legs (axial mode)": "legCompliance",
+    "flexure bending": "jointBending",
+    "accelerometers": "sensorEffects",
+    "acquisition (anti-alias, delay)": "acquisitionDynamics",
+    "manufacturing scatter": "manufacturingScatter",
+}
+EFFECTS_OFF = {switch: 0 for switch in EFFECTS.values()}
+#: the paper's ADAMS prototype against its simplified model, no parameter error (Sec. 4.3, Table 3)
+PAPER_TABLE3 = (6.0, 4.49)
 
 ONSET_S = 1.0      # raised-cosine ramp of the drive
 SETTLE_S = 2.0     # after the ramp: > 1 time constant of the slowest mode
@@ -68,19 +91,90 @@ def relative_phase_deg(phasors: np.ndarray, targets: np.ndarray) -> np.ndarray:
     return np.degrees(np.angle(phasors * np.exp(-1j * ref)))
 
 
-def compare(scale: float = 1.0, scenario: str = "sim-table4") -> dict:
-    """Table 3 for both plants at ``scale`` times the scenario's targets."""
+def compare(scale: float = 1.0, scenario: str = "sim-table4", **prototype_params) -> dict:
+    """Table 3 for both plants at ``scale`` times the scenario's targets (co-simulated);
+    ``prototype_params`` go to the virtual prototype only (e.g. ``**EFFECTS_OFF``)."""
     freqs, targets = scenario_lines(scenario)
     targets = scale * targets
     p = model.load_platform()
     F0 = initial_forces(p, freqs, targets)
-    out = {"scale": scale, "frequency_Hz": freqs, "target": targets}
-    for name in ("SimplifiedPlant", "VirtualPrototype"):
-        out[name] = respond(name, freqs, F0)
+    out = {"scale": scale, "frequency_Hz": freqs, "target": targets, "prototype_params": prototype_params}
+    out["SimplifiedPlant"] = respond("SimplifiedPlant", freqs, F0)
+    out["VirtualPrototype"] = respond("VirtualPrototype", freqs, F0, **prototype_params)
     simp, vp = out["SimplifiedPlant"].phasors, out["VirtualPrototype"].phasors
     out["amplitude_difference_pct"] = 100 * (np.abs(vp) / np.abs(simp) - 1)
     out["phase_difference_deg"] = np.degrees(np.angle(vp / simp))
     return out
+
+
+def _differences(phasors: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Amplitude (%) and phase (deg) of ``phasors`` against ``reference``, (nL, 6) each."""
+    return 100 * (np.abs(phasors) / np.abs(reference) - 1), np.degrees(np.angle(phasors / reference))
+
+
+def effect_table(scenario: str = "sim-table4", cosim: bool = False) -> dict:
+    """Each effect's share of the prototype-vs-simplified difference at the scenario's lines.
+
+    Rows: every effect on (the prototype's defaults), each effect alone, every effect off.
+    For each row, the amplitude (%) and phase (deg) differences per line and DOF against the
+    simplified plant, for the true platform acceleration ("true") and for the six
+    accelerations the controller reconstructs from the accelerometers with the nominal sensor
+    map ("measured"). Linearised FRFs; with ``cosim`` the "every effect on" and "every effect
+    off" rows are also co-simulated at 100 us (true accelerations, as :func:`compare`)."""
+    from mvp.cosim.linear import linearise
+    from mvp.paths import built_fmu
+    freqs, targets = scenario_lines(scenario)
+    F0 = initial_forces(model.load_platform(), freqs, targets)
+    simplified = linearise("SimplifiedPlant")
+    sensor_to_dof = np.linalg.inv(model.sensor_matrix(model.load_platform(built_fmu("VirtualPrototype"))))
+    reference = np.array([simplified.platform_frf(f) @ F for f, F in zip(freqs, F0)])
+    rows = {"every effect on": {}, **{f"{name} alone": {switch: 1} for name, switch in EFFECTS.items()},
+            "every effect off": EFFECTS_OFF}
+    # the actuators' dynamics without their force-constant spread, to tell the two apart, and the
+    # optional seismic base (off in the prototype's defaults: a rigid base)
+    rows = {**{k: v for k, v in rows.items() if k != "every effect off"},
+            "actuators, nominal force constants": {"actuatorDynamics": 1, "forceConstantTolerance": 0},
+            "seismic base alone (optional)": {"baseCompliance": 1},
+            "every effect off": EFFECTS_OFF}
+    table = {}
+    for label, switches in rows.items():
+        lin = linearise("VirtualPrototype", **{**EFFECTS_OFF, **switches} if switches else {})
+        true = np.array([lin.platform_frf(f) @ F for f, F in zip(freqs, F0)])
+        measured = np.array([sensor_to_dof @ lin.sensor_frf(f) @ F for f, F in zip(freqs, F0)])
+        table[label] = {"true": _differences(true, reference), "measured": _differences(measured, reference)}
+    out = {"scenario": scenario, "frequency_Hz": freqs, "rows": table}
+    if cosim:
+        out["cosim"] = {"every effect on": compare(1.0, scenario), "every effect off": compare(1.0, scenario, **EFFECTS_OFF)}
+    return out
+
+
+def format_effect_table(result: dict) -> str:
+    """The per-effect Table 3: largest |difference| over DOF per line, then the per-DOF rows of
+    the prototype as built, with the paper's ADAMS figure beside it."""
+    freqs = result["frequency_Hz"]
+    line_heads = "".join(f"{f'{f:.0f} Hz %':>10}{f'{f:.0f} Hz deg':>11}" for f in freqs)
+    width = max(len(k) for k in result["rows"]) + 2
+    rows = [f"Table 3 by effect ({result['scenario']} lines, F0 = H A, no parameter error): max |VP - simplified| "
+            "over the six DOF", f"{'':<{width}}{'':<10}" + line_heads]
+    for label, r in result["rows"].items():
+        for kind in ("true", "measured"):
+            amp, ph = r[kind]
+            cells = "".join(f"{np.max(np.abs(amp[j])):10.3g}{np.max(np.abs(ph[j])):11.3g}" for j in range(len(freqs)))
+            rows.append(f"{label if kind == 'true' else '':<{width}}{kind:<10}" + cells)
+    rows.append(f"{'paper: ADAMS vs simplified model':<{width}}{'':<10}up to {PAPER_TABLE3[0]:g} % and {PAPER_TABLE3[1]:g} deg")
+    rows.append("")
+    rows.append("every effect on, per DOF:" + " " * 20 + "".join(f"{d:>9}" for d in ("Ax", "Ay", "Az", "Arx", "Ary", "Arz")))
+    for kind in ("true", "measured"):
+        amp, ph = result["rows"]["every effect on"][kind]
+        for j, f in enumerate(freqs):
+            rows.append(f"  {f:>4.0f} Hz {kind:<9} amplitude (%)".ljust(45) + "".join(f"{a:9.2f}" for a in amp[j]))
+            rows.append(f"  {f:>4.0f} Hz {kind:<9} phase (deg)".ljust(45) + "".join(f"{a:9.2f}" for a in ph[j]))
+    for label, res in result.get("cosim", {}).items():
+        amp, ph = res["amplitude_difference_pct"], res["phase_difference_deg"]
+        rows.append(f"co-simulated at 100 us, {label}: max |VP - simplified| "
+                    + ", ".join(f"{f:.0f} Hz {np.max(np.abs(amp[j])):.3g} % / {np.max(np.abs(ph[j])):.3g} deg"
+                                for j, f in enumerate(freqs)))
+    return "\n".join(rows)
 
 
 def format_table(result: dict) -> str:
@@ -104,10 +198,20 @@ def format_table(result: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mvp characterise", description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="sim-table4")
-    parser.add_argument("--scale", type=float, nargs="+", default=[1.0, 1000.0, 3000.0])
+    parser.add_argument("--effects", action="store_true",
+                        help="only the per-effect table (each effect of the prototype alone, all on, all off)")
+    parser.add_argument("--cosim", action="store_true",
+                        help="add co-simulated rows (every effect on and off) to the per-effect table")
+    parser.add_argument("--scale", type=float, nargs="+", default=None,
+                        help="finite-motion tables at these multiples of the targets, every effect off "
+                             "(default 1 1000 3000 unless --effects)")
     args = parser.parse_args(argv)
-    for scale in args.scale:
-        print(format_table(compare(scale, args.scenario)))
+    print(format_effect_table(effect_table(args.scenario, cosim=args.cosim)))
+    print()
+    scales = args.scale if args.scale is not None else ([] if args.effects else [1.0, 1000.0, 3000.0])
+    for scale in scales:
+        print("finite motion alone (every effect of the prototype off):")
+        print(format_table(compare(scale, args.scenario, **EFFECTS_OFF)))
         print()
     return 0
 

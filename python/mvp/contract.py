@@ -40,6 +40,11 @@ CONTROLLER_STATUS = ("iteration", "state", "acquisitions")
 #: the controller's per-acquisition outputs (48-vectors stacked (line - 1)*6 + dof, and maxima)
 MEASURED_AMPLITUDE, MEASURED_PHASE = "measAmp", "measPhase"
 CONTROLLER_MAXIMA = ("maxAmpErrPct", "maxPhaseErrDeg")
+#: ... the 95 % half-widths of the errors (48-vectors; 0 when the controller measured no noise floor)
+AMPLITUDE_CI, PHASE_CI = "ampCiPct", "phaseCiDeg"
+#: what the controller reports once, at the end: noise floor, identification, guards
+CONTROLLER_REPORT_REALS = ("identSnr", "identCond")
+CONTROLLER_REPORT_INTEGERS = ("identProblem", "identLine", "warnings", "abortReason", "windowFactor", "worstIndex")
 
 #: Integer outputs of the hardware adapter that count what happened on the wire
 LINK_COUNTERS = ("framesSent", "framesReceived", "framesLost", "framesLate", "framesDuplicated",
@@ -59,7 +64,8 @@ class ControllerState:
 
 #: which states end a campaign, and the outcome status each gives (summary.json "status")
 _OUTCOMES = {"converged": "converged", "finishedIterations": "max-iterations",
-             "stoppedForceLimit": "force-limit", "stoppedOther": "stopped"}
+             "stoppedForceLimit": "force-limit", "stoppedOther": "stopped",
+             "stoppedIdentification": "identification-failed", "aborted": "aborted"}
 
 _CONSTANT = re.compile(r'^\s*constant\s+Integer\s+(\w+)\s*=\s*(\d+)\s*"([^"]*)"\s*;', re.M)
 
@@ -75,7 +81,11 @@ def _read_states(source: str) -> dict[int, ControllerState]:
     return dict(sorted(out.items()))
 
 
-STATES: dict[int, ControllerState] = _read_states((MODELICA_DIR / "MVP" / "Controller.mo").read_text())
+_CONTROLLER_SOURCE = (MODELICA_DIR / "MVP" / "Controller.mo").read_text()
+STATES: dict[int, ControllerState] = _read_states(_CONTROLLER_SOURCE)
+#: the controller's default windowMaxFactor: the longest window of the noise-aware finishing, in
+#: windowTime (what a campaign with a noise check may need, mvp.scenario.Scenario.campaign_time_s)
+WINDOW_MAX_FACTOR = int(re.search(r"parameter\s+Integer\s+windowMaxFactor\s*=\s*(\d+)", _CONTROLLER_SOURCE).group(1))
 #: state code -> outcome status, for the states that end a campaign
 TERMINAL_STATES: dict[int, str] = {s.code: s.outcome for s in STATES.values() if s.outcome}
 

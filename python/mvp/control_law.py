@@ -16,10 +16,22 @@ computes in single precision (Rumoca's GALEC C), tick for tick:
   loop's known transport delay, ``H_i e^{+j w_i ioDelay}`` (:attr:`LawSettings.model`);
 - with ``model_update = 1`` (the FMU's ``modelUpdate``, its default), before each
   update the model of every line is corrected by a secant (Broyden) step from
-  the last two drive levels and their measurements (see :func:`secant_update`).
+  the last two drive levels and their measurements (see :func:`secant_update`);
+- with ``noise_windows`` (``noiseWindows``), the noise check: that many windows with the
+  drive off first, whose mean |phasor|^2 per line and DOF is the floor behind the 95 %
+  intervals (:func:`confidence_95`), the identification's SNR, the step control's allowance
+  and the noise-aware finishing (:func:`noise_limited`: averaging gains, longer windows);
+- with ``identification = 1``, six pattern levels per line before F_0
+  (:func:`identification_patterns`), from whose responses H = F A^-1
+  (:func:`identified_model`), checked by SNR and condition number;
+- the guards (:func:`_evaluate`): warning and abort limits on the amplitude errors
+  (:func:`guard_errors_pct`), a step back to the best level with half the step when the
+  error norm grows, an abort when it grows again or stalls.
 
 Tick timeline (identical to the FMU): tick 0 (at fmi2ExitInitializationMode)
-configures and outputs zero force; the initial ramp takes ticks 1..R0, then
+configures and outputs zero force; the noise check's windows (if any) take ticks
+1..W N and are evaluated back to back; the identification's six pattern levels (if
+any) are ramped, settled and measured like drive levels; the initial ramp takes ticks 1..R0, then
 settling S ticks, acquiring N ticks; the window is evaluated at the next tick
 (still driving F_j), after which the next ramp (R ticks) starts. In the
 converged / finished states windows follow back to back.
@@ -48,6 +60,12 @@ _CODE = {s.name: s.code for s in STATES.values()}
 CONFIGURED, RAMPING, SETTLING, ACQUIRING = (_CODE[n] for n in ("configured", "ramping", "settling", "acquiring"))
 CONVERGED, FINISHED = _CODE["converged"], _CODE["finishedIterations"]
 STOPPED_FORCE_LIMIT, STOPPED_OTHER, DISABLED = _CODE["stoppedForceLimit"], _CODE["stoppedOther"], _CODE["disabled"]
+NOISE_CHECK, STOPPED_IDENTIFICATION, ABORTED = (_CODE[n] for n in ("noiseCheck", "stoppedIdentification", "aborted"))
+STOPS = (STOPPED_FORCE_LIMIT, STOPPED_OTHER, STOPPED_IDENTIFICATION, ABORTED)
+
+#: identification problems (output ``identProblem``) and abort reasons (output ``abortReason``)
+IDENT_LOW_SNR, IDENT_ILL_CONDITIONED = 1, 2
+ABORT_LIMIT, ABORT_GREW, ABORT_STALLED = 1, 2, 3
 
 
 # ---- settings ------------------------------------------------------------------------
@@ -74,6 +92,16 @@ class LawSettings:
     model_update: int = 1             # modelUpdate: 0 the paper's law (fixed H), 1 secant update of H
     secant_min_step: float = 0.01     # secantMinStep: update line i only if |dA_i| >= this * |A_target,i|
     io_delay_s: float = 0.0           # ioDelay: the loop's known transport delay (see :attr:`model`)
+    noise_windows: int = 0            # noiseWindows: drive-off windows measuring the floor first
+    identification: int = 0           # identification: 1 measures H at the lines before F_0
+    ident_level: float = 0.5          # identLevel: each pattern's predicted response / target norm
+    ident_min_snr: float = 10.0       # identMinSnr
+    ident_max_cond: float = 1000.0    # identMaxCond
+    warn_err_pct: float = 50.0        # warnErrPct: |amplitude error| of a line-DOF that warns
+    abort_err_pct: float = 100.0      # abortErrPct: ... that aborts
+    growth_tol_pct: float = 0.5       # growthTolPct: growth of the error norm the step control allows
+    stall_iterations: int = 3         # stallIterations: updates without improvement (above warnErrPct)
+    window_max_factor: int = 16       # windowMaxFactor: the longest window, in windowTime, once noise-limited
 
     @property
     def n_lines(self) -> int:
@@ -162,7 +190,8 @@ def update(level: np.ndarray, measured: np.ndarray, s: LawSettings, H: np.ndarra
     return level - s.gains[:, None] * np.einsum("ild,id->il", H, error)
 
 
-def secant_update(H: np.ndarray, d_force: np.ndarray, d_accel: np.ndarray, s: LawSettings) -> tuple[np.ndarray, np.ndarray]:
+def secant_update(H: np.ndarray, d_force: np.ndarray, d_accel: np.ndarray, s: LawSettings,
+                  noise_power: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Broyden's update of the model of every line from one step of the iteration.
 
     ``d_force = F_j - F_(j-1)`` and ``d_accel = A_j - A_(j-1)`` (nL, 6) complex, both
@@ -171,16 +200,104 @@ def secant_update(H: np.ndarray, d_force: np.ndarray, d_accel: np.ndarray, s: La
     learnt here is the one the law applies to e_j). Per line i,
     ``H_i + (dF_i - H_i dA_i) dA_i^H / (dA_i^H dA_i)``, applied only where
     ``|dA_i| >= secantMinStep |A_target,i|`` (and ``|dA_i|, |A_target,i| > 0``): below that the step is
-    measurement-noise sized and the line's model is left as it is.
+    measurement-noise sized and the line's model is left as it is; likewise where
+    ``|dA_i|^2 < 50 sum_d E|n_id|^2`` with the floor of one windowTime window (``noise_power``, from
+    the noise check): the step's own noise (E|dn|^2 <= 2 E|n|^2) would be more than a fifth of it.
     Returns (the new H (nL, 6, 6), applied (nL,) bool)."""
     norm2 = np.sum(np.abs(d_accel) ** 2, axis=1)
     threshold2 = (s.secant_min_step ** 2) * np.sum(np.abs(s.target_phasors) ** 2, axis=1)
     target2 = np.sum(np.abs(s.target_phasors) ** 2, axis=1)
     applied = (norm2 >= threshold2) & (norm2 > 0) & (target2 > 0)
+    if noise_power is not None:
+        applied &= norm2 >= 50.0 * noise_power.sum(axis=1)
     residual = d_force - np.einsum("ild,id->il", H, d_accel)
     safe = np.where(applied, norm2, 1.0)
     correction = residual[:, :, None] * np.conj(d_accel)[:, None, :] / safe[:, None, None]
     return H + np.where(applied[:, None, None], correction, 0.0), applied
+
+
+# ---- identification, noise and guards (each mirrors a function of MVP.ControlFunctions) ---------
+
+def identification_patterns(s: LawSettings) -> np.ndarray:
+    """The six leg-force patterns of every line, (nL, 6 legs, 6 patterns) complex.
+
+    Pattern p is the force the controller's model asks for a response of
+    ``identLevel |A_target,i|`` (Euclidean norm over the six DOF) in DOF p alone:
+    ``F_ip = identLevel |A_target,i| H_model,i e_p``. The patterns are independent
+    whatever the model, and for a model near the rig the measured responses are near a
+    multiple of the identity, so their inversion amplifies the noise least."""
+    level = s.ident_level * np.linalg.norm(s.target_phasors, axis=1)
+    return s.model * level[:, None, None]
+
+
+def identified_model(patterns: np.ndarray, responses: np.ndarray) -> np.ndarray:
+    """H_i = F_i A_i^-1 per line, from the pattern forces F_i and their measured responses A_i
+    (both (nL, 6, 6) complex, one column per pattern, responses against the phase clock)."""
+    return np.array([F @ np.linalg.inv(A) for F, A in zip(patterns, responses)])
+
+
+def condition_frobenius(A: np.ndarray) -> np.ndarray:
+    """||A||_F ||A^-1||_F per line (>= the 2-norm condition number, at most 6 times it)."""
+    return np.array([np.linalg.norm(a) * np.linalg.norm(np.linalg.inv(a)) for a in A])
+
+
+def identification_snr(responses: np.ndarray, noise_power: np.ndarray) -> np.ndarray:
+    """Per line: RMS response norm of one pattern over the RMS noise norm of one window."""
+    signal = np.sum(np.abs(responses) ** 2, axis=(1, 2)) / 6.0
+    return np.sqrt(signal / np.maximum(noise_power.sum(axis=1), 1e-30))
+
+
+def t_quantile_975(dof: float) -> float:
+    """Student's t 97.5 % quantile for ``dof`` degrees of freedom (Cornish-Fisher series to
+    1/dof^3: 2.3056 for 8 dof against 2.3060, 2.1199 for 16); 1.96 for an infinite
+    ``dof``."""
+    z = 1.959964
+    return (z + (z ** 3 + z) / (4 * dof) + (5 * z ** 5 + 16 * z ** 3 + 3 * z) / (96 * dof ** 2)
+            + (3 * z ** 7 + 19 * z ** 5 + 17 * z ** 3 - 15 * z) / (384 * dof ** 3))
+
+
+def confidence_95(measured: np.ndarray, noise_power: np.ndarray, s: LawSettings) -> tuple[np.ndarray, np.ndarray]:
+    """95 % half-widths of the amplitude errors (%) and phase errors (deg) of one window, (nL, 6).
+
+    The noise of one window's phasor has E|n|^2 = ``noise_power`` (measured with the drive
+    off over noiseWindows windows: 2 noiseWindows degrees of freedom, hence Student's t);
+    each real component carries half of it. The relative phase also carries the noise of
+    the reference (Ax at line 1)."""
+    factor = t_quantile_975(2.0 * max(s.noise_windows, 1))
+    sigma = np.sqrt(noise_power / 2.0)
+    line_max = s.target_amp.max(axis=1, keepdims=True)
+    scale = np.where(s.target_amp > 0, s.target_amp, line_max)
+    amp_ci = 100.0 * factor * sigma / scale
+    ref_var = (sigma[0, 0] / max(abs(measured[0, 0]), 1e-30)) ** 2
+    var = (sigma / np.maximum(np.abs(measured), 1e-30)) ** 2 + ref_var
+    var[0, 0] = 0.0                  # the reference's relative phase is its target by definition
+    phase_ci = np.degrees(factor * np.sqrt(var))
+    if s.noise_windows == 0:
+        return np.full_like(amp_ci, np.nan), np.full_like(phase_ci, np.nan)
+    return amp_ci, np.where(s.target_amp > 0, phase_ci, 0.0)
+
+
+def guard_errors_pct(meas_amp: np.ndarray, target_amp: np.ndarray) -> np.ndarray:
+    """The guards' amplitude errors: 100 (measured - target)/max(target, a tenth of the line's
+    largest target), so that a DOF with a tiny target is not aborted for a tiny absolute error."""
+    scale = np.maximum(target_amp, 0.1 * target_amp.max(axis=1, keepdims=True))
+    return 100.0 * (meas_amp - target_amp) / scale
+
+
+def error_norm_pct(error: np.ndarray, s: LawSettings) -> float:
+    """100 max over lines of |A_i - A_target,i|/|A_target,i| (norms over the six DOF)."""
+    norms = np.linalg.norm(s.target_phasors, axis=1)
+    return float(100.0 * np.max(np.where(norms > 0, np.linalg.norm(error, axis=1) / np.where(norms > 0, norms, 1.0), 0.0)))
+
+
+def noise_limited(error: np.ndarray, noise_power: np.ndarray, window: int, weight: np.ndarray) -> np.ndarray:
+    """Per line: the error is noise sized. ``noise_power`` is the floor of one windowTime window;
+    the measured error of a window ``window`` long holds that window's noise (E|n|^2/window)
+    and the drive's own, left by the earlier measurements it was averaged from (E|n|^2/S,
+    S = ``weight``, at least one window): noise sized is |e_i|^2 <= 4 sum_d E|n_id|^2 (1/window +
+    1/S), twice the RMS of that sum (pure noise exceeds it with a probability below 1e-5)."""
+    floor = noise_power.sum(axis=1) * (1.0 / window + 1.0 / np.maximum(weight, 1.0))
+    return (np.sum(np.abs(error) ** 2, axis=1) <= 4.0 * floor) & (noise_power.sum(axis=1) > 0)
 
 
 # ---- a linear plant, fast ----------------------------------------------------------------
@@ -245,7 +362,7 @@ class LinearPlant:
 
 @dataclass
 class Evaluation:
-    """One evaluated window (what the FMU reports after an acquisition)."""
+    """One evaluated window of a drive level (what the FMU reports after an acquisition)."""
     tick: int                  # the tick at which it was evaluated
     iteration: int             # drive level F_j that was measured
     state: int                 # state after the evaluation
@@ -253,6 +370,10 @@ class Evaluation:
     meas_phase_deg: np.ndarray
     amp_err_pct: np.ndarray
     phase_err_deg: np.ndarray
+    amp_ci_pct: np.ndarray | None = None      # 95 % half-widths (NaN without noiseWindows)
+    phase_ci_deg: np.ndarray | None = None
+    error_norm_pct: float = 0.0               # 100 max_i |e_i|/|A_target,i|
+    window_factor: int = 1                    # the window's length, in windowTime
 
     @property
     def max_amp_err_pct(self) -> float:
@@ -272,6 +393,23 @@ class LawRun:
     final_state: int = CONFIGURED
     model: np.ndarray | None = None        # the controller's H at the end (nL, 6, 6)
     secant_updates: np.ndarray | None = None   # per line, how many secant updates were applied
+    noise_power: np.ndarray | None = None  # E|n|^2 of one window's phasor, (nL, 6), from the noise check
+    ident_snr: np.ndarray | None = None    # per line (identification = 1)
+    ident_cond: np.ndarray | None = None
+    ident_problem: int = 0                 # IDENT_LOW_SNR or IDENT_ILL_CONDITIONED
+    ident_line: int = 0                    # 1-based line of the problem
+    abort_reason: int = 0                  # ABORT_LIMIT, ABORT_GREW or ABORT_STALLED
+    warnings: int = 0                      # evaluated windows with a line-DOF beyond warnErrPct
+
+
+def _check_drive_levels(s: LawSettings) -> None:
+    """What the FMU rejects at initialization (forceLimit, the identification's settings)."""
+    if peak_force_bound(np.einsum("ild,id->il", s.model, s.target_phasors)) > s.force_limit_n:
+        raise ValueError("forceLimit is below the peak leg force of F_0 (the FMU rejects it at initialization)")
+    if s.identification and s.noise_windows < 1:
+        raise ValueError("identification = 1 needs noiseWindows >= 1 (the FMU rejects it at initialization)")
+    if s.identification and np.abs(identification_patterns(s)).sum(axis=0).max() > s.force_limit_n:
+        raise ValueError("identLevel: the identification patterns exceed forceLimit (rejected at initialization)")
 
 
 def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
@@ -279,25 +417,34 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
 
     The coupling is the one of tests/test_controller*.py: tick k reads the
     plant output at the end of the step over which legForce of tick k-1 was held.
+    Phases: the noise check (noiseWindows windows with the drive off), the identification
+    (identification = 1: six pattern levels, each ramped, settled and measured), then the
+    drive levels F_0, F_1, ... with the guards (see :func:`_next_level`).
     """
+    _check_drive_levels(s)
     N, cycles = s.window_samples, s.cycles
     R0, R, S = s.samples(s.initial_ramp_time_s), s.samples(s.ramp_time_s), s.samples(s.settle_time_s)
     force = np.zeros((n_ticks, 6))
     accel = np.zeros((n_ticks, 6))
     run = LawRun(force, accel)
-    current = np.einsum("ild,id->il", s.model, s.target_phasors)   # F_0 = H A (H delay-rotated)
-    if peak_force_bound(current) > s.force_limit_n:
-        raise ValueError("forceLimit is below the peak leg force of F_0 (the FMU rejects it at initialization)")
-    previous = np.zeros_like(current)
     H = s.model.astype(complex).copy()               # the controller's model, updated by the secant
+    patterns = identification_patterns(s) if s.identification else None
+    responses = np.zeros((s.n_lines, 6, 6), complex)
+    pattern = 1 if s.identification else 0           # the FMU's identPattern: 1..6 while identifying
+    current = patterns[:, :, 0] if s.identification else np.einsum("ild,id->il", H, s.target_phasors)
+    previous = np.zeros_like(current)
     run.secant_updates = np.zeros(s.n_lines, dtype=int)
+    noise_sum, noise_count = np.zeros((s.n_lines, 6)), 0
+    run.noise_power = noise_sum
+    guard = _Guard(s)
     last_level = last_clock = None                   # F_(j-1) and its measurement (phase-clock frame)
-    iteration, state = 0, RAMPING
+    iteration = 0
+    state = NOISE_CHECK if s.noise_windows > 0 else RAMPING
     k = 1                    # next tick to simulate (tick 0 configured, zero force)
     last_force = force[0]
 
-    def drive_phase(n: int, ramp: bool) -> tuple[np.ndarray, np.ndarray]:
-        """Ticks k..k+n-1 at the current levels (ramping over all n if ``ramp``);
+    def drive_phase(n: int, ramp: bool, off: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Ticks k..k+n-1 at the current levels (ramping over all n if ``ramp``, zero if ``off``);
         returns (ticks, 6-DOF accelerations read at those ticks)."""
         nonlocal k, last_force
         r = raised_cosine(np.arange(1, n + 1), n) if ramp else np.ones(n)
@@ -306,6 +453,8 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
         ticks = np.arange(k, k + n)
         levels = previous[None] + r[:, None, None] * (current - previous)[None]
         f = np.imag(np.einsum("ti,til->tl", np.exp(1j * line_phases(ticks, cycles, N)), levels))
+        if off:
+            f = np.zeros_like(f)
         held = np.vstack([last_force[None], f[:-1]]) if n else f
         y = plant.run(held) if n else np.zeros((0, 6))
         force[k:k + n], accel[k:k + n] = f, y
@@ -315,8 +464,9 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
         return ticks, y @ s.sensor_to_dof.T
 
     while k < n_ticks:
-        if state in (RAMPING, STOPPED_FORCE_LIMIT, STOPPED_OTHER):
-            drive_phase(R0 if (state == RAMPING and iteration == 0) else R, ramp=True)
+        if state in (RAMPING,) + STOPS:
+            first = state == RAMPING and iteration == 0 and pattern == (1 if s.identification else 0)
+            drive_phase(R0 if first else R, ramp=True)
             previous = current.copy()
             if state == RAMPING:
                 state = SETTLING
@@ -325,44 +475,138 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
             drive_phase(S, ramp=False)
             state = ACQUIRING
             continue
-        # acquiring, or monitoring (converged / finished): one window, evaluated at the next tick
-        ticks, dof = drive_phase(N, ramp=False)
-        if len(ticks) < N or k >= n_ticks:
+        # a window (noise check, identification pattern, drive level or monitoring), evaluated
+        # at the next tick
+        n_window = N * (guard.window_factor if state != NOISE_CHECK and pattern == 0 else 1)
+        ticks, dof = drive_phase(n_window, ramp=False, off=state == NOISE_CHECK)
+        if len(ticks) < n_window or k >= n_ticks:
             break
         measured, clock = measure(dof, line_phases(ticks, cycles, N), s.target_phase_deg, clock_frame=True)
-        amp, phase = np.abs(measured), np.degrees(np.angle(measured))
-        ev = Evaluation(k, iteration, state, amp, phase, amplitude_errors_pct(amp, s.target_amp),
-                        phase_errors_deg(phase, s.target_phase_deg, s.target_amp))
-        H_next, applied = H, np.zeros(s.n_lines, bool)
-        if s.model_update == 1 and iteration >= 1 and last_level is not None:
-            H_next, applied = secant_update(H, current - last_level, clock - last_clock, s)
-        nxt = update(current, measured, s, H_next)
-        if not np.all(np.isfinite(measured)):
-            decision = STOPPED_OTHER
-        elif state != ACQUIRING:
-            decision = state
-        elif ev.max_amp_err_pct < s.amp_tol_pct and ev.max_phase_err_deg < s.phase_tol_deg:
-            decision = CONVERGED
-        elif iteration >= s.max_iterations:
-            decision = FINISHED
-        elif peak_force_bound(nxt) > s.force_limit_n:
-            decision = STOPPED_FORCE_LIMIT
+        finite = bool(np.all(np.isfinite(clock)))
+        if state == NOISE_CHECK:
+            noise_sum += np.abs(clock) ** 2
+            noise_count += 1
+            decision = STOPPED_OTHER if not finite else (RAMPING if noise_count == s.noise_windows else NOISE_CHECK)
+            if decision == RAMPING:
+                run.noise_power = noise_sum / noise_count
+        elif pattern > 0:
+            responses[:, :, pattern - 1] = clock
+            decision = STOPPED_OTHER if not finite else RAMPING
+            if finite and pattern == 6:
+                decision, H = _identify(s, run, patterns, responses, H)
+                nxt = np.einsum("ild,id->il", H, s.target_phasors)     # F_0 = H A, H identified
+                if decision == RAMPING and peak_force_bound(nxt) > s.force_limit_n:
+                    decision = STOPPED_FORCE_LIMIT
         else:
-            decision = RAMPING
-        ev.state = decision
-        run.evaluations.append(ev)
+            decision, nxt, H_next, applied, ev = _evaluate(s, run, guard, state, iteration, k, measured, clock,
+                                                         current, H, last_level, last_clock)
+            run.evaluations.append(ev)
         if decision == state:
-            continue              # monitoring: the evaluation tick is the first of the next window
-        # the evaluation tick itself still drives F_j at full level
-        drive_phase(1, ramp=False)
-        if decision == RAMPING:
+            continue              # back-to-back windows: the evaluation tick is the first of the next one
+        # the evaluation tick itself still drives the level it measured
+        drive_phase(1, ramp=False, off=state == NOISE_CHECK)
+        if decision in STOPS:            # ramp down from what was driven
+            previous, current = (np.zeros_like(current) if state == NOISE_CHECK else current), np.zeros_like(current)
+        elif state == NOISE_CHECK:
+            pass                          # on to the first ramp: from zero to pattern 1 or F_0
+        elif pattern > 0:
+            previous, current = current, (patterns[:, :, pattern] if pattern < 6 else nxt)
+            pattern = pattern + 1 if pattern < 6 else 0
+        elif decision == RAMPING:
             last_level, last_clock = current, clock
             H = H_next
             run.secant_updates += applied
             previous, current, iteration = current, nxt, iteration + 1
-        elif decision in (STOPPED_FORCE_LIMIT, STOPPED_OTHER):
-            previous, current = current, np.zeros_like(current)
         state = decision
     run.final_state = state
     run.model = H
     return run
+
+
+def _identify(s: LawSettings, run: LawRun, patterns, responses, H):
+    """After the sixth pattern: H from the patterns, its checks; returns (decision, model)."""
+    run.ident_snr = identification_snr(responses, run.noise_power)
+    run.ident_cond = condition_frobenius(responses)
+    for i in range(s.n_lines):
+        if not run.ident_snr[i] >= s.ident_min_snr:
+            run.ident_problem, run.ident_line = IDENT_LOW_SNR, i + 1
+            return STOPPED_IDENTIFICATION, H
+        if not run.ident_cond[i] <= s.ident_max_cond:
+            run.ident_problem, run.ident_line = IDENT_ILL_CONDITIONED, i + 1
+            return STOPPED_IDENTIFICATION, H
+    return RAMPING, identified_model(patterns, responses)
+
+
+class _Guard:
+    """The guards' memory: the best drive level so far, growths in a row, updates since the best;
+    the finishing's: the window's length (in windows of windowTime) and per line the summed
+    length of the noise-limited windows being averaged."""
+
+    def __init__(self, s: LawSettings):
+        self.best_norm = np.inf
+        self.best_level = self.best_error = None
+        self.growths = 0
+        self.since_best = 0
+        self.window_factor = 1
+        self.weight = np.zeros(s.n_lines)
+
+
+def _evaluate(s, run, guard, state, iteration, tick, measured, clock, current, H, last_level, last_clock):
+    """A drive level's window: errors, confidence, the guards and eq. (12).
+
+    Returns (decision, F_(j+1), the secant-updated model, lines updated, the evaluation)."""
+    amp, phase = np.abs(measured), np.degrees(np.angle(measured))
+    amp_err = amplitude_errors_pct(amp, s.target_amp)
+    error = measured - s.target_phasors
+    window = guard.window_factor               # this window's length in windowTime
+    noise_power = run.noise_power / window     # white near the line: the phasor's variance ~ 1/length
+    amp_ci, phase_ci = confidence_95(measured, noise_power, s)
+    ev = Evaluation(tick, iteration, state, amp, phase, amp_err, phase_errors_deg(phase, s.target_phase_deg, s.target_amp),
+                    amp_ci, phase_ci, error_norm_pct(error, s), window)
+    H_next, applied = H, np.zeros(s.n_lines, bool)
+    if s.model_update == 1 and iteration >= 1 and last_level is not None:
+        H_next, applied = secant_update(H, current - last_level, clock - last_clock, s, run.noise_power)
+    # noise-aware finishing: a noise-sized line's drive becomes the running average of its
+    # corrections, weighted by window length (gain K W/sum W); all lines noise-sized: the next
+    # window is twice as long, up to windowMaxFactor
+    limited = noise_limited(error, run.noise_power, window, guard.weight)
+    weight = np.where(limited, guard.weight + window, window)
+    gains = s.gains * window / weight
+    nxt = current - gains[:, None] * np.einsum("ild,id->il", H_next, error)
+    noise_norm = error_norm_pct(np.sqrt(run.noise_power), s)
+    grew = iteration >= 1 and ev.error_norm_pct > guard.best_norm + max(s.growth_tol_pct, 3.0 * noise_norm)
+    guard_err = np.max(np.abs(guard_errors_pct(amp, s.target_amp)))
+    if guard_err > s.warn_err_pct:
+        run.warnings += 1
+    if not np.all(np.isfinite(measured)):
+        decision = STOPPED_OTHER
+    elif guard_err > s.abort_err_pct:
+        decision, run.abort_reason = ABORTED, ABORT_LIMIT
+    elif state != ACQUIRING:
+        decision = state
+    elif ev.max_amp_err_pct < s.amp_tol_pct and ev.max_phase_err_deg < s.phase_tol_deg:
+        decision = CONVERGED
+    elif iteration >= s.max_iterations:
+        decision = FINISHED
+    elif grew and guard.growths >= 1:
+        decision, run.abort_reason = ABORTED, ABORT_GREW
+    elif (guard.since_best + 1 >= s.stall_iterations and not ev.error_norm_pct < guard.best_norm
+          and guard_err > s.warn_err_pct):
+        decision, run.abort_reason = ABORTED, ABORT_STALLED
+    else:
+        decision = RAMPING
+    if grew:
+        # step control: back to the best level with half the step the (updated) model asks for
+        nxt = guard.best_level - 0.5 * gains[:, None] * np.einsum("ild,id->il", H_next, guard.best_error)
+    if decision == RAMPING and peak_force_bound(nxt) > s.force_limit_n:
+        decision = STOPPED_FORCE_LIMIT
+    if decision == RAMPING:
+        guard.weight = weight
+        guard.window_factor = min(2 * window, s.window_max_factor) if np.all(limited) else window
+        guard.growths = guard.growths + 1 if grew else 0
+        if ev.error_norm_pct < guard.best_norm:
+            guard.best_norm, guard.best_level, guard.best_error, guard.since_best = ev.error_norm_pct, current, error, 0
+        else:
+            guard.since_best += 1
+    ev.state = decision
+    return decision, nxt, H_next, applied, ev

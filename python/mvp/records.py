@@ -36,6 +36,8 @@ class IterationRecord:
     controller_max_amplitude_error_pct: float | None = None   # as the controller reports it
     controller_max_phase_error_deg: float | None = None
     peak_leg_force_N: float | None = None         # max |leg force| over the window
+    amplitude_ci_pct: np.ndarray | None = None    # 95 % half-width of each amplitude error (from the
+    phase_ci_deg: np.ndarray | None = None        #   controller's noise check; None without one)
 
 
 @dataclass

@@ -154,6 +154,9 @@ def iteration_entry(record: IterationRecord, scenario: Scenario) -> dict[str, An
                 "target_phase_deg": float(tp[i, d]), "phase_deg": float(record.measured_phase_deg[i, d]),
                 "phase_error_deg": _num(ep[i, d]),
             }
+            if record.amplitude_ci_pct is not None:
+                row["amplitude_error_ci95_pct"] = _num(record.amplitude_ci_pct[i, d])
+                row["phase_error_ci95_deg"] = _num(record.phase_ci_deg[i, d])
             if has_true:
                 row.update({
                     "true_amplitude": float(record.true_amplitude[i, d]),
@@ -257,11 +260,15 @@ def format_table(scenario: Scenario, records: list[IterationRecord]) -> str:
         out.append(row("  relative error (%)", ea0[i], "%11.2f"))
         out.append(row(f"final amplitude (it {last.iteration})", last.measured_amplitude[i], "%11.4f"))
         out.append(row("  relative error (%)", ea[i], "%11.3f"))
+        if last.amplitude_ci_pct is not None:
+            out.append(row("    95 % interval (+-%)", last.amplitude_ci_pct[i], "%11.3f"))
         out.append(row("target phase", tp[i], "%11.4f"))
         out.append(row("initial phase", first.measured_phase_deg[i], "%11.4f"))
         out.append(row("  error (deg)", ep0[i], "%11.4f"))
         out.append(row(f"final phase (it {last.iteration})", last.measured_phase_deg[i], "%11.4f"))
         out.append(row("  error (deg)", ep[i], "%11.4f"))
+        if last.phase_ci_deg is not None:
+            out.append(row("    95 % interval (+-deg)", last.phase_ci_deg[i], "%11.4f"))
         if last.true_amplitude is not None:
             tea, tep = record_errors(last, ta, tp, "true")
             out.append(row("  true amplitude error (%)", tea[i], "%11.3f"))

@@ -32,6 +32,18 @@ The format, with units (every key is required unless marked optional)::
     ramp_s = 0.5                        # raised-cosine change between drive levels
     settle_s = 1.0                      # wait after a ramp before measuring (> 0)
     window_s = 0.5                      # measurement window: whole periods of every line
+    noise_windows = 4                   # optional (0): drive-off windows measuring the floor first;
+                                        #   they give the 95 % intervals and the noise-aware finishing
+    identification = true               # optional (false): identify H at the lines before F0
+                                        #   (needs noise_windows >= 1)
+    ident_level = 0.5                   # optional: pattern response / target norm (0, 2]
+    ident_min_snr = 10.0                # optional: stop if a line's identification SNR is below
+    ident_max_cond = 1000.0             # optional: ... or its response matrix's condition above
+    warn_error_pct = 50.0               # optional: warn when a line-DOF |amplitude error| is beyond
+    abort_error_pct = 100.0             # optional: abort (ramp to zero) when beyond (>= warn)
+    growth_tolerance_pct = 0.5          # optional: error-norm growth the step control allows
+    stall_iterations = 3                # optional: abort after this many updates without progress
+    window_max_factor = 16              # optional: noise-limited windows double up to this factor
     [controller.model]                  # optional; the controller's model of the plant,
     payloadMass = 10.0                  #   the plant's parameter names; omitted ones
     legDamping = 0.0                    #   take the controller FMU's defaults
@@ -92,6 +104,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from mvp import contract
 from mvp.contract import DOF_NAMES, DOF_UNITS, MAX_LINES, start_values  # noqa: F401  (re-exported)
 from mvp.paths import SCENARIOS_DIR
 from mvp.rig.settings import RIG_SETTINGS_DEFAULTS
@@ -179,6 +192,17 @@ class ControllerSpec:
     window_s: float
     model: dict[str, Any] = field(default_factory=dict)   # the controller's plant model parameters
     secant_min_step: float = 0.01
+    # optional: None leaves the controller FMU's own default (modelica/MVP/Controller.mo)
+    noise_windows: int | None = None
+    identification: bool | None = None
+    ident_level: float | None = None
+    ident_min_snr: float | None = None
+    ident_max_cond: float | None = None
+    warn_error_pct: float | None = None
+    abort_error_pct: float | None = None
+    growth_tolerance_pct: float | None = None
+    stall_iterations: int | None = None
+    window_max_factor: int | None = None
 
 
 @dataclass(frozen=True)
@@ -244,7 +268,7 @@ class Scenario:
                  "stop_time_s": stop_time_s, "update_law": update_law}
         origins = {OVERRIDE_OPTIONS[k][0]: OVERRIDE_OPTIONS[k][1] for k, v in given.items() if v is not None}
         raw_plant = {"fmu": self.plant.fmu, "parameters": copy.deepcopy(self.plant.parameters)}
-        raw_controller = dataclasses.asdict(self.controller)
+        raw_controller = {k: v for k, v in dataclasses.asdict(self.controller).items() if v is not None}
         raw_simulation = dataclasses.asdict(self.simulation)
         raw_noise = dataclasses.asdict(self.noise)
         if plant is not None:
@@ -271,21 +295,47 @@ class Scenario:
                                    noise=new_noise)
 
     def first_acquisition_s(self) -> float:
-        """Simulated time (s) by which the first window (of F0) has been evaluated: initial ramp,
-        settling, one window, and the controller tick that evaluates the window."""
-        c, h = self.controller, self.simulation.step_s
-        return _samples_to_s(_samples(c.initial_ramp_s + c.settle_s + c.window_s, h) + 1, h)
+        """Simulated time (s) by which the first window (of F0) has been evaluated: the noise check
+        and identification if any, initial ramp, settling, one window, and the controller tick that
+        evaluates the window."""
+        return _first_acquisition_s(self.controller, self.simulation.step_s)
 
     def campaign_time_s(self) -> float:
-        """Simulated time (s) the campaign needs if it runs every iteration: the initial ramp,
-        settling and window of F0, then per iteration a ramp, settling and a window; plus, as the
-        controller FMU runs, one tick per acquisition that evaluates its window and one tick at
-        which the final state (finished iterations) shows. A time limit of at least this ends
-        the run with the controller's own ending, not at the limit."""
+        """Simulated time (s) the campaign needs if it runs every iteration: the noise check and
+        identification if any, the initial ramp, settling and window of F0, then per iteration a
+        ramp, settling and a window; plus, as the controller FMU runs, one tick per acquisition
+        that evaluates its window and one tick at which the final state (finished iterations)
+        shows. A time limit of at least this ends the run with the controller's own ending, not
+        at the limit. With a noise check the noise-aware finishing may lengthen the windows once
+        the errors are noise sized (doubling per update, up to window_max_factor): the time
+        counts the longest they can be, window j at most min(2^j, window_max_factor) windows."""
         c, h, n = self.controller, self.simulation.step_s, self.controller.max_iterations
-        samples = (_samples(c.initial_ramp_s + c.settle_s + c.window_s, h)
-                   + n * _samples(c.ramp_s + c.settle_s + c.window_s, h) + (n + 1) + 1)
+        longest = c.window_max_factor or contract.WINDOW_MAX_FACTOR
+        # (a noise-free simulation measures a zero floor: nothing is ever noise sized, no window grows)
+        grows = bool(c.noise_windows) and self.noise.enabled
+        extra = sum(min(2 ** j, longest) - 1 for j in range(1, n + 1)) if grows else 0
+        samples = (_pre_drive_samples(c, h) + _samples(c.initial_ramp_s + c.settle_s + c.window_s, h)
+                   + n * _samples(c.ramp_s + c.settle_s + c.window_s, h) + extra * _samples(c.window_s, h)
+                   + (n + 1) + 1)
         return _samples_to_s(samples, h)
+
+
+def _pre_drive_samples(c: ControllerSpec, h: float) -> int:
+    """Samples before the ramp to F0 begins, the ticks evaluating windows included: the noise
+    check (noise_windows back-to-back windows, drive off) and, with the identification, six
+    pattern levels (the first ramped in over initial_ramp_s, the others over ramp_s, each
+    settled and measured); the ramp to F0 then takes ramp_s instead of initial_ramp_s."""
+    samples = (c.noise_windows or 0) * _samples(c.window_s, h) + (1 if c.noise_windows else 0)
+    if c.identification:
+        samples += (_samples(c.initial_ramp_s + c.settle_s + c.window_s, h)
+                    + 5 * _samples(c.ramp_s + c.settle_s + c.window_s, h) + 6)
+        samples += _samples(c.ramp_s, h) - _samples(c.initial_ramp_s, h)
+    return samples
+
+
+def _first_acquisition_s(c: ControllerSpec, h: float) -> float:
+    """Simulated time (s) by which F0's window has been evaluated (see Scenario.first_acquisition_s)."""
+    return _samples_to_s(_pre_drive_samples(c, h) + _samples(c.initial_ramp_s + c.settle_s + c.window_s, h) + 1, h)
 
 
 def _samples(duration_s: float, step_s: float) -> int:
@@ -307,7 +357,8 @@ def warnings(scenario: Scenario) -> list[str]:
     early = c.amplitude_tolerance_pct > 0 and c.phase_tolerance_deg > 0
     if s.stop_time_s < first:
         out.append(f"simulation.stop_time_s = {s.stop_time_s:g} s is shorter than the first acquisition needs "
-                   f"({first:g} s: initial ramp, settling, one window): the run will end at the time limit "
+                   f"({first:g} s: {'noise check, ' if c.noise_windows else ''}{'identification, ' if c.identification else ''}"
+                   f"initial ramp, settling, one window): the run will end at the time limit "
                    f"before anything is measured")
     elif s.stop_time_s < needed:
         out.append(f"simulation.stop_time_s = {s.stop_time_s:g} s is shorter than the campaign needs "
@@ -527,9 +578,42 @@ def _controller(t: _Table) -> ControllerSpec:
                               "and its ioDelay (default 0) must be below settle_s"),
         window_s=t.number("window_s", minimum=0.0, strict_minimum=True, **fmu_time),
         model=t.table("model", optional=True).parameters(),
+        **_guards(t),
     )
     t.finish()
+    if spec.identification and not (spec.noise_windows or 0) >= 1:
+        raise t.error("noise_windows", "an integer >= 1 with identification = true (the identification's "
+                      "signal-to-noise check needs the floor measured with the drive off)", spec.noise_windows)
+    if (spec.warn_error_pct is not None and spec.abort_error_pct is not None
+            and spec.abort_error_pct < spec.warn_error_pct):
+        raise t.error("abort_error_pct", f"a percentage >= warn_error_pct ({spec.warn_error_pct:g})",
+                      spec.abort_error_pct)
     return spec
+
+
+def _guards(t: _Table) -> dict[str, Any]:
+    """The optional fields of the noise check, the identification, the guards and the finishing
+    (absent: None, the controller FMU's default)."""
+    def opt(key, parse, **rule):
+        return parse(key, **rule) if t.has(key) else None
+    identification = None
+    if t.has("identification"):
+        identification = t.raw("identification")
+        if not isinstance(identification, bool):
+            raise t.error("identification", "true or false", identification)
+    big = dict(maximum=1.0e30, strict_maximum=True)
+    return dict(
+        noise_windows=opt("noise_windows", t.integer, minimum=0, maximum=1000),
+        identification=identification,
+        ident_level=opt("ident_level", t.number, minimum=0.0, strict_minimum=True, maximum=2.0),
+        ident_min_snr=opt("ident_min_snr", t.number, minimum=0.0, **big),
+        ident_max_cond=opt("ident_max_cond", t.number, minimum=1.0, **big),
+        warn_error_pct=opt("warn_error_pct", t.number, minimum=0.0, strict_minimum=True, **big),
+        abort_error_pct=opt("abort_error_pct", t.number, minimum=0.0, strict_minimum=True, **big),
+        growth_tolerance_pct=opt("growth_tolerance_pct", t.number, minimum=0.0, **big),
+        stall_iterations=opt("stall_iterations", t.integer, minimum=1, maximum=1000),
+        window_max_factor=opt("window_max_factor", t.integer, minimum=1, maximum=64),
+    )
 
 
 def _lines(path: Path, raw_lines: Any, top: _Table) -> list[Line]:
@@ -671,10 +755,11 @@ def _check_consistency(path: Path, plant: PlantSpec, c: ControllerSpec, lines: l
                     f"(in real-time mode the command lead is the loop delay the controller compensates as its "
                     f"ioDelay, which must be below settle_s)", lead)
     h = s.step_s
-    first = _samples_to_s(_samples(c.initial_ramp_s + c.settle_s + c.window_s, h) + 1, h)
+    first = _first_acquisition_s(c, h)
     if s.stop_time_s < first and "simulation.stop_time_s" not in (origins or {}):
-        raise error("simulation.stop_time_s", f"at least initial_ramp_s + settle_s + window_s + one step_s "
-                    f"(the tick that evaluates the window) = {first:g} s", s.stop_time_s)
+        raise error("simulation.stop_time_s", f"at least the noise check and identification if any, "
+                    f"initial_ramp_s + settle_s + window_s and one step_s (the tick that evaluates the "
+                    f"window) = {first:g} s", s.stop_time_s)
 
 
 def check_parameter_names(scenario: Scenario, section: str, model_description) -> None:
@@ -712,6 +797,17 @@ CONTROLLER_PARAMETER_NAMES = {
     "settle_s": "settleTime",
     "window_s": "windowTime",
     "secant_min_step": "secantMinStep",
+    # optional (None: the FMU's default)
+    "noise_windows": "noiseWindows",
+    "identification": "identification",
+    "ident_level": "identLevel",
+    "ident_min_snr": "identMinSnr",
+    "ident_max_cond": "identMaxCond",
+    "warn_error_pct": "warnErrPct",
+    "abort_error_pct": "abortErrPct",
+    "growth_tolerance_pct": "growthTolPct",
+    "stall_iterations": "stallIterations",
+    "window_max_factor": "windowMaxFactor",
 }
 
 
@@ -722,7 +818,9 @@ def controller_start_values(scenario: Scenario, capacity: int = MAX_LINES) -> di
     c = scenario.controller
     values: dict[str, float | int] = {"samplePeriod": scenario.simulation.step_s, "nLines": scenario.n_lines}
     for key, fmu_name in CONTROLLER_PARAMETER_NAMES.items():
-        values[fmu_name] = getattr(c, key)
+        value = getattr(c, key)
+        if value is not None:
+            values[fmu_name] = int(value) if isinstance(value, bool) else value
     values["maxIterations"] = int(c.max_iterations)
     values["modelUpdate"] = UPDATE_LAWS[c.update_law]
     for i in range(capacity):

@@ -292,7 +292,8 @@ class RunResult:
 def record_variables(n_lines: int) -> list[str]:
     n = n_lines * 6
     return (contract.vector(contract.MEASURED_AMPLITUDE, n) + contract.vector(contract.MEASURED_PHASE, n)
-            + list(contract.CONTROLLER_MAXIMA))
+            + list(contract.CONTROLLER_MAXIMA) + contract.vector(contract.AMPLITUDE_CI, n)
+            + contract.vector(contract.PHASE_CI, n))
 
 
 #: log columns every master writes, in this order (row k = time t_k)
@@ -368,7 +369,10 @@ class Campaign:
         p = self.plan
         n, shape = p.n_lines * 6, (p.n_lines, 6)
         values = np.asarray(controller_outputs, dtype=float)
-        amp, phase, maxima = values[:n].reshape(shape), values[n:2 * n].reshape(shape), values[2 * n:]
+        amp, phase, maxima = values[:n].reshape(shape), values[n:2 * n].reshape(shape), values[2 * n:2 * n + 2]
+        ci = values[2 * n + 2:].reshape(2, *shape) if len(values) >= 4 * n + 2 else None
+        if not self.controller_values.get("noiseWindows"):
+            ci = None             # no noise check: the controller reports no interval
         last_tick = n_report - 1
         ticks = np.arange(max(1, last_tick - p.window_samples + 1), last_tick + 1)
         rows = window_rows(ticks - sample_lag)
@@ -382,6 +386,7 @@ class Campaign:
             controller_max_amplitude_error_pct=float(maxima[0]) if len(maxima) else None,
             controller_max_phase_error_deg=float(maxima[1]) if len(maxima) > 1 else None,
             peak_leg_force_N=float(np.abs(force).max()) if len(force) else None,
+            amplitude_ci_pct=None if ci is None else ci[0], phase_ci_deg=None if ci is None else ci[1],
         )
         self.records.append(rec)
         if self.on_record is not None:
@@ -392,12 +397,16 @@ class Campaign:
 
     def result(self, outcome: Outcome, log: Log, rows: int, steps: int, coupling: str,
                plant: Instance | None = None, link_counters: dict[str, int] | None = None,
-               timing: dict | None = None) -> RunResult:
+               timing: dict | None = None, controller: Instance | None = None,
+               report: dict | None = None) -> RunResult:
         """Classify the run and return the :class:`RunResult` with the series of log rows
         0 .. rows - 1. The hardware adapter's link counters are read from ``plant`` (an fmpy
         :class:`Instance`) or given as ``link_counters`` (a master that reads them its own way).
         ``timing``: a paced (or rig-paced) run's timing log (:meth:`mvp.cosim.core.SteppingCore.timing`),
-        the run's ``timing`` entry."""
+        the run's ``timing`` entry. ``controller`` (an fmpy :class:`Instance`): its end-of-run report
+        (noise floor, identification, guards) becomes the run's ``controller_report`` entry, and
+        for a stop in state 10 or 11 its reason (:func:`stop_reason`) extends the outcome's message. ``report``: the
+        same report from a master that reads the controller its own way (libcosim)."""
         p = self.plan
         data = log.array(rows)
         if self.noise is None:        # the controller read the plant's accelerometers as they were
@@ -416,6 +425,9 @@ class Campaign:
             names = [n for n in contract.LINK_COUNTERS if plant.has(n)]
             with contextlib.suppress(FMUError):
                 self.link_counters = dict(zip(names, plant.get_integers(names))) if names else {}
+        report = report if report is not None else _controller_report(controller, p.n_lines)
+        if report and outcome.status in STOPS_WITH_REASONS and stop_reason(report, p):
+            outcome.message += ": " + stop_reason(report, p)
         clipped = self.noise.clipped if self.noise is not None else 0
         judged = judge(outcome, self.records, p)
         if clipped and judged.status in GOOD_ENDINGS + ("diverged",):
@@ -429,9 +441,74 @@ class Campaign:
             run["emulated_plant_fmu"] = str(p.physics_fmu)
         if self.link_counters:
             run["link_counters"] = self.link_counters
+        if report:
+            run["controller_report"] = report
         if timing:
             run["timing"] = timing
         return RunResult(records=self.records, series=series, outcome=judged, plant=p.plant, run=run)
+
+
+#: campaign statuses whose controller logged why (identification, guards)
+STOPS_WITH_REASONS = ("identification-failed", "aborted")
+
+
+def report_variables(n_lines: int) -> tuple[list[str], list[str]]:
+    """The controller's end-of-run outputs (Real names, Integer names) of :func:`controller_report`."""
+    n = n_lines * 6
+    return (contract.vector("noiseAccel", n) + contract.vector("identSnr", n_lines)
+            + contract.vector("identCond", n_lines) + ["errorNormPct"]), list(contract.CONTROLLER_REPORT_INTEGERS)
+
+
+def controller_report(reals, integers, n_lines: int) -> dict:
+    """The run's ``controller_report`` from the values of :func:`report_variables`: the noise floor
+    the controller measured (per line and DOF, the RMS of one windowTime window's phasor), the
+    identification's per-line SNR and condition number (0 without one), its problem and line, the
+    guards' warning count and abort reason, and the last window's length in windowTime."""
+    n = n_lines * 6
+    reals = np.asarray(reals, dtype=float)
+    ints = dict(zip(contract.CONTROLLER_REPORT_INTEGERS, (int(v) for v in integers)))
+    worst = max(ints["worstIndex"], 1) - 1
+    return {"noise_floor": reals[:n].reshape(n_lines, 6).tolist(),
+            "ident_snr": reals[n:n + n_lines].tolist(), "ident_condition": reals[n + n_lines:n + 2 * n_lines].tolist(),
+            "ident_problem": ints["identProblem"], "ident_line": ints["identLine"],
+            "warnings": ints["warnings"], "abort_reason": ints["abortReason"],
+            "window_factor": ints["windowFactor"], "error_norm_pct": float(reals[n + 2 * n_lines]),
+            "worst_line": worst // 6 + 1, "worst_dof": contract.DOF_NAMES[worst % 6]}
+
+
+def stop_reason(report: dict, p: Plan) -> str:
+    """Why the controller stopped in state 10 or 11, in words, from its report ("" if it did not)."""
+    c = p.controller_values
+    if report.get("ident_problem"):
+        i = report["ident_line"]
+        f = p.frequency_Hz[i - 1] if 1 <= i <= len(p.frequency_Hz) else float("nan")
+        if report["ident_problem"] == 1:
+            return (f"identification failed at line {i} ({f:g} Hz): signal-to-noise ratio "
+                    f"{report['ident_snr'][i - 1]:.3g} below ident_min_snr {c.get('identMinSnr', 10.0):g} "
+                    f"(raise ident_level or window_s, or lower the noise)")
+        return (f"identification failed at line {i} ({f:g} Hz): the responses' condition number "
+                f"{report['ident_condition'][i - 1]:.3g} is above ident_max_cond {c.get('identMaxCond', 1000.0):g}")
+    reason = report.get("abort_reason", 0)
+    if reason == 1:
+        return (f"aborted: line {report['worst_line']}, DOF {report['worst_dof']} amplitude error beyond "
+                f"abort_error_pct {c.get('abortErrPct', 100.0):g} %")
+    if reason == 2:
+        return (f"aborted: the error norm grew again after a step back ({report['error_norm_pct']:.3g} %): "
+                f"the rig does not respond as the controller's model says (identification = true measures it)")
+    if reason == 3:
+        return (f"aborted: no improvement in {c.get('stallIterations', 3)} updates while a line-DOF is beyond "
+                f"warn_error_pct {c.get('warnErrPct', 50.0):g} % (error norm {report['error_norm_pct']:.3g} %)")
+    return ""
+
+
+def _controller_report(controller: Instance | None, n_lines: int) -> dict:
+    """:func:`controller_report` read from an fmpy instance ({} if it cannot be read)."""
+    real_names, integer_names = report_variables(n_lines)
+    if controller is None or controller.failed or not controller.has(real_names[-1]):
+        return {}
+    with contextlib.suppress(FMUError):
+        return controller_report(controller.get_reals(real_names), controller.get_integers(integer_names), n_lines)
+    return {}
 
 
 #: how much larger than the best earlier acquisition the last one's error must be to call a run diverged
@@ -443,7 +520,9 @@ def judge(outcome: Outcome, records: list[IterationRecord], p: Plan) -> Outcome:
     "diverged": the last acquisition's largest error (measured, and true where the master
     knows it) is above both :data:`DIVERGENCE_FACTOR` times the best earlier acquisition's and
     the paper's tolerance of 3 % / 1 deg. (One poor step that the next one repairs, as the
-    secant law's first update can be, is not divergence; a run that keeps growing is.)
+    secant law's first update can be, is not divergence; a run that keeps growing is.) The true
+    error counts too: a measurement that converges while the motion runs away (a clipping ADC,
+    sensors with their own errors) is what the test engineer must be told about.
     Anything else is returned unchanged."""
     if outcome.status not in GOOD_ENDINGS or len(records) < 2:
         return outcome

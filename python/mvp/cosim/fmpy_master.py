@@ -261,7 +261,8 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
         except FMUError as exc:
             outcome, rows, steps = Outcome(status="error", message=str(exc)), 0, 0
         try:
-            result = cp.result(outcome, log, rows, steps, coupling, instances.get("plant"), timing=timing)
+            result = cp.result(outcome, log, rows, steps, coupling, instances.get("plant"), timing=timing,
+                               controller=instances.get("controller"))
         finally:
             for inst in instances.values():
                 inst.close()           # the adapter says BYE: the rig ramps down and ends the session

@@ -67,7 +67,7 @@ from fmpy import read_model_description
 
 from mvp.contract import CONTROLLER_STATUS, LINK_COUNTERS, vector
 from mvp.cosim.campaign import (LOG_COLUMNS, LOG_WIDTH, Campaign, Log, Plan, PlantChoice, RunResult, StatusWatch,
-                                record_variables)
+                                controller_report, record_variables, report_variables)
 from mvp.cosim.campaign import plan as make_plan
 from mvp.cosim.instance import FMUError
 from mvp.records import IterationRecord, Outcome
@@ -258,6 +258,7 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
         execution = CosimExecution.from_step_size(step_size_ns(h))
         outcome, rows, steps = Outcome(status="error", message="libcosim did not start"), 0, 0
         link_counters: dict[str, int] = {}
+        report = None
         try:
             ctrl = add_slave(execution, "controller", p.controller_fmu, cp.controller_values)
             plnt = add_slave(execution, "plant", p.plant.fmu, cp.plant_values)
@@ -273,6 +274,15 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
             blocks = CosimObserver.create_time_series(2 * BLOCK_STEPS)
             execution.add_observer(every_step)
             execution.add_observer(blocks)
+            # the controller's end-of-run report (noise floor, identification, guards): its own
+            # two-sample series, read once at the end
+            report_reals, report_ints = report_variables(p.n_lines)
+            last = CosimObserver.create_time_series(2)
+            execution.add_observer(last)
+            for vr in ctrl.refs(report_reals):
+                last.start_time_series(ctrl.index, vr, CosimVariableType.REAL)
+            for vr in ctrl.refs(report_ints):
+                last.start_time_series(ctrl.index, vr, CosimVariableType.INTEGER)
             counters = [n for n in LINK_COUNTERS if n in plnt.variables]     # the hardware adapter's
             per_step = {plnt.index: (plnt.refs(vector("sensorAccel", 6)) if noise is not None else [],
                                      plnt.refs(counters)),
@@ -296,6 +306,14 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
                 with contextlib.suppress(FMUError):
                     _Samples(raw, raw.every_step, 1).latest_integers(plnt.index, plnt.refs(counters), steps, values)
                     link_counters = dict(zip(counters, values))
+            if steps > 0:
+                reals = np.zeros(len(report_reals))
+                ints = (ctypes.c_int * len(report_ints))()
+                with contextlib.suppress(FMUError):
+                    tail = _Samples(raw, ctypes.cast(last.ptr(), ctypes.c_void_p), 1)
+                    tail.latest_reals(ctrl.index, ctrl.refs(report_reals), steps, reals.ctypes.data)
+                    tail.latest_integers(ctrl.index, ctrl.refs(report_ints), steps, ints)
+                    report = controller_report(reals, list(ints), p.n_lines)
         except KeyboardInterrupt:
             outcome = Outcome(status="interrupted", message="interrupted before stepping")
         except FMUError as exc:
@@ -304,7 +322,7 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
             with contextlib.suppress(Exception):
                 execution.stop()
             del execution          # frees the slaves (and ends the hardware adapter's session)
-        return cp.result(outcome, log, rows, steps, "jacobi", link_counters=link_counters)
+        return cp.result(outcome, log, rows, steps, "jacobi", link_counters=link_counters, report=report)
 
 
 def _loop(p: Plan, cp: Campaign, raw: "_Raw", ctrl: Slave, plnt: Slave, noise, log: Log, profile: bool):

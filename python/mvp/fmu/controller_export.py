@@ -59,6 +59,14 @@ Parameters of the law worth knowing (all documented in the modelDescription.xml)
   6, 7) is not left by enabling again. GALEC's startup leaves inputs at zero, so the
   export adds the inputs' non-zero start values to ``Controller_startup``
   (``_apply_input_starts``).
+- ``noiseWindows`` (default 0), ``identification`` (default 0) and the guards and finishing
+  (``warnErrPct``, ``abortErrPct``, ``growthTolPct``, ``stallIterations``, ``windowMaxFactor``):
+  the noise check with the drive off, the identification of H at the lines before F_0, the
+  warning/abort limits and step control, and the noise-aware finishing, as the header of
+  ``Controller.mo`` describes them (states 9-11, outputs ``identSnr``, ``ampCiPct`` ...).
+  The FMU logs why an identification failed or a guard aborted (line, DOF, numbers). Rumoca
+  folds an if-expression whose condition is a parameter alone (``if identification == 1
+  then A else B`` on arrays) with the parameter's default: write such a choice as a blend.
 - The controller's model of the plant extends ``MVP.PlatformData`` (the plant's
   parameter names and defaults); ``sensorToDof`` left all zero (its default)
   means "invert the sensor matrix of the layout ``sensorRadius``/``sensorHeight``".

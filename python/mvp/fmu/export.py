@@ -31,6 +31,8 @@ from mvp.paths import FMUS_DIR, MODELICA_DIR
 PACKAGE_DIR = MODELICA_DIR / "MVP"
 #: files every plant model is made from, besides its own file
 PLATFORM_SOURCES = ("package.mo", "Functions.mo", "PlatformData.mo", "PlatformParameters.mo")
+#: files a plant model is made from besides the platform's and its own
+MODEL_SOURCES = {"VirtualPrototype": ("PrototypeEffects.mo",)}
 #: Modelica models exported with Rumoca's fmi2 target, each to fmus/<name>.fmu
 MODELICA_MODELS = ("SimplifiedPlant", "VirtualPrototype", "InstrumentOnIsolator", "MountingLoads")
 
@@ -48,7 +50,8 @@ print(json.dumps({n: v.get("unit") for n, v in m.to_dict("flat")["variables"].it
 
 def modelica_sources(model: str) -> list[Path]:
     """The Modelica files ``model`` is generated from."""
-    return [PACKAGE_DIR / f for f in PLATFORM_SOURCES] + [PACKAGE_DIR / f"{model}.mo"]
+    own = (*MODEL_SOURCES.get(model, ()), f"{model}.mo")
+    return [PACKAGE_DIR / f for f in (*PLATFORM_SOURCES, *own)]
 
 
 def plant_sources(model: str) -> list[Path]:
