@@ -27,7 +27,9 @@ def ticks(params: dict, iterations: int) -> int:
     """Ticks for the noise check, the identification and F_0 .. F_iterations, plus a window."""
     s = lambda t: int(round(t / 1e-4))  # noqa: E731
     level = s(params["rampTime"]) + s(params["settleTime"]) + s(params["windowTime"]) + 1
-    noise = params.get("noiseWindows", 0) * s(params["windowTime"]) + 1
+    windows = params.get("noiseWindows", 0)
+    windows = max(windows, law.IDENTIFICATION_NOISE_WINDOWS) if params.get("identification", 0) else windows
+    noise = windows * s(params["windowTime"]) + 1
     ident = 6 * level if params.get("identification", 0) else 0
     # with noise the windows may grow to windowMaxFactor windowTime once the errors are noise sized
     longest = s(params["windowTime"]) * (params.get("windowMaxFactor", 16) if params.get("noiseWindows") else 1)
@@ -125,6 +127,17 @@ def test_fmu_identified_on_all_effects_at_once(platform):
         assert np.all(report["identSnr"] > 1e6) and np.all((report["identCond"] > 1) & (report["identCond"] < 50))
         assert all(a < 1.0 and p < 0.2 for a, p in m[2:]), m
         assert m[0][0] < 0.05 and m[0][1] < 0.02, m        # F_0 from the identified H: already there
+
+
+def test_identification_alone_measures_its_noise_floor_first(platform):
+    """identification = 1 with noiseWindows left at 0: the controller still measures the floor the
+    identification's SNR needs, over ControlFunctions.identificationNoiseWindows windows."""
+    params = controller_parameters(**FAST, identification=1)
+    with ControllerFMU(built_fmu("Controller"), **params) as ctrl:
+        assert ctrl.initialize() == 0, ctrl.messages
+        assert ctrl.integer("checkWindows") == law.IDENTIFICATION_NOISE_WINDOWS == 4
+        ctrl.step(np.zeros(6))
+        assert ctrl.status()[1] == law.NOISE_CHECK
 
 
 # ---- identification failures ------------------------------------------------------------------

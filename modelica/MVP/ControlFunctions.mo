@@ -41,7 +41,8 @@ package ControlFunctions "Functions of the iterative frequency-response controll
   constant Integer problemModelUpdate = 24 "modelUpdate: must be 0 (the paper's law) or 1 (secant update)";
   constant Integer problemSecantMinStep = 25 "secantMinStep: must be finite and >= 0";
   constant Integer problemIoDelay = 26 "ioDelay: must be >= 0 s and below settleTime (a longer delay would measure the previous drive level)";
-  constant Integer problemNoiseWindows = 27 "noiseWindows: must be 0..1000, and >= 1 with identification = 1 (the signal-to-noise check needs the floor)";
+  constant Integer problemNoiseWindows = 27 "noiseWindows: must be 0..1000";
+  constant Integer identificationNoiseWindows = 4 "noise-check windows the identification measures at least (its SNR needs the floor)";
   constant Integer problemIdentification = 28 "identification: must be 0 (the model's H) or 1 (identify H at the lines before F_0)";
   constant Integer problemIdentLevel = 29 "identLevel: must be > 0 and <= 2, and the identification patterns must stay below forceLimit";
   constant Integer problemIdentMinSnr = 30 "identMinSnr: must be finite and >= 0";
@@ -187,7 +188,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
           code := ControlFunctions.problemSecantMinStep;
         elseif not (ioDelay >= 0.0 and ioDelay < settleTime) then
           code := ControlFunctions.problemIoDelay;
-        elseif noiseWindows < 0 or noiseWindows > 1000 or (identification == 1 and noiseWindows < 1) then
+        elseif noiseWindows < 0 or noiseWindows > 1000 then
           code := ControlFunctions.problemNoiseWindows;
         elseif not (identification == 0 or identification == 1) then
           code := ControlFunctions.problemIdentification;
@@ -845,6 +846,14 @@ package ControlFunctions "Functions of the iterative frequency-response controll
   // responses (columns, phase-clock frame) and F_i the six patterns, H_i = F_i A_i^-1.
   // Stacked like H: M[(i - 1)*6 + c, p] is component c of line i in pattern p. Complex
   // 6x6 inverses go through the real 12x12 form [[Re, -Im], [Im, Re]].
+
+  function noiseWindowsInUse "Noise-check windows: noiseWindows, at least identificationNoiseWindows with identification = 1"
+    input Integer noiseWindows;
+    input Integer identification;
+    output Integer n;
+  algorithm
+    n := if identification == 1 then max(noiseWindows, ControlFunctions.identificationNoiseWindows) else noiseWindows;
+  end noiseWindowsInUse;
 
   function lineNorms "Euclidean norm of each line's six components"
     input Real re[48];

@@ -59,7 +59,9 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   // identification its signal-to-noise ratio, the step control its allowance and the
   // finishing its test of "noise sized".
   //
-  // The identification (identification = 1; needs noiseWindows >= 1). After the noise check
+  // The identification (identification = 1; it measures the floor first: with noiseWindows
+  // below ControlFunctions.identificationNoiseWindows (4), that many; output checkWindows is
+  // the count in use). After the noise check
   // and before F_0, six pattern levels are driven, all lines at once (lines of different
   // frequency are orthogonal over a window): pattern p of line i is the force the
   // controller's model asks for a response identLevel*|A_target,i| in DOF p alone,
@@ -206,7 +208,7 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
 
   // ---- noise check, identification, guards, finishing (see the header) -------------
   parameter Integer noiseWindows = 0
-    "drive-off windows that measure the acquisition's floor before the first drive (0: none; >= 1 with identification = 1)";
+    "drive-off windows that measure the acquisition's floor before the first drive (0: none; with identification = 1 at least 4 are measured)";
   parameter Integer identification = 0
     "0: F_0 from the model's H; 1: identify H at the lines first (six pattern levels per line, all lines at once)";
   parameter Real identLevel = 0.5 "each identification pattern's predicted response, as a fraction of the line's target norm";
@@ -265,6 +267,7 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   output Integer worstIndex(start = 1) "k = (line - 1)*6 + DOF of the largest |amplitude error| of the last window";
   output Integer abortReason(start = 0) "0, or why state 11: 1 error beyond abortErrPct, 2 growth after a step back, 3 stall";
   output Integer windowFactor(start = 1) "length of the next drive-level window, in windowTime";
+  output Integer checkWindows(start = 0) "noise-check windows in use: noiseWindows, at least 4 with identification = 1";
 
 protected
   // ---- the controller's model at q = 0 (as MVP.PlatformParameters, from parameters only) ----
@@ -515,10 +518,13 @@ equation
       then pre(noisePower) + clockRe .* clockRe + clockIm .* clockIm else pre(noisePower);
     noiseCount = if not pre(isConfigured) then 0 elseif pre(windowDone) and pre(state) == noiseCheck
       then pre(noiseCount) + 1 else pre(noiseCount);
-    noiseBase = pre(noisePower)/max(1, noiseWindows);
+    checkWindows = if not pre(isConfigured) then ControlFunctions.noiseWindowsInUse(noiseWindows, identification)
+      else pre(checkWindows);
+    // (pre(): a Real that decisions read may not depend on an Integer of the same tick)
+    noiseBase = pre(noisePower)/max(1, pre(checkWindows));
     dcSum = if configuring then zeros(6) elseif state == noiseCheck then pre(dcSum) + dofAccel else pre(dcSum);
-    dcAccel = dcSum/max(1, noiseWindows*windowSamples);
-    noiseAccel = sqrt(noisePower/max(1, noiseWindows));
+    dcAccel = dcSum/max(1, pre(checkWindows)*windowSamples);
+    noiseAccel = sqrt(noisePower/max(1, pre(checkWindows)));
 
     // ---- the identification: responses of the six patterns, then H_i = F_i A_i^-1 ----------
     // (at an evaluation tick identPattern is still the pattern measured: it counts up at
@@ -585,7 +591,7 @@ equation
     // ---- state machine (state codes: the constants above) --------------------------------
     state = if not pre(isConfigured) then configured else ControlFunctions.successor(pre(state),
       pre(parameterProblem), pre(evaluating), pre(decision), pre(phaseEnded), pre(enabledIn),
-      pre(noiseCount) < noiseWindows);
+      pre(noiseCount) < pre(checkWindows));
     iteration = if not pre(isConfigured) then 0 elseif pre(update) then pre(iteration) + 1 else pre(iteration);
     identPattern = if not pre(isConfigured) then identification elseif pre(identStep)
       then (if pre(identPattern) < 6 then pre(identPattern) + 1 else 0) else pre(identPattern);
@@ -599,7 +605,7 @@ equation
     evaluating = pre(windowDone);
     // at an evaluation tick the state is still the one the window was measured in: pre(state)
     decision = ControlFunctions.decide(pre(state), pre(identPattern), nonFinite < 0.5,
-      pre(noiseCount) + 1 >= noiseWindows,
+      pre(noiseCount) + 1 >= pre(checkWindows),
       ControlFunctions.identificationProblem(newSnr, newCond, identMinSnr, identMaxCond, nLines) == 0,
       ControlFunctions.peakForceBound(identRe, identIm) <= forceLimit,
       newGuardErr > abortErrPct,
@@ -723,10 +729,10 @@ equation
     maxAmpErrPct = if levelEvaluation then newMaxAmpErr else pre(maxAmpErrPct);
     maxPhaseErrDeg = if levelEvaluation then newMaxPhaseErr else pre(maxPhaseErrDeg);
     errorNormPct = if levelEvaluation then newErrorNorm else pre(errorNormPct);
-    ampCiPct = if levelEvaluation then ControlFunctions.amplitudeCiPct(windowNoise, targetAmp, nLines, noiseWindows)
+    ampCiPct = if levelEvaluation then ControlFunctions.amplitudeCiPct(windowNoise, targetAmp, nLines, pre(checkWindows))
       else pre(ampCiPct);
     phaseCiDeg = if levelEvaluation then ControlFunctions.phaseCiDeg(windowNoise, relRe, relIm, targetAmp, nLines,
-      noiseWindows) else pre(phaseCiDeg);
+      pre(checkWindows)) else pre(phaseCiDeg);
   end when;
   annotation(Documentation(info = "<html>
 <p>The iterative frequency-response controller of the 6-MVP (paper Sec. 4.2, eq. 12) as one

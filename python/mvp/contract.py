@@ -85,6 +85,9 @@ _CONTROLLER_SOURCE = (MODELICA_DIR / "MVP" / "Controller.mo").read_text()
 STATES: dict[int, ControllerState] = _read_states(_CONTROLLER_SOURCE)
 #: the controller's default windowMaxFactor: the longest window of the noise-aware finishing, in
 #: windowTime (what a campaign with a noise check may need, mvp.scenario.Scenario.campaign_time_s)
+#: noise-check windows the identification measures at least (ControlFunctions.identificationNoiseWindows)
+IDENTIFICATION_NOISE_WINDOWS = int(re.search(r"constant\s+Integer\s+identificationNoiseWindows\s*=\s*(\d+)",
+                                             (MODELICA_DIR / "MVP" / "ControlFunctions.mo").read_text()).group(1))
 WINDOW_MAX_FACTOR = int(re.search(r"parameter\s+Integer\s+windowMaxFactor\s*=\s*(\d+)", _CONTROLLER_SOURCE).group(1))
 #: state code -> outcome status, for the states that end a campaign
 TERMINAL_STATES: dict[int, str] = {s.code: s.outcome for s in STATES.values() if s.outcome}

@@ -52,7 +52,7 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.signal import lfilter
 
-from mvp.contract import STATES
+from mvp.contract import IDENTIFICATION_NOISE_WINDOWS, STATES
 
 # State codes of the controller (output ``state`` of the FMU), from the one table (mvp.contract,
 # read from Controller.mo); the law here uses the states up to the stops (disabled, 8, is the FMU's).
@@ -102,6 +102,12 @@ class LawSettings:
     growth_tol_pct: float = 0.5       # growthTolPct: growth of the error norm the step control allows
     stall_iterations: int = 3         # stallIterations: updates without improvement (above warnErrPct)
     window_max_factor: int = 16       # windowMaxFactor: the longest window, in windowTime, once noise-limited
+
+    @property
+    def check_windows(self) -> int:
+        """Noise-check windows in use (the FMU's ``checkWindows``): ``noise_windows``, at least
+        :data:`IDENTIFICATION_NOISE_WINDOWS` with the identification."""
+        return max(self.noise_windows, IDENTIFICATION_NOISE_WINDOWS) if self.identification else self.noise_windows
 
     @property
     def n_lines(self) -> int:
@@ -263,7 +269,7 @@ def confidence_95(measured: np.ndarray, noise_power: np.ndarray, s: LawSettings)
     off over noiseWindows windows: 2 noiseWindows degrees of freedom, hence Student's t);
     each real component carries half of it. The relative phase also carries the noise of
     the reference (Ax at line 1)."""
-    factor = t_quantile_975(2.0 * max(s.noise_windows, 1))
+    factor = t_quantile_975(2.0 * max(s.check_windows, 1))
     sigma = np.sqrt(noise_power / 2.0)
     line_max = s.target_amp.max(axis=1, keepdims=True)
     scale = np.where(s.target_amp > 0, s.target_amp, line_max)
@@ -272,7 +278,7 @@ def confidence_95(measured: np.ndarray, noise_power: np.ndarray, s: LawSettings)
     var = (sigma / np.maximum(np.abs(measured), 1e-30)) ** 2 + ref_var
     var[0, 0] = 0.0                  # the reference's relative phase is its target by definition
     phase_ci = np.degrees(factor * np.sqrt(var))
-    if s.noise_windows == 0:
+    if s.check_windows == 0:
         return np.full_like(amp_ci, np.nan), np.full_like(phase_ci, np.nan)
     return amp_ci, np.where(s.target_amp > 0, phase_ci, 0.0)
 
@@ -406,8 +412,6 @@ def _check_drive_levels(s: LawSettings) -> None:
     """What the FMU rejects at initialization (forceLimit, the identification's settings)."""
     if peak_force_bound(np.einsum("ild,id->il", s.model, s.target_phasors)) > s.force_limit_n:
         raise ValueError("forceLimit is below the peak leg force of F_0 (the FMU rejects it at initialization)")
-    if s.identification and s.noise_windows < 1:
-        raise ValueError("identification = 1 needs noiseWindows >= 1 (the FMU rejects it at initialization)")
     if s.identification and np.abs(identification_patterns(s)).sum(axis=0).max() > s.force_limit_n:
         raise ValueError("identLevel: the identification patterns exceed forceLimit (rejected at initialization)")
 
@@ -439,7 +443,7 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
     guard = _Guard(s)
     last_level = last_clock = None                   # F_(j-1) and its measurement (phase-clock frame)
     iteration = 0
-    state = NOISE_CHECK if s.noise_windows > 0 else RAMPING
+    state = NOISE_CHECK if s.check_windows > 0 else RAMPING
     k = 1                    # next tick to simulate (tick 0 configured, zero force)
     last_force = force[0]
 
@@ -486,7 +490,7 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
         if state == NOISE_CHECK:
             noise_sum += np.abs(clock) ** 2
             noise_count += 1
-            decision = STOPPED_OTHER if not finite else (RAMPING if noise_count == s.noise_windows else NOISE_CHECK)
+            decision = STOPPED_OTHER if not finite else (RAMPING if noise_count == s.check_windows else NOISE_CHECK)
             if decision == RAMPING:
                 run.noise_power = noise_sum / noise_count
         elif pattern > 0:

@@ -35,7 +35,7 @@ The format, with units (every key is required unless marked optional)::
     noise_windows = 4                   # optional (0): drive-off windows measuring the floor first;
                                         #   they give the 95 % intervals and the noise-aware finishing
     identification = true               # optional (false): identify H at the lines before F0
-                                        #   (needs noise_windows >= 1)
+                                        #   (it measures at least 4 noise-check windows)
     ident_level = 0.5                   # optional: pattern response / target norm (0, 2]
     ident_min_snr = 10.0                # optional: stop if a line's identification SNR is below
     ident_max_cond = 1000.0             # optional: ... or its response matrix's condition above
@@ -312,7 +312,7 @@ class Scenario:
         c, h, n = self.controller, self.simulation.step_s, self.controller.max_iterations
         longest = c.window_max_factor or contract.WINDOW_MAX_FACTOR
         # (a noise-free simulation measures a zero floor: nothing is ever noise sized, no window grows)
-        grows = bool(c.noise_windows) and self.noise.enabled
+        grows = bool(_check_windows(c)) and self.noise.enabled
         extra = sum(min(2 ** j, longest) - 1 for j in range(1, n + 1)) if grows else 0
         samples = (_pre_drive_samples(c, h) + _samples(c.initial_ramp_s + c.settle_s + c.window_s, h)
                    + n * _samples(c.ramp_s + c.settle_s + c.window_s, h) + extra * _samples(c.window_s, h)
@@ -325,12 +325,20 @@ def _pre_drive_samples(c: ControllerSpec, h: float) -> int:
     check (noise_windows back-to-back windows, drive off) and, with the identification, six
     pattern levels (the first ramped in over initial_ramp_s, the others over ramp_s, each
     settled and measured); the ramp to F0 then takes ramp_s instead of initial_ramp_s."""
-    samples = (c.noise_windows or 0) * _samples(c.window_s, h) + (1 if c.noise_windows else 0)
+    windows = _check_windows(c)
+    samples = windows * _samples(c.window_s, h) + (1 if windows else 0)
     if c.identification:
         samples += (_samples(c.initial_ramp_s + c.settle_s + c.window_s, h)
                     + 5 * _samples(c.ramp_s + c.settle_s + c.window_s, h) + 6)
         samples += _samples(c.ramp_s, h) - _samples(c.initial_ramp_s, h)
     return samples
+
+
+def _check_windows(c: ControllerSpec) -> int:
+    """The noise-check windows the controller measures: noise_windows, at least
+    ControlFunctions.identificationNoiseWindows (4) with the identification."""
+    n = c.noise_windows or 0
+    return max(n, contract.IDENTIFICATION_NOISE_WINDOWS) if c.identification else n
 
 
 def _first_acquisition_s(c: ControllerSpec, h: float) -> float:
@@ -357,7 +365,7 @@ def warnings(scenario: Scenario) -> list[str]:
     early = c.amplitude_tolerance_pct > 0 and c.phase_tolerance_deg > 0
     if s.stop_time_s < first:
         out.append(f"simulation.stop_time_s = {s.stop_time_s:g} s is shorter than the first acquisition needs "
-                   f"({first:g} s: {'noise check, ' if c.noise_windows else ''}{'identification, ' if c.identification else ''}"
+                   f"({first:g} s: {'noise check, ' if _check_windows(c) else ''}{'identification, ' if c.identification else ''}"
                    f"initial ramp, settling, one window): the run will end at the time limit "
                    f"before anything is measured")
     elif s.stop_time_s < needed:
@@ -581,9 +589,6 @@ def _controller(t: _Table) -> ControllerSpec:
         **_guards(t),
     )
     t.finish()
-    if spec.identification and not (spec.noise_windows or 0) >= 1:
-        raise t.error("noise_windows", "an integer >= 1 with identification = true (the identification's "
-                      "signal-to-noise check needs the floor measured with the drive off)", spec.noise_windows)
     if (spec.warn_error_pct is not None and spec.abort_error_pct is not None
             and spec.abort_error_pct < spec.warn_error_pct):
         raise t.error("abort_error_pct", f"a percentage >= warn_error_pct ({spec.warn_error_pct:g})",

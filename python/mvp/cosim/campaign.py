@@ -371,7 +371,7 @@ class Campaign:
         values = np.asarray(controller_outputs, dtype=float)
         amp, phase, maxima = values[:n].reshape(shape), values[n:2 * n].reshape(shape), values[2 * n:2 * n + 2]
         ci = values[2 * n + 2:].reshape(2, *shape) if len(values) >= 4 * n + 2 else None
-        if not self.controller_values.get("noiseWindows"):
+        if not (self.controller_values.get("noiseWindows") or self.controller_values.get("identification")):
             ci = None             # no noise check: the controller reports no interval
         last_tick = n_report - 1
         ticks = np.arange(max(1, last_tick - p.window_samples + 1), last_tick + 1)
