@@ -767,6 +767,7 @@ the law, the timing, the enable input and the delay compensation in full.</p>
 <tr><td>secantUpdates[8]</td><td>output</td><td>count</td><td>secant updates applied to each line's model</td></tr>
 <tr><td>identPattern, identProblem, identLine</td><td>output</td><td>code</td><td>the identification's pattern (1..6, 0 otherwise); why it stopped (1 SNR, 2 condition) and where</td></tr>
 <tr><td>identSnr[8], identCond[8]</td><td>output</td><td>1</td><td>identification signal-to-noise ratio and condition number per line</td></tr>
+<tr><td>checkWindows</td><td>output</td><td>count</td><td>noise-check windows in use: noiseWindows, at least 4 with identification = 1</td></tr>
 <tr><td>noiseAccel[48], dcAccel[6]</td><td>output</td><td>m/s2, rad/s2</td><td>the noise check's floor (RMS of one window's phasor) per line and DOF, and its mean acceleration</td></tr>
 <tr><td>ampCiPct[48], phaseCiDeg[48]</td><td>output</td><td>%, deg</td><td>95 % half-widths of the last window's errors (0 without a noise check)</td></tr>
 <tr><td>errorNormPct, warnings, worstIndex, abortReason, windowFactor</td><td>output</td><td>%, count, index, code, 1</td><td>the guards' error norm, warning count, worst line-DOF, why state 11 (1 limit, 2 growth, 3 stall), next window length</td></tr>
