@@ -7,6 +7,7 @@ The reference is the same plant FMU stepped directly with the same calls.
 """
 from __future__ import annotations
 
+import re
 import time
 
 import numpy as np
@@ -14,7 +15,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from mvp.contract import LINK_COUNTERS, PLATFORM_ACCEL, SENSOR_ACCEL, vector
+from mvp.contract import LINK_COUNTERS, MAX_SENSORS, PLATFORM_ACCEL, SENSOR_ACCEL, vector
 from mvp.cosim.instance import FMULog, Instance
 from mvp.paths import source_fmu
 from mvp.rig import Faults, start_emulator
@@ -22,8 +23,12 @@ from mvp.rig import Faults, start_emulator
 TS = 1e-4                                   # s, the campaign's sample period
 PARAMS = {"payloadMass": 10.0}
 FORCES = vector("legForce", 6)
-OUTPUTS = vector(SENSOR_ACCEL, 6) + vector(PLATFORM_ACCEL, 6)
+#: every output channel: sensorAccel[1..MAX_SENSORS] (0 beyond nSensors) then platformAccel[1..6]
+OUTPUTS = vector(SENSOR_ACCEL, MAX_SENSORS) + vector(PLATFORM_ACCEL, 6)
+WIDTH = len(OUTPUTS)
 COUNTERS = list(LINK_COUNTERS) + ["rigStatus"]
+#: the plant with its twelve accelerometers mounted (the emulator gives the adapter its nSensors)
+PARAMS12 = {**PARAMS, "nSensors": 12}
 
 
 
@@ -38,7 +43,7 @@ class Slave:
         self.k = 0
 
     def step(self, force, h: float = TS) -> np.ndarray:
-        """Hold ``force`` (N, (6,)) over [k*h, (k+1)*h); the 12 outputs at its end."""
+        """Hold ``force`` (N, (6,)) over [k*h, (k+1)*h); the outputs (OUTPUTS) at its end."""
         self.inst.set_reals(dict(zip(FORCES, force)), self.k * h)
         self.inst.step(self.k * h, h)
         self.k += 1
@@ -65,16 +70,16 @@ def drive(n: int, amplitude_N: float = 1.0) -> np.ndarray:
 
 def run(slave: Slave, forces: np.ndarray, feedback_gain: float = 0.0) -> np.ndarray:
     """Step ``slave`` through ``forces``; with a gain, a closed loop: force_k = drive_k - gain * sensorAccel_{k-1}
-    (N per m/s², the same on every leg). Returns the outputs, (n, 12)."""
-    out = np.zeros((len(forces), 12))
-    last = np.zeros(12)
+    (N per m/s², sensor i on leg i, i = 1..6). Returns the outputs, (n, WIDTH)."""
+    out = np.zeros((len(forces), WIDTH))
+    last = np.zeros(WIDTH)
     for k, f in enumerate(forces):
         last = out[k] = slave.step(f - feedback_gain * last[:6])
     return out
 
 
-def direct(plant_fmu, forces: np.ndarray, feedback_gain: float = 0.0) -> np.ndarray:
-    plant = Slave(plant_fmu, PARAMS, "direct")
+def direct(plant_fmu, forces: np.ndarray, feedback_gain: float = 0.0, params: dict = PARAMS) -> np.ndarray:
+    plant = Slave(plant_fmu, params, "direct")
     try:
         return run(plant, forces, feedback_gain)
     finally:
@@ -128,6 +133,73 @@ def test_lockstep_steps_of_many_samples(adapter_fmu, simplified_fmu):
     assert got.tobytes() == want.tobytes()
 
 
+def test_twelve_accelerometers_through_the_rig_are_bit_identical_to_the_plant(adapter_fmu, simplified_fmu):
+    """nSensors = 12 on the emulated plant: the emulator reports it (the adapter's start values carry
+    it), SENSOR frames carry 12 + 6 channels, and the adapter's sensorAccel[1..12] and platformAccel
+    equal the 12-sensor plant stepped directly, to the last bit, open and closed loop; so do steps of
+    300 samples, more than an 18-channel SENSOR frame holds (227: the adapter sends fewer a frame)."""
+    forces = drive(800)
+    with start_emulator(simplified_fmu, PARAMS12, sample_period=TS) as rig:
+        assert rig.adapter_parameters()["nSensors"] == 12
+        for g in (0.0, 2.0):
+            adapter = Slave(adapter_fmu, rig.adapter_parameters(), "adapter")
+            got = run(adapter, forces, g)
+            counters = adapter.close()
+            want = direct(simplified_fmu, forces, g, PARAMS12)
+            assert got.tobytes() == want.tobytes(), f"gain {g}: max |diff| {np.max(np.abs(got - want)):.3g}"
+            assert np.max(np.abs(want[:, 6:12])) > 1e-3           # accelerometers 7..12 measure
+            assert counters["framesRejected"] == counters["framesLost"] == 0
+        coarse = drive(1500)[::300]
+        adapter = Slave(adapter_fmu, rig.adapter_parameters(), "adapter")     # maxSamplesPerFrame 256
+        got = np.array([adapter.step(f, h=300 * TS) for f in coarse])
+        counters = adapter.close()
+    want = direct(simplified_fmu, np.repeat(coarse, 300, axis=0), params=PARAMS12)[299::300]
+    assert got.tobytes() == want.tobytes()
+    assert counters["framesReceived"] == 2 + 2 * len(coarse)          # WELCOME, 227 + 73 per step, FAREWELL
+
+
+def test_six_accelerometers_leave_channels_7_to_12_at_zero(adapter_fmu, simplified_fmu):
+    """The default (nSensors = 6 on both sides): sensorAccel[7..12] of the adapter read exactly 0."""
+    with start_emulator(simplified_fmu, PARAMS, sample_period=TS) as rig:
+        adapter = Slave(adapter_fmu, rig.adapter_parameters(), "adapter")
+        got = run(adapter, drive(300))
+        adapter.close()
+    assert np.max(np.abs(got[:, :6])) > 1e-3 and not np.any(got[:, 6:MAX_SENSORS])
+
+
+@pytest.mark.parametrize("plant_sensors, adapter_sensors", [(6, 12), (12, 6), (12, 9)])
+def test_a_different_number_of_accelerometers_is_refused_at_the_handshake(adapter_fmu, simplified_fmu, capsys,
+                                                                         plant_sensors, adapter_sensors):
+    """The adapter's nSensors against the rig's plant: REFUSE (channels) at the handshake, an fmi2Error
+    whose message names the parameter and both counts, and the rig's log line names both too."""
+    with start_emulator(simplified_fmu, {**PARAMS, "nSensors": plant_sensors}, sample_period=TS, sessions=0) as rig:
+        with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+            Slave(adapter_fmu, {**rig.adapter_parameters(), "nSensors": adapter_sensors, "connectTimeout": 2.0},
+                  "adapter")
+        log = capsys.readouterr().out
+        assert "refused the session: its channel counts differ" in log, log
+        assert (f"the rig has {plant_sensors} accelerometers ({plant_sensors + 6} sensor channels), the adapter's "
+                f"nSensors = {adapter_sensors} ({adapter_sensors + 6} sensor channels); set nSensors = {plant_sensors}"
+                in log), log
+        # the rig serves on: the right count is welcome
+        adapter = Slave(adapter_fmu, rig.adapter_parameters(), "adapter")
+        adapter.step(np.zeros(6))
+        adapter.close()
+        rig.stop()
+        said = (f"refused session .*: channels: the adapter asks for {adapter_sensors + 6} sensor channels "
+                f"\\(nSensors = {adapter_sensors} accelerometers \\+ 6\\), the rig's plant has {plant_sensors} "
+                f"accelerometers \\({plant_sensors + 6} sensor channels\\)")
+        assert re.search(said, rig.log()), rig.log()
+        assert rig.stats()["rig"]["hello_refused_channels"] == 1
+
+
+def test_nsensors_out_of_range_is_an_invalid_parameter(adapter_fmu, capsys):
+    for n in (5, 13):
+        with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+            Slave(adapter_fmu, {"nSensors": n}, "adapter")
+        assert f"invalid parameter: nSensors = {n} is outside 6..12" in capsys.readouterr().out
+
+
 def test_lockstep_through_a_bad_network_is_still_bit_identical(adapter_fmu, simplified_fmu):
     """Loss, duplication, reordering, jitter and corruption on the rig's socket cost retransmissions,
     never data: still bit-identical, and every fault shows in the counters."""
@@ -178,7 +250,7 @@ def test_realtime_with_loss_and_jitter_completes_and_counts(adapter_fmu, simplif
     faults = Faults(loss=0.02, jitter=1e-3, seed=3)
     with start_emulator(simplified_fmu, PARAMS, mode="realtime", sample_period=ts, faults=faults) as rig:
         adapter = Slave(adapter_fmu, {**rig.adapter_parameters(), "commandLeadSamples": lead}, "adapter")
-        got, disturbed = np.empty((n, 12)), np.zeros(n, dtype=bool)
+        got, disturbed = np.empty((n, WIDTH)), np.zeros(n, dtype=bool)
         missed = 0
         for k, f in enumerate(forces):
             got[k] = adapter.step(f, h=ts)

@@ -21,16 +21,29 @@ from mvp.cosim.campaign import resolve_plant
 from mvp.cosim.fmpy_master import run_closed_loop
 
 
-@pytest.mark.parametrize("which", ["trial2", "identified"])
+def with_sensors(s, n: int):
+    """``s`` with ``n`` accelerometers (its ``[sensors] channels``: the nSensors of the plant and of the
+    controller's model)."""
+    return dataclasses.replace(s, sensors=dataclasses.replace(s.sensors, channels=n))
+
+
+@pytest.mark.parametrize("which", ["trial2", "identified", "twelve sensors"])
 def test_trial2_through_the_rig_is_bit_identical_to_the_plant(simplified_fmu, identified_quick, which):
-    # "identified": the controller's noise check and identification run through the rig too
-    base = scen.load("trial2").with_overrides(max_iterations=1) if which == "trial2" else identified_quick
+    # "identified": the controller's noise check and identification run through the rig too;
+    # "twelve sensors": nSensors = 12, 18-channel sensor frames, the noise on twelve channels
+    base = scen.load("trial2").with_overrides(max_iterations=1) if which != "identified" else identified_quick
+    if which == "twelve sensors":
+        base = with_sensors(base, 12)
     direct = run_closed_loop(base, resolve_plant("simplified"))
     via_rig = run_closed_loop(base.with_overrides(plant="rig"), resolve_plant("rig"))
     assert direct.outcome.status == via_rig.outcome.status == "max-iterations"
     for name in ("time_s", "platform_accel", "sensor_accel", "controller_input", "leg_force_N"):
         a, b = getattr(direct.series, name), getattr(via_rig.series, name)
         assert a.shape == b.shape and a.tobytes() == b.tobytes(), name
+    if which == "twelve sensors":
+        assert np.abs(via_rig.series.sensor_accel[:, 6:]).max() > 0 and via_rig.run.get("link_counters")
+    else:
+        assert not np.any(via_rig.series.sensor_accel[:, 6:]) and not np.any(via_rig.series.controller_input[:, 6:])
     assert direct.series.events == via_rig.series.events
     assert len(direct.records) == len(via_rig.records) == 2
     for r, s in zip(direct.records, via_rig.records):

@@ -100,3 +100,23 @@ def test_the_composite_runs_the_identification_like_the_separate_fmus(tmp_path, 
     n = len(ref.series)              # the master stops at the controller's end; the composite runs on
     assert np.array_equal(got["legForce"][:n], ref.series.leg_force_N)
     assert np.array_equal(got["platformAccel"][:n], ref.series.platform_accel)
+
+
+def test_the_composite_connects_all_twelve_accelerometers(tmp_path, trial2):
+    """nSensors = 12 on the plant and in the controller's model: the composite's sensor connection
+    carries sensorAccel[1..12] (plant.nSensors is one of its parameters) and its forces and
+    accelerations are the master's, bit for bit."""
+    from test_adapter_campaign import with_sensors
+    s = with_sensors(trial2, 12).with_overrides(stop_time_s=0.3)
+    fmu = composite.build(s, tmp_path / "MVPClosedLoop-12.fmu", MOUNT_M)
+    from fmpy import read_model_description
+    names = {v.name for v in read_model_description(str(fmu)).modelVariables}
+    assert {"plant.nSensors", "controller.nSensors"} <= names
+    got = composite.simulate(fmu, 0.3, s.simulation.step_s, outputs=("platformAccel", "legForce"))
+    ref = master.run_closed_loop(with_coupling(s, "jacobi"))
+    assert np.abs(ref.series.sensor_accel[:, 6:]).max() > 0
+    assert np.array_equal(got["legForce"], ref.series.leg_force_N)
+    assert np.array_equal(got["platformAccel"], ref.series.platform_accel)
+    config, _ = composite.configuration(s, MOUNT_M)
+    sensor_path = next(c for c in config.connections if c.startConnectors[0].name == "sensorAccel[1]")
+    assert [v.name for v in sensor_path.endConnectors] == [f"sensorAccel[{i}]" for i in range(1, 13)]

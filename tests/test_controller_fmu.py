@@ -25,11 +25,19 @@ CONTRACT = {  # name: (causality, FMI type); arrays: the first element
     "settleTime": ("parameter", "Real"), "windowTime": ("parameter", "Real"), "rampTime": ("parameter", "Real"),
     "initialRampTime": ("parameter", "Real"), "maxIterations": ("parameter", "Integer"),
     "ampTolPct": ("parameter", "Real"), "phaseTolDeg": ("parameter", "Real"), "forceLimit": ("parameter", "Real"),
-    "sensorToDof[36]": ("parameter", "Real"),
+    "nSensors": ("parameter", "Integer"), "sensorPosition[1,1]": ("parameter", "Real"),
+    "sensorDirection[12,3]": ("parameter", "Real"), "sensorEnabled[12]": ("parameter", "Real"),
+    "sensorWeight[1]": ("parameter", "Real"), "sensorRange": ("parameter", "Real"),
+    "residualLimit": ("parameter", "Real"), "sensorTolPct": ("parameter", "Real"),
+    "sensorAction": ("parameter", "Integer"),
+    "sensorInUse[12]": ("output", "Real"), "sensorStatus[12]": ("output", "Real"),
+    "sensorErrPct[12]": ("output", "Real"), "sensorScore[12]": ("output", "Real"),
+    "sensorWarnings": ("output", "Integer"), "suspectChannel": ("output", "Integer"),
+    "sensorProblem": ("output", "Integer"),
     "modelUpdate": ("parameter", "Integer"), "secantMinStep": ("parameter", "Real"),
     "ioDelay": ("parameter", "Real"),
     "secantUpdates[8]": ("output", "Real"),
-    "sensorAccel[6]": ("input", "Real"), "enable": ("input", "Real"), "legForce[6]": ("output", "Real"),
+    "sensorAccel[12]": ("input", "Real"), "enable": ("input", "Real"), "legForce[6]": ("output", "Real"),
     "iteration": ("output", "Integer"), "state": ("output", "Integer"), "acquisitions": ("output", "Integer"),
     "parameterProblem": ("output", "Integer"), "dofAccel[6]": ("output", "Real"),
     "measAmp[48]": ("output", "Real"), "measPhase[48]": ("output", "Real"), "ampErrPct[48]": ("output", "Real"),
@@ -74,7 +82,8 @@ def test_model_defaults_are_the_plant_defaults(controller_fmu, simplified_fmu):
     ctrl = model.parameter_defaults(controller_fmu)
     plant = model.parameter_defaults(simplified_fmu)
     shared = [k for k in ctrl if k in plant]
-    assert len(shared) >= 22 and {"sensorRadius", "sensorHeight", "legDamping", "massScale"} <= set(shared)
+    assert len(shared) >= 22 and {"nSensors", "sensorPosition", "sensorDirection", "legDamping",
+                                  "massScale"} <= set(shared)
     for name in shared:
         np.testing.assert_array_equal(ctrl[name], plant[name], err_msg=name)
 
@@ -86,23 +95,38 @@ def _dof_accel_for(controller_fmu, sensor, **params):
         return ctrl.reals("dofAccel", 6)
 
 
-def test_default_sensor_to_dof_inverts_the_platforms_sensor_layout(controller_fmu, simplified_fmu):
-    """sensorToDof left all zero (its default): the FMU inverts the sensor matrix of the layout
-    (sensorRadius, sensorHeight) at its configuration tick; a given matrix is used as it is."""
-    platform = model.load_platform(simplified_fmu)
-    S = model.sensor_matrix(platform)
+def _layout(platform, n):
+    """S (n x 6) of the platform's first n channels, without the nSensors mask."""
+    pos, axis = np.asarray(platform.values["sensorPosition"]), np.asarray(platform.values["sensorDirection"])
+    return np.hstack([axis[:n], np.cross(pos[:n], axis[:n])])
+
+
+def test_dof_accel_is_the_least_squares_fit_of_the_channels_in_use(controller_fmu, platform):
+    """Six channels (the default): S^-1 y. Twelve (the recommended ring): (S'S)^-1 S'y, which for
+    consistent signals is the acceleration itself; a disabled channel's signal is ignored; a
+    custom layout (positions and directions as parameters) and weights are used as given."""
     accel = np.array([0.01, -0.02, 0.03, 0.4, -0.5, 0.6])
-    # float32: S (cond ~29) and its inverse in single precision, ~1e-6 of the largest component
-    np.testing.assert_allclose(_dof_accel_for(controller_fmu, S @ accel), accel, rtol=0, atol=2e-6)
-    twice = (2.0 * np.linalg.inv(S)).ravel().tolist()
-    np.testing.assert_allclose(_dof_accel_for(controller_fmu, S @ accel, sensorToDof=twice), 2 * accel,
-                               rtol=0, atol=4e-6)
-    # another layout: a 0.15 m circle, 0.05 m above O
-    other = model.Platform({**platform.values, "sensorRadius": 0.15, "sensorHeight": 0.05})
-    S2 = model.sensor_matrix(other)
-    assert np.abs(S2 - S).max() > 0.01
-    np.testing.assert_allclose(_dof_accel_for(controller_fmu, S2 @ accel, sensorRadius=0.15, sensorHeight=0.05),
-                               accel, rtol=0, atol=2e-6)
+    S6, S12 = _layout(platform, 6), _layout(platform, 12)
+    # float32: S (cond ~14) and its inverse in single precision, ~1e-6 of the largest component
+    np.testing.assert_allclose(_dof_accel_for(controller_fmu, list(S6 @ accel) + [7.0] * 6), accel, rtol=0, atol=2e-6)
+    y = S12 @ accel
+    np.testing.assert_allclose(_dof_accel_for(controller_fmu, y, nSensors=12), accel, rtol=0, atol=2e-6)
+    wrong = y.copy()
+    wrong[6] += 1.0
+    np.testing.assert_allclose(_dof_accel_for(controller_fmu, wrong, nSensors=12, sensorEnabled=[1.0] * 6 + [0.0]
+                                              + [1.0] * 5), accel, rtol=0, atol=2e-6)
+    # weights: with channel 7 weighted 1e-6 its error barely moves the fit
+    weighted = _dof_accel_for(controller_fmu, wrong, nSensors=12, sensorWeight=[1.0] * 6 + [1e-6] + [1.0] * 5)
+    np.testing.assert_allclose(weighted, accel, rtol=0, atol=2e-5)
+    # a layout given as parameters: four triaxial sensors on a 0.11 m circle
+    az = np.radians([45.0, 135.0, 225.0, 315.0])
+    pos = np.repeat(np.stack([0.11 * np.cos(az), 0.11 * np.sin(az), np.full(4, 0.03)], axis=1), 3, axis=0)
+    axis = np.tile(np.eye(3), (4, 1))
+    S_tri = np.hstack([axis, np.cross(pos, axis)])
+    given = {f"sensorPosition[{k + 1},{j + 1}]": pos[k, j] for k in range(12) for j in range(3)}
+    given.update({f"sensorDirection[{k + 1},{j + 1}]": axis[k, j] for k in range(12) for j in range(3)})
+    np.testing.assert_allclose(_dof_accel_for(controller_fmu, S_tri @ accel, nSensors=12, **given), accel,
+                               rtol=0, atol=2e-6)
 
 
 BAD_PARAMETERS = [
@@ -114,8 +138,19 @@ BAD_PARAMETERS = [
     (dict(lineFreq=[50.0, 50.0]), "lineFreq"),       # two lines at one frequency
     (dict(targetAmp=[0.01, 0.02, math.nan] + [0.04] * 9), "targetAmp"),
     (dict(targetPhase=[10.0, math.inf] + [0.0] * 10), "targetPhase"),
-    (dict(sensorToDof=[1.0] * 36), "sensorToDof"),   # singular (rank 1)
-    (dict(sensorRadius=0.0), "sensorToDof"),         # the layout's sensor matrix is singular
+    # channel 1 dead: five channels do not determine six DOF; all six at O: no rotation seen
+    (dict(**{"sensorDirection[1,2]": 0.0}), "sensorPosition, sensorDirection"),
+    (dict(**{f"sensorPosition[{k},{j}]": 0.0 for k in range(1, 7) for j in (1, 2, 3)}),
+     "sensorPosition, sensorDirection"),
+    (dict(nSensors=5), "nSensors"),
+    (dict(nSensors=13), "nSensors"),
+    (dict(nSensors=12, sensorEnabled=[0.0] * 7 + [1.0] * 5), "sensorEnabled"),   # five left
+    (dict(sensorEnabled=[0.5] + [1.0] * 11), "sensorEnabled"),
+    (dict(sensorWeight=[0.0] + [1.0] * 11), "sensorWeight"),
+    (dict(sensorRange=0.0), "sensorRange"),
+    (dict(residualLimit=-1.0), "residualLimit"),
+    (dict(sensorTolPct=math.nan), "sensorTolPct"),
+    (dict(sensorAction=2), "sensorAction"),
     (dict(nLines=9), "nLines"),
     (dict(gain=0.0), "gain"),
     (dict(forceLimit=0.05), "forceLimit"),           # below the peak force of F_0 = H A

@@ -24,6 +24,7 @@ from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, 
     fmi2CallbackFreeMemoryTYPE, calloc, free, fmi2OK
 
 from mvp import control_law, model
+from mvp.contract import MAX_SENSORS
 from mvp.paths import built_fmu
 
 TS = 1e-4          # s, the controller's default sample period
@@ -63,7 +64,7 @@ class ControllerFMU:
         for name, value in params.items():
             self.set(name, value)
         self.time = 0.0
-        self._in = self._buffer("sensorAccel", 6, ctypes.c_double)
+        self._in = self._buffer("sensorAccel", MAX_SENSORS, ctypes.c_double)     # every channel
         self._out = self._buffer("legForce", 6, ctypes.c_double)
         self._status = self._buffer(None, 3, ctypes.c_int, ["iteration", "state", "acquisitions"])
 
@@ -97,11 +98,13 @@ class ControllerFMU:
         return self._fmu.fmi2ExitInitializationMode(self._fmu.component)
 
     def step(self, sensor_accel) -> np.ndarray:
-        """Set sensorAccel, one doStep of one sample; returns legForce (6,)."""
+        """Set sensorAccel (the channels given: 6 for the six-sensor layout, up to MAX_SENSORS; the rest
+        0), one doStep of one sample; returns legForce (6,)."""
         vr, buf = self._in
-        buf[:] = [float(a) for a in sensor_accel]
+        values = [float(a) for a in sensor_accel]
+        buf[:] = values + [0.0] * (MAX_SENSORS - len(values))
         f = self._fmu
-        f.fmi2SetReal(f.component, vr, 6, buf)
+        f.fmi2SetReal(f.component, vr, MAX_SENSORS, buf)
         status = f.fmi2DoStep(f.component, self.time, TS, 1)
         assert status == fmi2OK, status
         self.time += TS

@@ -170,3 +170,14 @@ def test_the_post_processing_refuses_code_of_another_shape(tmp_path):
     with pytest.raises(RuntimeError, match="not found exactly once.*update mvp.fmu.export"):
         export._log_refused_calls(tmp_path)
     assert (tmp_path / "sources" / "model.c").read_text() == before
+
+
+@pytest.mark.parametrize("model", ["SimplifiedPlant", "VirtualPrototype"])
+@pytest.mark.parametrize("n_sensors", [5, 13])
+def test_a_number_of_accelerometers_outside_6_to_12_is_refused_with_the_reason(model, n_sensors):
+    """nSensors (the accelerometers in use of sensorAccel[1..12]) out of range: initialisation fails
+    and the FMU's reason reaches the error a master reports (and the rig emulator's --param error)."""
+    with pytest.raises(FMUError) as info:
+        Instance("plant", built_fmu(model), {"nSensors": n_sensors}).close()
+    assert "fmi2ExitInitializationMode returned Error" in str(info.value)
+    assert "nSensors must be 6..12" in str(info.value), str(info.value)

@@ -77,3 +77,22 @@ def test_without_noise_the_sensor_path_is_a_libcosim_connection():
     assert np.array_equal(b.series.controller_input, b.series.sensor_accel)
     peak = np.max(np.abs(a.series.platform_accel))
     assert peak > 0 and np.max(np.abs(a.series.platform_accel - b.series.platform_accel)) <= 1e-9 * peak
+
+
+def test_twelve_accelerometers_with_noise_are_the_fmpy_masters_jacobi_run():
+    """nSensors = 12 (plant and controller): libcosim reads the twelve channels in use, applies the
+    same twelve-channel noise and overrides all twelve inputs; forces and what the controller read
+    are the fmpy master's (Jacobi) exactly."""
+    from mvp.cosim import fmpy_master as master
+    from test_adapter_campaign import with_sensors
+    sc = scenario.load("trial2").with_overrides(stop_time_s=0.3)
+    sc = with_sensors(dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, noise_windows=None)), 12)
+    assert sc.noise.enabled
+    a = master.run_closed_loop(lm.with_coupling(sc, "jacobi"))
+    b = lm.run_closed_loop(sc)
+    assert b.outcome.status == a.outcome.status == "time-limit"
+    assert np.array_equal(a.series.leg_force_N, b.series.leg_force_N)
+    assert np.array_equal(a.series.controller_input, b.series.controller_input)
+    assert np.mean(b.series.controller_input[1:, 6:] != 0) > 0.9    # noise on channels 7..12 too (some codes 0)
+    peak = np.max(np.abs(a.series.sensor_accel))
+    assert peak > 0 and np.max(np.abs(a.series.sensor_accel - b.series.sensor_accel)) <= 1e-9 * peak

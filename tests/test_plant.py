@@ -13,9 +13,14 @@ from scipy.signal import cont2discrete, dlsim
 from mvp import model
 from mvp.cosim.openloop import Plant, line_phasors, scalar_names
 
+#: accelerometer channels of the plant interface: the rows of PlatformData's layout (12)
+CHANNELS = model.parameter_defaults()["sensorPosition"].shape[0]
 PLANT_INTERFACE = {**{n: ("input", "N") for n in scalar_names("legForce")},
-                   **{n: ("output", "m/s2") for n in scalar_names("sensorAccel")},
+                   **{n: ("output", "m/s2") for n in scalar_names("sensorAccel", CHANNELS)},
                    **{n: ("output", None) for n in scalar_names("platformAccel")}}
+#: the accelerometer layout, settable on both plants (the sensors as mounted)
+LAYOUT_PARAMETERS = ["nSensors"] + [f"{name}[{k},{j}]" for name in ("sensorPosition", "sensorDirection")
+                                    for k in range(1, CHANNELS + 1) for j in (1, 2, 3)]
 
 
 @pytest.mark.parametrize("name", ["SimplifiedPlant", "VirtualPrototype"])
@@ -32,6 +37,11 @@ def test_fmu_is_valid_and_has_the_plant_interface(name, request):
     for param in model.SCENARIO_PARAMETERS:
         names = scalar_names(param, 3) if param == "payloadInertia" else [param]
         assert all(variables[n].causality == "parameter" for n in names), param
+    assert CHANNELS == 12 and f"sensorAccel[{CHANNELS + 1}]" not in variables
+    # the layout is a parameter (settable at initialization), not a calculated one
+    for name in LAYOUT_PARAMETERS:
+        assert variables[name].causality == "parameter" and variables[name].variability != "constant", name
+    assert variables["nSensors"].type == "Integer" and variables["nSensors"].start == "6"
 
 
 @pytest.mark.parametrize("name", ["SimplifiedPlant", "VirtualPrototype"])
@@ -84,8 +94,9 @@ def test_cosimulation_step_matches_the_exact_zero_order_hold_model(simplified_fm
     expected = x_end @ Cd.T + forces @ Dd.T
     with Plant(simplified_fmu) as plant:
         run = plant.run(forces, dt)
-    got = np.hstack([run.platform_accel, run.sensor_accel])
+    got = np.hstack([run.platform_accel, run.sensor_accel[:, :p.n_sensors]])
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+    assert not run.sensor_accel[:, p.n_sensors:].any()       # the channels beyond nSensors read 0
 
 
 class _ModelExchange:
@@ -213,6 +224,7 @@ def test_rumoca_simulation_of_the_source_agrees_with_the_fmu(simplified_fmu):
 @pytest.mark.parametrize("name,value", [
     ("payloadMass", -20.0), ("legStiffness", 0.0), ("massScale", float("nan")),
     ("inertiaScale", -1.0), ("legDamping", -5.0), ("payloadInertia[2]", -0.1),
+    ("nSensors", 5), ("nSensors", 13),
 ])
 def test_bad_parameters_fail_initialization_naming_the_parameter(simplified_fmu, name, value):
     from mvp.cosim.instance import FMUError, Instance
@@ -220,3 +232,121 @@ def test_bad_parameters_fail_initialization_naming_the_parameter(simplified_fmu,
     with pytest.raises(FMUError) as err:
         Instance("bad", simplified_fmu, {name: value}, logging_on=True)
     assert name.split("[")[0] in str(err.value), str(err.value)
+
+
+# ---- the accelerometer channels (issue 14: up to 12, nSensors in use) ---------------------------
+
+def _layout_values(params: dict) -> dict:
+    """``params`` with whole layout matrices as the FMU's scalarised elements."""
+    out = {k: v for k, v in params.items() if k not in ("sensorPosition", "sensorDirection")}
+    for name in ("sensorPosition", "sensorDirection"):
+        if name in params:
+            out.update({f"{name}[{i + 1},{j + 1}]": float(v) for (i, j), v in np.ndenumerate(params[name])})
+    return out
+
+
+def _custom_layout(n: int, seed: int = 14) -> dict:
+    """``n`` channels, every row's position and axis drawn anew (inside a 0.1 m cube about O),
+    channel 4's sensitivity 5 % high."""
+    rng = np.random.default_rng(seed)
+    d = rng.normal(size=(12, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d[3] *= 1.05
+    return {"nSensors": n, "sensorPosition": rng.uniform(-0.1, 0.1, (12, 3)), "sensorDirection": d}
+
+
+def _run(fmu, forces, dt=1e-4, **params):
+    """Hold each row of ``forces``; platformAccel (n, 6) and sensorAccel (n, CHANNELS) at the end of
+    every step."""
+    with Plant(fmu, **_layout_values(params)) as plant:
+        accel, sensor = [], []
+        for f in forces:
+            plant.step(f, dt)
+            accel.append(plant.instance.get_reals(scalar_names("platformAccel")))
+            sensor.append(plant.instance.get_reals(scalar_names("sensorAccel", CHANNELS)))
+    return np.array(accel), np.array(sensor)
+
+
+def _forces(n, seed=3):
+    t = 1e-4 * np.arange(n)
+    rng = np.random.default_rng(seed)
+    return (np.outer(np.sin(2 * np.pi * 50 * t), rng.normal(size=6))
+            + np.outer(np.sin(2 * np.pi * 80 * t), rng.normal(size=6)))
+
+
+@pytest.mark.parametrize("layout", ["twelve", "custom", "eight"])
+def test_simplified_plant_reads_the_sensor_matrix_times_the_acceleration(simplified_fmu, layout):
+    # sensorAccel = sensorMatrix * platformAccel on every channel, with the layout the FMU was given
+    # (the defaults with nSensors = 12; twelve channels of their own, one 5 % high; eight channels):
+    # the same product in float64 on both sides, so rounding (1e-12 of the peak) is the tolerance.
+    # The channels beyond nSensors read exactly 0.
+    params = {"twelve": {"nSensors": 12}, "custom": _custom_layout(12), "eight": {"nSensors": 8}}[layout]
+    p = model.load_platform(**params)
+    accel, sensor = _run(simplified_fmu, _forces(200), **params)
+    expected = accel @ model.sensor_matrix(p).T
+    np.testing.assert_allclose(sensor[:, :p.n_sensors], expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+    assert np.all(np.abs(sensor[:, :p.n_sensors]).max(axis=0) > 1e-3 * np.abs(expected).max())   # all in use
+    assert not sensor[:, p.n_sensors:].any()
+    if layout == "custom":      # channel 4 is the sensor as mounted, 5 % high against its unit axis
+        unit = dict(params, sensorDirection=params["sensorDirection"] / np.linalg.norm(
+            params["sensorDirection"], axis=1, keepdims=True))
+        _, nominal = _run(simplified_fmu, _forces(200), **unit)
+        np.testing.assert_allclose(sensor[:, 3], 1.05 * nominal[:, 3], rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("name", ["SimplifiedPlant", "VirtualPrototype"])
+def test_a_direction_scaled_by_1_05_reads_5_percent_more(name, request):
+    # A direction's length is the channel's sensitivity: channel 9 of twelve (the prototype as built:
+    # its drawn errors scale with the channel, and so does everything after). The simplified plant
+    # computes the same products (rounding); the prototype's error-controlled integrator sees 5 %
+    # larger states on that channel, which moves its substeps: 1e-7 of the peak (measured 1.4e-9;
+    # the integrator's tolerance is 1e-6 absolute on states of order 1e-2 to 1e1).
+    path = request.getfixturevalue("simplified_fmu" if name == "SimplifiedPlant" else "prototype_fmu")
+    d = model.load_platform().sensorDirection
+    forces = _forces(300 if name == "SimplifiedPlant" else 150)
+    _, base = _run(path, forces, nSensors=12)
+    _, high = _run(path, forces, nSensors=12, **{f"sensorDirection[9,{j + 1}]": 1.05 * d[8, j] for j in range(3)})
+    tol = 1e-12 if name == "SimplifiedPlant" else 1e-7
+    np.testing.assert_allclose(high[:, 8], 1.05 * base[:, 8], rtol=0, atol=tol * np.abs(base[:, 8]).max())
+    np.testing.assert_allclose(np.delete(high, 8, 1), np.delete(base, 8, 1), rtol=0, atol=tol * np.abs(base).max())
+
+
+@pytest.mark.parametrize("name", ["SimplifiedPlant", "VirtualPrototype"])
+def test_channels_beyond_nsensors_and_dead_channels_read_exactly_zero(name, request):
+    # nSensors = 8: channels 9-12 read 0 (the prototype as built: no drawn error, resonance or filter
+    # lets anything into them); a zero direction (a dead channel, channel 3) reads 0 too, and nothing
+    # in the prototype divides by its length.
+    path = request.getfixturevalue("simplified_fmu" if name == "SimplifiedPlant" else "prototype_fmu")
+    _, sensor = _run(path, _forces(100), nSensors=8, **{f"sensorDirection[3,{j}]": 0.0 for j in (1, 2, 3)})
+    assert np.isfinite(sensor).all()
+    assert not sensor[:, 8:].any() and not sensor[:, 2].any()
+    assert np.all(np.abs(np.delete(sensor[:, :8], 2, 1)).max(axis=0) > 1e-4)
+
+
+def test_prototype_reads_twelve_moving_accelerometers(prototype_fmu):
+    # Every effect off: each channel is the accelerometer moving with the platform,
+    # (R d)'(a + alpha x R p + omega x (omega x R p)), computed here from the FMU's own pose and
+    # rates; the prototype evaluates it in {P} (one rotation of a, alpha, omega for all channels),
+    # so the two agree to rounding (1e-12 of the peak). Twelve channels of their own, channel 4 5 % high.
+    params = {**_custom_layout(12), "actuatorDynamics": 0, "legCompliance": 0, "jointBending": 0,
+              "sensorEffects": 0, "acquisitionDynamics": 0, "manufacturingScatter": 0}
+    pos, d = params["sensorPosition"], params["sensorDirection"]
+    names = (scalar_names("platformAccel") + scalar_names("sensorAccel", CHANNELS) + scalar_names("omega", 3)
+             + [f"R[{i},{j}]" for i in (1, 2, 3) for j in (1, 2, 3)])
+    rows = []
+    with Plant(prototype_fmu, **_layout_values(params)) as plant:
+        for f in 20 * _forces(200):         # 20x: rotations of 1e-5 rad, rates of 1e-3 rad/s
+            plant.step(f, 1e-4)
+            rows.append(plant.instance.get_reals(names))
+    rows = np.array(rows)
+    a, s, w, R = rows[:, :6], rows[:, 6:18], rows[:, 18:21], rows[:, 21:].reshape(-1, 3, 3)
+    expected = np.zeros_like(s)
+    for k in range(len(rows)):
+        for c in range(12):
+            p = R[k] @ pos[c]
+            expected[k, c] = (R[k] @ d[c]) @ (a[k, :3] + np.cross(a[k, 3:], p) + np.cross(w[k], np.cross(w[k], p)))
+    np.testing.assert_allclose(s, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+    # the pose and rate terms are there: without them the readings differ by far more than that
+    flat = a @ model.sensor_matrix(model.load_platform(**{k: v for k, v in params.items()
+                                                          if k in ("nSensors", "sensorPosition", "sensorDirection")})).T
+    assert np.abs(flat - s).max() > 1e3 * 1e-12 * np.abs(expected).max()

@@ -14,9 +14,12 @@ import subprocess
 import zlib
 from pathlib import Path
 
+import re
+
 import numpy as np
 import pytest
 
+from mvp.contract import MAX_SENSORS
 from mvp.paths import FMUS_DIR
 from mvp.rig import faults, protocol
 from mvp.rig.protocol import Frame, FrameError, Kind
@@ -67,7 +70,8 @@ def py_decode(data: bytes) -> list[int]:
 
 def random_valid_frame(rng: np.random.Generator) -> Frame:
     kind = Kind(int(rng.integers(1, 8)))
-    want_n, c = protocol.SHAPES[kind]
+    want_n, channels = protocol.SHAPES[kind]
+    c = int(rng.choice(channels))             # SENSOR and WELCOME: any accelerometer count, 6..12
     n = int(rng.integers(1, 40)) if want_n is None else want_n
     # values of every magnitude, signed zeros and subnormals included
     values = rng.standard_normal((n, c)) * 10.0 ** rng.integers(-310, 300, size=(n, c))
@@ -88,10 +92,43 @@ def test_layout_matches_the_spec():
     values = np.arange(12.0).reshape(1, 12) + 0.5
     data = protocol.encode(Frame(Kind.SENSOR, 0x01020304, 5, -3, values, 0x0102))
     assert len(data) == 32 + 8 * 12
-    assert data[:4] == b"MVP6" and data[4] == 1 and data[5] == 5
+    assert data[:4] == b"MVP6" and data[4] == 2 and data[5] == 5
     assert struct.unpack_from("<HIIqHH", data, 6) == (0x0102, 0x01020304, 5, -3, 1, 12)
     assert struct.unpack_from("<12d", data, 28) == tuple(values.ravel())
     assert struct.unpack_from("<I", data, len(data) - 4)[0] == zlib.crc32(data[:-4])
+
+
+def test_the_c_codec_has_the_contracts_channel_counts():
+    """MVP_MAX_SENSORS (fmus/adapter/frame.h, the C side's one copy) is mvp.contract.MAX_SENSORS (read
+    from modelica/MVP/PlatformData.mo), and both codecs have the same version and channel ranges."""
+    header = (ADAPTER_DIR / "frame.h").read_text()
+
+    def define(name: str) -> int:
+        return int(re.search(rf"^#define {name} (\d+)\b", header, re.M).group(1))
+    assert define("MVP_MAX_SENSORS") == MAX_SENSORS == 12
+    assert define("MVP_MIN_SENSORS") == protocol.MIN_SENSORS
+    assert define("MVP_FRAME_VERSION") == protocol.VERSION == 2
+    assert define("MVP_PLATFORM_CHANNELS") == protocol.PLATFORM_CHANNELS
+    assert define("MVP_COMMAND_CHANNELS") == protocol.COMMAND_CHANNELS
+    assert protocol.SENSOR_CHANNELS_RANGE == range(12, MAX_SENSORS + 6 + 1)
+    assert protocol.sensor_channels(MAX_SENSORS) == 18
+
+
+def test_sensor_frames_carry_each_accelerometer_count(c_decoder):
+    """SENSOR frames of 6 + 6 to 12 + 6 channels (and WELCOME of 8 more) are valid for both codecs; 11
+    or 19 channels (5 or 13 accelerometers) are not, nor a REFUSE without the rig's configuration."""
+    good, bad = [], []
+    for c in range(10, 21):
+        sensor = protocol.encode(Frame(Kind.SENSOR, 9, 0, 0, np.ones((3, c))))
+        welcome = protocol.encode(Frame(Kind.WELCOME, 9, 0, 0, np.ones((1, 8 + c))))
+        (good if 12 <= c <= 18 else bad).extend([sensor, welcome])
+    bad.append(protocol.encode(Frame(Kind.REFUSE, 9, 0, 0, np.zeros((0, 0)), 2)))
+    good.append(protocol.encode(Frame(Kind.REFUSE, 9, 0, 0, protocol.config_vector(1e-4, 0, 64, 0.0)[None, :], 2)))
+    assert [r[0] for r in (py_decode(d) for d in good)] == [0] * len(good)
+    assert {py_decode(d)[0] for d in bad} == {C_RESULT["bad_shape"]}
+    assert c_decode(c_decoder, good + bad) == [py_decode(d) for d in good + bad]
+    config = protocol.config_vector(1e-4, protocol.Mode.LOCKSTEP, 64, 0.0, n_sensors=12)
+    assert config[protocol.Config.SENSOR_CHANNELS] == 18
 
 
 def test_round_trip_is_bit_exact_in_both_codecs(c_decoder):
@@ -157,8 +194,8 @@ def test_random_bytes_never_crash_the_decoders(c_decoder):
     for _ in range(3000):                        # arbitrary bytes, short and long
         cases.append(rng.bytes(int(rng.integers(0, 300))))
     for _ in range(3000):                        # a plausible header, then anything
-        n, c = int(rng.integers(0, 5)), int(rng.choice([0, 6, 8, 12, 20, 64, 65]))
-        head = struct.pack("<4sBBHIIqHH", b"MVP6", 1, int(rng.integers(0, 9)), 0, 1, 0, 0, n, c)
+        n, c = int(rng.integers(0, 5)), int(rng.choice([0, 6, 8, 12, 15, 18, 19, 20, 26, 27, 64, 65]))
+        head = struct.pack("<4sBBHIIqHH", b"MVP6", protocol.VERSION, int(rng.integers(0, 9)), 0, 1, 0, 0, n, c)
         cases.append(head + rng.bytes(int(rng.integers(0, 8 * n * c + 12))))
     for _ in range(3000):                        # valid frames with random byte edits (CRC fixed or not)
         data = bytearray(protocol.encode(random_valid_frame(rng)))

@@ -46,7 +46,7 @@ def _rigid_frf(p, f_hz, stiffness=None, damping=None, extra_stiffness=0.0):
 
 def test_every_effect_off_is_the_simplified_plant(off):
     simplified = linearise("SimplifiedPlant")
-    assert off.A.shape == (84, 84)
+    assert off.A.shape == (120, 120)        # 48 of the mechanics and the other effects, 6 per accelerometer channel
     for f in FREQS_HZ:
         np.testing.assert_allclose(off.frf(f), simplified.frf(f), rtol=0, atol=1e-7 * np.abs(simplified.frf(f)).max())
 
@@ -153,9 +153,84 @@ def test_sensor_errors_stay_within_their_tolerances(prototype, off):
     S = model.sensor_matrix(p)
     # the largest reading any unit axis at a sensor's place could give, per leg force
     reach = np.abs(G[:3]).sum(axis=0) + 0.11 * np.abs(G[3:]).sum(axis=0)
-    change = np.abs(lin.sensor_frf(50.0) - S @ G)
+    change = np.abs(lin.sensor_frf(50.0)[:p.n_sensors] - S @ G)
     assert np.all(change <= 1.01 * bound * reach[None, :])
     assert change.max() > 0.1 * bound * reach.max()      # and they are there
+
+
+#: the six-channel prototype's sensor axes as mounted (sensorAxis[1..6, 1..3], prototypeSeed = 1), read
+#: from fmus/VirtualPrototype.fmu before issue 14 added channels 7-12
+SIX_CHANNEL_AXES = np.array([
+    [0.010261184007973548, 0.9999340696474974, -0.006051165097693566],
+    [-0.0017631145681861753, -0.011122458335219807, 0.9912159255398001],
+    [-0.8705285152300074, -0.4902117299350012, -0.0017690988706615695],
+    [0.0012388992235985348, -0.008224970072470741, 1.005291935759851],
+    [0.855029139609837, -0.5100445594777657, 0.006588173766666698],
+    [0.00709675552614586, -0.003843321188711873, 0.9903426676851814]])
+#: ... and its accelerometers' response to leg 1 at 50 Hz, every effect on (linearised), m/s^2 per N
+SIX_CHANNEL_FRF_50HZ_LEG1 = np.array([
+    0.07297885233134303 - 0.000318764274174646j, 0.24763568281072051 + 0.11408468488932844j,
+    0.021112383965867162 + 0.006975857606645725j, -0.016284501321648562 - 0.01497073947436389j,
+    0.008009886974560175 - 0.006749356905353866j, 0.03833646224992958 + 0.016642700828286797j])
+
+
+def _sensor_axes(fmu, **params):
+    from mvp.contract import start_values
+    from mvp.cosim.openloop import Plant
+    with Plant(fmu, **start_values(params)) as plant:
+        return plant.instance.get_reals([f"sensorAxis[{i},{j}]" for i in range(1, 13) for j in (1, 2, 3)]).reshape(12, 3)
+
+
+def test_channels_1_to_6_are_the_six_channel_prototypes(prototype_fmu):
+    # Each channel's drawn errors depend on its number alone (uniformDraws' hash of (seed, quantity,
+    # channel)), so channels 1-6 drew what the six-channel prototype drew: its axes to rounding
+    # (the across-axis part now scales with |d|, 1 - 2e-16 for the unit axes of the defaults), and
+    # its sensors' response to rounding and the central differences (1e-9 of the peak; measured 1e-11).
+    np.testing.assert_allclose(_sensor_axes(prototype_fmu)[:6], SIX_CHANNEL_AXES, rtol=0, atol=1e-15)
+    G = linearise("VirtualPrototype").sensor_frf(50.0)
+    np.testing.assert_allclose(G[:6, 0], SIX_CHANNEL_FRF_50HZ_LEG1, rtol=0,
+                               atol=1e-9 * np.abs(SIX_CHANNEL_FRF_50HZ_LEG1).max())
+    assert not G[6:].any()                  # nSensors = 6: the other channels read 0
+
+
+def test_each_channel_draws_its_own_errors(prototype):
+    # nSensors = 12: channels 7-12 get their own sensitivity, transverse and alignment errors, within
+    # the tolerances' bound and not copies of channels 1-6's (each drawn across-axis error is
+    # independent, so two equal error vectors would be a coincidence of 1e-16)
+    p = prototype
+    axes = _sensor_axes(built_fmu("VirtualPrototype"), nSensors=12)
+    np.testing.assert_array_equal(axes[:6], _sensor_axes(built_fmu("VirtualPrototype"))[:6])
+    errors = axes - p.sensorDirection
+    bound = p.sensitivityTolerance + np.sqrt(2) * (p.transverseSensitivity + np.radians(p.sensorMisalignment))
+    size = np.linalg.norm(errors, axis=1)
+    assert np.all(size <= 1.01 * bound) and np.all(size > 0.05 * bound)
+    gain = np.einsum("ij,ij->i", axes, p.sensorDirection)       # 1 + each channel's sensitivity error
+    assert np.all(np.abs(gain - 1) <= p.sensitivityTolerance + 1e-4)
+    assert len(set(np.round(gain, 12))) == 12
+    across = errors - (gain - 1)[:, None] * p.sensorDirection
+    for k in range(6, 12):
+        assert np.min(np.linalg.norm(across[:6] - across[k], axis=1)) > 1e-3 * bound
+    # a direction of length 1.05 (a channel reading 5 % high): the same draws on it, 5 % larger
+    high = _sensor_axes(built_fmu("VirtualPrototype"), nSensors=12,
+                        **{f"sensorDirection[9,{j + 1}]": 1.05 * p.sensorDirection[8, j] for j in range(3)})
+    np.testing.assert_allclose(high[8], 1.05 * axes[8], rtol=1e-14)
+
+
+def test_any_axis_gets_its_errors(prototype):
+    # the across-axis errors are built on d x h; an axis along the helper h = (0.6, 0, 0.8), or
+    # within 30 deg of it, takes another helper: finite, within the bound, and draws as usual
+    p = prototype
+    bound = p.sensitivityTolerance + np.sqrt(2) * (p.transverseSensitivity + np.radians(p.sensorMisalignment))
+    for d in ([0.6, 0.0, 0.8], [0.5, 0.1, 0.86], [0.0, 1.0, 0.0]):
+        d = np.array(d) / np.linalg.norm(d)
+        axes = _sensor_axes(built_fmu("VirtualPrototype"), nSensors=7,
+                            **{f"sensorDirection[7,{j + 1}]": v for j, v in enumerate(d)})
+        assert np.isfinite(axes).all() and 0.05 * bound < np.linalg.norm(axes[6] - d) <= 1.01 * bound
+
+
+def test_channels_beyond_nsensors_have_no_axis(prototype):
+    axes = _sensor_axes(built_fmu("VirtualPrototype"), nSensors=9, sensorEffects=1)
+    assert not axes[9:].any() and np.all(np.linalg.norm(axes[:9], axis=1) > 0.9)
 
 
 def _pade(f_hz, delay_s):
@@ -186,8 +261,9 @@ def test_converter_delay_is_its_samples(prototype, off):
     for samples in (prototype.converterDelaySamples, 5.0):
         lin = _alone(acquisitionDynamics=1, converterDelaySamples=samples)
         for f in FREQS_HZ:
-            ratio = lin.sensor_frf(f) / (off.sensor_frf(f) * _butterworth(f, fa))
-            big = np.abs(off.sensor_frf(f)) > 1e-3 * np.abs(off.sensor_frf(f)).max()
+            n = prototype.n_sensors                 # the channels in use (the others read 0)
+            ratio = lin.sensor_frf(f)[:n] / (off.sensor_frf(f)[:n] * _butterworth(f, fa))
+            big = np.abs(off.sensor_frf(f)[:n]) > 1e-3 * np.abs(off.sensor_frf(f)).max()
             np.testing.assert_allclose(np.abs(ratio[big]), 1.0, atol=1e-6)
             x = 2 * np.pi * f * samples * T
             np.testing.assert_allclose(np.angle(ratio[big]), -x, rtol=0, atol=1.05 * x ** 5 / 720 + 1e-8)
@@ -245,9 +321,11 @@ def test_cosimulation_at_100_us_integrates_every_effect_exactly():
     expected = np.array(expected)
     with Plant("VirtualPrototype") as plant:
         run = plant.run(F, h)
+    n = 6 + model.load_platform(built_fmu("VirtualPrototype")).n_sensors     # the channels in use
     got = np.hstack([run.platform_accel, run.sensor_accel])
-    err = np.abs(got - expected).max(axis=0) / np.abs(expected).max(axis=0)
+    err = np.abs(got - expected)[:, :n].max(axis=0) / np.abs(expected)[:, :n].max(axis=0)
     assert err.max() < 1e-5, err
+    assert not got[:, n:].any() and not np.abs(expected[:, n:]).max() > 1e-12 * np.abs(expected).max()
 
 
 def test_seismic_base_is_a_block_on_its_mounts(prototype, off):

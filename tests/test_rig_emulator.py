@@ -16,7 +16,7 @@ import pytest
 from mvp.cosim.instance import Instance
 from mvp.rig import faults as rig_faults
 from mvp.rig import protocol, start_emulator
-from mvp.rig.plant import FORCE_NAMES, READING_NAMES
+from mvp.rig.plant import FORCE_NAMES, reading_names
 from mvp.rig.protocol import Config, Farewell, Frame, FrameError, Kind, Mode, Refuse
 
 TS = 1e-4                   # s, sample period of these tests
@@ -55,15 +55,17 @@ class Client:
         self.sock.close()
 
 
-def direct_plant_run(fmu_path, forces: np.ndarray) -> np.ndarray:
+def direct_plant_run(fmu_path, forces: np.ndarray, n_sensors: int = 6) -> np.ndarray:
     """Step the plant FMU directly (the project's FMU wrapper): row j of ``forces`` (N) held over
-    [j*TS, (j+1)*TS); returns the 12 readings at the end of each sample, shape (n, 12)."""
-    out = np.empty((len(forces), 12))
-    with Instance("direct", fmu_path, {"payloadMass": PARAMS["payloadMass"]}) as inst:
+    [j*TS, (j+1)*TS); returns the readings (n_sensors accelerometers, then platformAccel) at the
+    end of each sample, shape (n, n_sensors + 6)."""
+    names = reading_names(n_sensors)
+    out = np.empty((len(forces), len(names)))
+    with Instance("direct", fmu_path, {"payloadMass": PARAMS["payloadMass"], "nSensors": n_sensors}) as inst:
         for j, f in enumerate(forces):
             inst.set_reals(dict(zip(FORCE_NAMES, f)), j * TS)
             inst.step(j * TS, TS)
-            out[j] = inst.get_reals(READING_NAMES)
+            out[j] = inst.get_reals(names)
     return out
 
 
@@ -82,6 +84,9 @@ def test_handshake_checks_period_channels_and_mode(simplified_fmu):
                                ({"mode": Mode.REALTIME}, Refuse.MODE)):
             answer = c.hello(**kwargs)
             assert (answer.kind, answer.status) == (Kind.REFUSE, reason)
+            # REFUSE carries the rig's configuration: what it would have accepted
+            assert answer.values.shape == (1, 8) and answer.values[0, Config.SAMPLE_PERIOD] == TS
+            assert tuple(answer.values[0, [Config.COMMAND_CHANNELS, Config.SENSOR_CHANNELS]]) == (6, 12)
         welcome = c.hello()
         assert welcome.kind == Kind.WELCOME
         config, reading = welcome.values[0, :8], welcome.values[0, 8:]
@@ -119,6 +124,38 @@ def test_lockstep_answers_are_the_plant_bit_for_bit(simplified_fmu):
         c.close()
     assert got.tobytes() == want[:j].tobytes()
     assert rig.stats()["rig"]["commands_repeated"] == 1
+
+
+def test_twelve_accelerometers_make_sensor_frames_of_eighteen_channels(simplified_fmu):
+    """A plant with nSensors = 12: the emulator says so (ready file, the adapter's start values), refuses
+    a HELLO for six accelerometers (CHANNELS, with its 18 channels in the REFUSE), welcomes one for
+    twelve with an 18-channel reading and at most 227 samples a frame (4096 / 18), answers commands
+    with 18-channel samples equal to the plant run directly, and applies no command whose answer
+    would not fit a frame."""
+    forces = drive(300)
+    want = direct_plant_run(simplified_fmu, forces, n_sensors=12)
+    with start_emulator(simplified_fmu, {**PARAMS, "nSensors": 12}, sample_period=TS, sessions=0) as rig:
+        assert rig.n_sensors == 12 and rig.adapter_parameters()["nSensors"] == 12
+        c = Client(rig.port)
+        refused = c.hello()
+        assert (refused.kind, refused.status) == (Kind.REFUSE, Refuse.CHANNELS)
+        assert refused.values[0, Config.SENSOR_CHANNELS] == 18
+        welcome = c.hello(channels=(6, 18))
+        assert welcome.kind == Kind.WELCOME and welcome.values.shape == (1, 8 + 18)
+        assert welcome.values[0, Config.SENSOR_CHANNELS] == 18
+        assert welcome.values[0, Config.MAX_SAMPLES_PER_FRAME] == 4096 // 18
+        got = lockstep_answers(c, forces, [1] * 20 + [7] * 20 + [64] * 2)
+        j = len(got)
+        c.send(Frame(Kind.COMMAND, c.session, 0, j, np.ones((300, 6))))      # 300 x 18 > 4096: not applied
+        answer = c.command(j, forces[j:j + 1])
+        assert (answer.kind, answer.first_sample, answer.values.shape) == (Kind.SENSOR, j, (1, 18))
+        got = np.vstack([got, answer.values])
+        c.close()
+        rig.stop()
+        assert "the rig's plant has 12 accelerometers (18 sensor channels)" in rig.log()
+    assert got.tobytes() == want[:j + 1].tobytes()
+    assert np.abs(want[:, 6:12]).max() > 0                                 # accelerometers 7..12 measured
+    assert rig.stats()["rig"]["frames_unexpected"] == 1
 
 
 def test_the_emulator_serves_the_virtual_prototype_like_any_plant_fmu(prototype_fmu):

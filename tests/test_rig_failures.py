@@ -141,6 +141,7 @@ def test_stop_signals_ramp_down_say_farewell_and_write_the_counters(simplified_f
 @pytest.mark.parametrize("params, says", [
     ({"noSuchParam": 1.0}, "argument --param: SimplifiedPlant.fmu: no parameter 'noSuchParam'"),
     ({"payloadMass": -1.0}, "argument --param: SimplifiedPlant.fmu refused its parameters (payloadMass=-1)"),
+    ({"nSensors": 13}, "argument --param: SimplifiedPlant.fmu refused its parameters (nSensors=13)"),
 ])
 def test_start_emulator_raises_the_emulators_own_reason(simplified_fmu, tmp_path, params, says):
     """A parameter the plant does not have, or one its initialisation refuses: the emulator
@@ -202,6 +203,7 @@ class FailingPlant:
         self.fail_at = fail_at
         self.sessions = 0
         self.stopped = 0
+        self.n_sensors = 6                  # readings of 6 + 6 channels
 
     def start(self, sample_period: float, start_time: float = 0.0) -> np.ndarray:
         self.sessions += 1

@@ -44,6 +44,10 @@ def _campaign(s, capsys):
 
 
 def _check_run(r, s, rig_line):
+    if r.outcome.status not in ("max-iterations", "diverged") and r.run.get("timing", {}).get("missed_deadlines"):
+        # late commands (the master kept off the CPU for longer than the lead) made the rig hold
+        # steps in the drive, and the controller's guards stopped the campaign: as missing the tolerance
+        return False, {"status": r.outcome.status, "message": r.outcome.message}
     assert r.outcome.status in ("max-iterations", "diverged"), r.outcome.message
     assert [rec.iteration for rec in r.records] == [0, 1, 2, 3]
     c = r.run["link_counters"]
@@ -90,6 +94,10 @@ def test_trial2_in_real_time_with_loss_and_jitter_meets_the_papers_errors(simpli
     assert s.rig["realtime_factor"] == 1.0 and s.rig["command_lead_samples"] == 1000
     r, rig_line = _campaign(s, capsys)
     within, last = _check_run(r, s, rig_line)
+    if not within and "status" in last:          # stopped by late commands: the half-speed run is the test
+        r, rig_line = _rerun_at_half_speed(s, r, capsys)
+        s = dataclasses.replace(s, rig={**s.rig, "realtime_factor": 0.5})
+        within, last = _check_run(r, s, rig_line)
     # what make simulate writes: the frame statistics and both lateness histograms in summary.json
     w = writer.RunWriter(s, {"run_id": "rt", "master": "fmpy", **r.run}, tmp_path)
     w.finish(r.outcome, r.series, plots=False)
@@ -98,12 +106,17 @@ def test_trial2_in_real_time_with_loss_and_jitter_meets_the_papers_errors(simpli
     assert summary["timing"]["lateness_histogram"]["counts"] == r.run["timing"]["lateness_histogram"]["counts"]
     rig_counts = r.run["rig"]["timing"]["lateness_histogram"]["counts"]
     assert summary["rig"]["timing"]["lateness_histogram"]["counts"] == rig_counts
-    if not within:
-        missed = r.run["timing"]["missed_deadlines"]
-        assert missed > 0, f"outside the tolerance without any missed deadline: {last}"
-        print(f"\n1.0x: {missed} steps ended more than the lead behind the rig's clock (the machine kept the "
-              f"master off the CPU for up to {r.run['timing']['worst_lateness_s'] * 1e3:.0f} ms); again at 0.5x")
+    if not within and s.rig["realtime_factor"] == 1.0:
+        r, rig_line = _rerun_at_half_speed(s, r, capsys)
         half = dataclasses.replace(s, rig={**s.rig, "realtime_factor": 0.5})
-        r, rig_line = _campaign(half, capsys)
         within, last = _check_run(r, half, rig_line)
     assert within, last
+
+
+def _rerun_at_half_speed(s, r, capsys):
+    """The campaign again at 0.5x, after one at 1.0x that missed deadlines (and only then)."""
+    missed = r.run["timing"]["missed_deadlines"]
+    assert missed > 0, f"outside the tolerance without any missed deadline: {r.outcome.message}"
+    print(f"\n1.0x: {missed} steps ended more than the lead behind the rig's clock (the machine kept the "
+          f"master off the CPU for up to {r.run['timing']['worst_lateness_s'] * 1e3:.0f} ms); again at 0.5x")
+    return _campaign(dataclasses.replace(s, rig={**s.rig, "realtime_factor": 0.5}), capsys)

@@ -17,6 +17,7 @@ import pytest
 
 pytest.importorskip("libcosimpy")
 
+from mvp.contract import MAX_SENSORS  # noqa: E402
 from mvp.cosim import libcosim_master as lm  # noqa: E402
 from mvp import scenario  # noqa: E402
 from mvp.integration import ssp  # noqa: E402
@@ -49,7 +50,7 @@ def test_package_carries_every_start_value(package, short_trial2):
     assert set(bound["controller"]) == set(want)
     assert float(bound["controller"]["targetPhase[8]"]) == want["targetPhase[8]"]
     assert float(bound["plant"]["payloadMass"]) == 10.0
-    assert len(system.connections) == 12
+    assert len(system.connections) == 6 + MAX_SENSORS         # legForce[1..6], sensorAccel[1..MAX_SENSORS]
 
 
 def test_a_broken_package_fails_validation(tmp_path, package):

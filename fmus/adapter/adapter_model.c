@@ -27,12 +27,16 @@ static void log_from_link(void *context, int level, const char *message)
 
 /* ---- outputs ---------------------------------------------------------------- */
 
-/* The rig's reading (sensorAccel then platformAccel) and the link's counters. */
+/* The rig's reading (its nSensors accelerometers, then platformAccel; the
+ * sensorAccel channels beyond nSensors read 0) and the link's counters. */
 static void publish(struct ModelData *data)
 {
     const mvp_link *link = &data->link;
-    memcpy(data->sensorAccel, link->reading, sizeof data->sensorAccel);
-    memcpy(data->platformAccel, link->reading + 6, sizeof data->platformAccel);
+    int n = link->channels - MVP_PLATFORM_CHANNELS;
+    if (n < 0 || n > MVP_MAX_SENSORS) n = 0;          /* before a session was ever opened: nothing to show */
+    memset(data->sensorAccel, 0, sizeof data->sensorAccel);
+    memcpy(data->sensorAccel, link->reading, (size_t)n * sizeof *data->sensorAccel);
+    memcpy(data->platformAccel, link->reading + n, sizeof data->platformAccel);
     const mvp_link_counters *k = &link->counters;
     data->framesSent = k->frames_sent;
     data->framesReceived = k->frames_received;
@@ -62,6 +66,9 @@ static const char *parameter_problem(const struct ModelData *d, char *text, size
         return snprintf(text, size, "rigPort = %d is not a UDP port (1..65535)", (int)d->rigPort), text;
     if (d->mode != MVP_MODE_LOCKSTEP && d->mode != MVP_MODE_REALTIME)
         return snprintf(text, size, "mode = %d is neither 0 (lockstep) nor 1 (real time)", (int)d->mode), text;
+    if (d->nSensors < MVP_MIN_SENSORS || d->nSensors > MVP_MAX_SENSORS)
+        return snprintf(text, size, "nSensors = %d is outside %d..%d (accelerometers of the rig)", (int)d->nSensors,
+                        MVP_MIN_SENSORS, MVP_MAX_SENSORS), text;
     struct { const char *name; double value; int zero_allowed; } times[] = {
         {"samplePeriod", d->samplePeriod, 0},     {"connectTimeout", d->connectTimeout, 0},
         {"replyTimeout", d->replyTimeout, 0},     {"retransmitInterval", d->retransmitInterval, 0},
@@ -78,7 +85,7 @@ static const char *parameter_problem(const struct ModelData *d, char *text, size
     if (d->commandRepeatSamples < 0 || d->commandRepeatSamples > MVP_LINK_CMD_RING / 2)
         return snprintf(text, size, "commandRepeatSamples = %d is outside 0..%d", (int)d->commandRepeatSamples,
                         MVP_LINK_CMD_RING / 2), text;
-    int most = MVP_FRAME_MAX_VALUES / MVP_SENSOR_CHANNELS;
+    int most = MVP_FRAME_MAX_VALUES / MVP_SENSOR_CHANNELS_MIN;     /* (fewer a frame with more accelerometers) */
     if (d->maxSamplesPerFrame < 1 || d->maxSamplesPerFrame > most)
         return snprintf(text, size, "maxSamplesPerFrame = %d is outside 1..%d", (int)d->maxSamplesPerFrame, most), text;
     return NULL;
@@ -106,6 +113,7 @@ fmi2Status model_exit_initialization(ModelData *data, const Runtime *rt)
     s->command_lead_samples = data->commandLeadSamples;
     s->command_repeat_samples = data->commandRepeatSamples;
     s->max_samples_per_frame = data->maxSamplesPerFrame;
+    s->n_sensors = data->nSensors;
     link->log = log_from_link;
     link->log_context = data;
 

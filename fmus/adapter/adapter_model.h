@@ -22,7 +22,7 @@ struct ModelData {
     double legForce[6];              /* N, actuator force of leg i, positive extending */
 
     /* outputs: the plant's, as the rig measured them at the end of the step */
-    double sensorAccel[6];           /* m/s2, the six accelerometers */
+    double sensorAccel[MVP_MAX_SENSORS];   /* m/s2, the accelerometers 1..nSensors; 0 beyond */
     double platformAccel[6];         /* m/s2 (x, y, z), rad/s2 (rx, ry, rz) */
 
     /* outputs: the link's counters (PROTOCOL.md) and the adapter's force limit */
@@ -51,6 +51,7 @@ struct ModelData {
     int32_t commandRepeatSamples;
     int32_t maxSamplesPerFrame;
     double forceLimit;               /* N */
+    int32_t nSensors;                /* the rig's accelerometers, MVP_MIN_SENSORS..MVP_MAX_SENSORS */
 
     /* not FMI variables */
     mvp_link link;                   /* the session with the rig */

@@ -80,15 +80,21 @@ static int within_limits(unsigned n, unsigned c)
     return n <= MVP_FRAME_MAX_SAMPLES && c <= MVP_FRAME_MAX_CHANNELS && n * c <= MVP_FRAME_MAX_VALUES;
 }
 
-/* The n x c a frame of this kind must have (PROTOCOL.md, "Kinds"). */
+static int sensor_channels_valid(unsigned c)
+{
+    return c >= MVP_SENSOR_CHANNELS_MIN && c <= MVP_SENSOR_CHANNELS_MAX;
+}
+
+/* The n x c a frame of this kind may have (PROTOCOL.md, "Kinds"); the session
+ * layer then takes only its session's sensor channel count. */
 static int shape_is_valid(uint8_t kind, unsigned n, unsigned c)
 {
     switch (kind) {
-    case MVP_KIND_HELLO: return n == 1 && c == MVP_CONFIG_VALUES;
-    case MVP_KIND_WELCOME: return n == 1 && c == MVP_CONFIG_VALUES + MVP_SENSOR_CHANNELS;
+    case MVP_KIND_HELLO:
+    case MVP_KIND_REFUSE: return n == 1 && c == MVP_CONFIG_VALUES;
+    case MVP_KIND_WELCOME: return n == 1 && c >= MVP_CONFIG_VALUES && sensor_channels_valid(c - MVP_CONFIG_VALUES);
     case MVP_KIND_COMMAND: return n >= 1 && c == MVP_COMMAND_CHANNELS;
-    case MVP_KIND_SENSOR: return n >= 1 && c == MVP_SENSOR_CHANNELS;
-    case MVP_KIND_REFUSE:
+    case MVP_KIND_SENSOR: return n >= 1 && sensor_channels_valid(c);
     case MVP_KIND_BYE:
     case MVP_KIND_FAREWELL: return n == 0 && c == 0;
     default: return 0;

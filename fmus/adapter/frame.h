@@ -10,7 +10,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define MVP_FRAME_VERSION 1
+#define MVP_FRAME_VERSION 2
 #define MVP_FRAME_HEADER_BYTES 28          /* bytes before the values */
 #define MVP_FRAME_OVERHEAD_BYTES 32        /* header + CRC-32 */
 #define MVP_FRAME_MAX_SAMPLES 1024         /* n */
@@ -18,9 +18,19 @@
 #define MVP_FRAME_MAX_VALUES 4096          /* n * c */
 #define MVP_FRAME_MAX_BYTES (MVP_FRAME_OVERHEAD_BYTES + 8 * MVP_FRAME_MAX_VALUES)
 
-/* Channel counts and configuration vector of this platform. */
+/* Channel counts and configuration vector of this platform. A rig has nSensors
+ * accelerometers, MVP_MIN_SENSORS..MVP_MAX_SENSORS; a sensor sample is its
+ * nSensors accelerometer signals then the six platform accelerations:
+ * MVP_SENSOR_CHANNELS(nSensors) channels, agreed in the handshake.
+ * MVP_MAX_SENSORS is the C side's copy of mvp.contract.MAX_SENSORS (the
+ * interface's sensorAccel[1..MAX_SENSORS]); tests/test_protocol.py keeps them equal. */
+#define MVP_MAX_SENSORS 12
+#define MVP_MIN_SENSORS 6                  /* as many as the platform's DOFs */
 #define MVP_COMMAND_CHANNELS 6             /* leg forces, N */
-#define MVP_SENSOR_CHANNELS 12             /* sensorAccel[6], platformAccel[6] */
+#define MVP_PLATFORM_CHANNELS 6            /* platformAccel[6], after the accelerometers */
+#define MVP_SENSOR_CHANNELS(n_sensors) ((n_sensors) + MVP_PLATFORM_CHANNELS)
+#define MVP_SENSOR_CHANNELS_MIN MVP_SENSOR_CHANNELS(MVP_MIN_SENSORS)   /* 12 */
+#define MVP_SENSOR_CHANNELS_MAX MVP_SENSOR_CHANNELS(MVP_MAX_SENSORS)   /* 18 */
 #define MVP_CONFIG_VALUES 8
 enum mvp_config_index {
     MVP_CONFIG_SAMPLE_PERIOD = 0,          /* s */
@@ -67,7 +77,7 @@ typedef enum {
     MVP_FRAME_TOO_LARGE,       /* n, c or n*c above the limits */
     MVP_FRAME_BAD_LENGTH,      /* length is not 32 + 8*n*c */
     MVP_FRAME_BAD_CHECKSUM,
-    MVP_FRAME_BAD_SHAPE,       /* n x c not the one of its kind */
+    MVP_FRAME_BAD_SHAPE,       /* n x c not one of its kind's */
     MVP_FRAME_NOT_FINITE,      /* a NaN or infinite value */
     MVP_FRAME_NO_ROOM          /* encoder: output buffer too small or bad frame */
 } mvp_frame_result;

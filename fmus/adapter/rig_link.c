@@ -32,15 +32,33 @@ static void note(mvp_link *link, int level, const char *format, ...)
     if (link->log) link->log(link->log_context, level, message);
 }
 
-static const char *refuse_text(unsigned reason)
+/* Why the rig refused, in words, with what differs (`rig`: the rig's configuration vector, REFUSE's values). */
+static void refuse_text(const mvp_link *link, unsigned reason, const double *rig, char *text, size_t size)
 {
+    const mvp_link_settings *s = &link->settings;
     switch (reason) {
-    case MVP_REFUSE_SAMPLE_PERIOD: return "its sample period differs from samplePeriod";
-    case MVP_REFUSE_CHANNELS: return "its channel counts differ";
-    case MVP_REFUSE_MODE: return "it does not run in the requested mode";
-    case MVP_REFUSE_BUSY: return "it is busy with another session";
-    case MVP_REFUSE_CONFIG: return "the configuration is invalid";
-    default: return "unknown reason";
+    case MVP_REFUSE_SAMPLE_PERIOD:
+        snprintf(text, size, "its sample period differs from samplePeriod (the rig's %.9g s, samplePeriod = %.9g s)",
+                 rig[MVP_CONFIG_SAMPLE_PERIOD], s->sample_period);
+        return;
+    case MVP_REFUSE_CHANNELS:
+        if (rig[MVP_CONFIG_SENSOR_CHANNELS] != link->channels) {
+            snprintf(text, size, "its channel counts differ: the rig has %g accelerometers (%g sensor channels), "
+                     "the adapter's nSensors = %d (%d sensor channels); set nSensors = %g",
+                     rig[MVP_CONFIG_SENSOR_CHANNELS] - MVP_PLATFORM_CHANNELS, rig[MVP_CONFIG_SENSOR_CHANNELS],
+                     s->n_sensors, link->channels, rig[MVP_CONFIG_SENSOR_CHANNELS] - MVP_PLATFORM_CHANNELS);
+            return;
+        }
+        snprintf(text, size, "its channel counts differ: the rig has %g command channels, the adapter %d",
+                 rig[MVP_CONFIG_COMMAND_CHANNELS], MVP_COMMAND_CHANNELS);
+        return;
+    case MVP_REFUSE_MODE:
+        snprintf(text, size, "it does not run in the requested mode (the rig's mode %g, the adapter's mode = %d)",
+                 rig[MVP_CONFIG_MODE], s->mode);
+        return;
+    case MVP_REFUSE_BUSY: snprintf(text, size, "it is busy with another session"); return;
+    case MVP_REFUSE_CONFIG: snprintf(text, size, "the configuration is invalid"); return;
+    default: snprintf(text, size, "unknown reason %u", reason); return;
     }
 }
 
@@ -179,6 +197,7 @@ static int receive(mvp_link *link, double timeout_s)
 void mvp_link_init(mvp_link *link)
 {
     link->open = 0;
+    link->channels = 0;
     link->udp.fd = -1;
     link->udp.port_unreachable = 0;
     link->error[0] = '\0';
@@ -204,11 +223,12 @@ static int check_welcome(mvp_link *link, const double *rig)
              s->sample_period);
         return -1;
     }
-    if (rig[MVP_CONFIG_COMMAND_CHANNELS] != MVP_COMMAND_CHANNELS ||
-        rig[MVP_CONFIG_SENSOR_CHANNELS] != MVP_SENSOR_CHANNELS) {
-        note(link, MVP_LOG_ERROR, "rig has %g command and %g sensor channels, the adapter %d and %d",
-             rig[MVP_CONFIG_COMMAND_CHANNELS], rig[MVP_CONFIG_SENSOR_CHANNELS], MVP_COMMAND_CHANNELS,
-             MVP_SENSOR_CHANNELS);
+    if (rig[MVP_CONFIG_COMMAND_CHANNELS] != MVP_COMMAND_CHANNELS || rig[MVP_CONFIG_SENSOR_CHANNELS] != link->channels ||
+        link->frame.channel_count != MVP_CONFIG_VALUES + link->channels) {
+        note(link, MVP_LOG_ERROR, "rig has %g command and %g sensor channels (%g accelerometers), "
+             "the adapter %d and %d (nSensors = %d)", rig[MVP_CONFIG_COMMAND_CHANNELS], rig[MVP_CONFIG_SENSOR_CHANNELS],
+             rig[MVP_CONFIG_SENSOR_CHANNELS] - MVP_PLATFORM_CHANNELS, MVP_COMMAND_CHANNELS, link->channels,
+             s->n_sensors);
         return -1;
     }
     if (rig[MVP_CONFIG_MODE] != s->mode) {
@@ -234,6 +254,8 @@ int mvp_link_open(mvp_link *link)
     link->rx_newest = -1;
     link->cmd_first = -1;
     link->sent_len = 0;
+    link->channels = MVP_SENSOR_CHANNELS(s->n_sensors);
+    memset(link->reading, 0, sizeof link->reading);
     for (int i = 0; i < MVP_LINK_RX_RING; i++) link->rx_index[i] = -1;
     if (mvp_udp_open(&link->udp, s->address, s->port, err, sizeof err) != 0) {
         note(link, MVP_LOG_ERROR, "rig link: %s", err);
@@ -247,7 +269,7 @@ int mvp_link_open(mvp_link *link)
     memset(config, 0, MVP_CONFIG_VALUES * sizeof *config);
     config[MVP_CONFIG_SAMPLE_PERIOD] = s->sample_period;
     config[MVP_CONFIG_COMMAND_CHANNELS] = MVP_COMMAND_CHANNELS;
-    config[MVP_CONFIG_SENSOR_CHANNELS] = MVP_SENSOR_CHANNELS;
+    config[MVP_CONFIG_SENSOR_CHANNELS] = link->channels;
     config[MVP_CONFIG_MODE] = s->mode;
     config[MVP_CONFIG_MAX_SAMPLES_PER_FRAME] = s->max_samples_per_frame;
     config[MVP_CONFIG_START_TIME] = s->start_time;
@@ -277,8 +299,9 @@ int mvp_link_open(mvp_link *link)
             continue;
         }
         if (link->frame.kind == MVP_KIND_REFUSE) {
-            note(link, MVP_LOG_ERROR, "the rig at %s:%d refused the session: %s", s->address, s->port,
-                 refuse_text(link->frame.status));
+            char why[384];
+            refuse_text(link, link->frame.status, link->frame.values, why, sizeof why);
+            note(link, MVP_LOG_ERROR, "the rig at %s:%d refused the session: %s", s->address, s->port, why);
             mvp_udp_close(&link->udp);
             return -1;
         }
@@ -291,7 +314,7 @@ int mvp_link_open(mvp_link *link)
             mvp_link_abort(link);
             return -1;
         }
-        memcpy(link->reading, link->frame.values + MVP_CONFIG_VALUES, sizeof link->reading);
+        memcpy(link->reading, link->frame.values + MVP_CONFIG_VALUES, (size_t)link->channels * sizeof *link->reading);
         link->open = 1;
         note(link, MVP_LOG_INFO, "session %08x with the rig at %s:%d: %s, Ts = %g s, rig watchdog %g s, ramp-down %g s",
              (unsigned)link->session, s->address, s->port, s->mode == MVP_MODE_LOCKSTEP ? "lockstep" : "real time",
@@ -335,12 +358,13 @@ static int lockstep_exchange(mvp_link *link, const double force[MVP_COMMAND_CHAN
             note(link, MVP_LOG_ERROR, "the rig ended the session: %s", farewell_text(f->status));
             return -1;
         }
-        if (f->kind != MVP_KIND_SENSOR) {
+        if (f->kind != MVP_KIND_SENSOR || f->channel_count != link->channels) {
             if (f->kind != MVP_KIND_WELCOME) link->counters.frames_rejected++;
             continue;
         }
         if (f->first_sample == first && f->sample_count == n) {
-            memcpy(link->reading, f->values + (n - 1) * MVP_SENSOR_CHANNELS, sizeof link->reading);
+            memcpy(link->reading, f->values + (size_t)(n - 1) * link->channels,
+                   (size_t)link->channels * sizeof *link->reading);
             link->counters.rig_status = f->status;
             link->next_sample += n;
             return 0;
@@ -385,6 +409,10 @@ static void store_sensor_frame(mvp_link *link)
 {
     const mvp_frame *f = &link->frame;
     int64_t last = f->first_sample + f->sample_count - 1;
+    if (f->channel_count != link->channels) {          /* not this session's sensor samples */
+        link->counters.frames_rejected++;
+        return;
+    }
     link->counters.rig_status |= f->status;
     if (last < link->next_sample) {
         link->counters.frames_late++;
@@ -396,7 +424,8 @@ static void store_sensor_frame(mvp_link *link)
         if (j < link->next_sample || j >= link->next_sample + MVP_LINK_RX_RING || have_sample(link, j)) continue;
         int slot = (int)(j & (MVP_LINK_RX_RING - 1));
         link->rx_index[slot] = j;
-        memcpy(link->rx_values[slot], f->values + i * MVP_SENSOR_CHANNELS, sizeof link->rx_values[slot]);
+        memcpy(link->rx_values[slot], f->values + (size_t)i * link->channels,
+               (size_t)link->channels * sizeof link->rx_values[slot][0]);
     }
 }
 
@@ -433,7 +462,9 @@ static int realtime_step(mvp_link *link, const double force[MVP_COMMAND_CHANNELS
         else if (link->frame.kind != MVP_KIND_WELCOME) link->counters.frames_rejected++;
     }
     for (int64_t j = first; j <= last; j++) {
-        if (have_sample(link, j)) memcpy(link->reading, link->rx_values[j & (MVP_LINK_RX_RING - 1)], sizeof link->reading);
+        if (have_sample(link, j))
+            memcpy(link->reading, link->rx_values[j & (MVP_LINK_RX_RING - 1)],
+                   (size_t)link->channels * sizeof *link->reading);
         else link->counters.samples_missed++;   /* hold the previous sample's value */
     }
     link->next_sample = last + 1;
@@ -449,10 +480,13 @@ int mvp_link_step(mvp_link *link, const double force[MVP_COMMAND_CHANNELS], int 
         return -1;
     }
     /* Long steps go in chunks: lockstep one frame each (at most the smaller of
-     * both sides' frame sizes), real time at most a quarter of the command ring. */
+     * both sides' frame sizes, and what the answer's sensor frame holds), real
+     * time at most a quarter of the command ring. */
     int realtime = link->settings.mode == MVP_MODE_REALTIME;
     int per_chunk = realtime ? MVP_LINK_CMD_RING / 4 : link->settings.max_samples_per_frame;
     if (!realtime && per_chunk > link->rig_max_samples) per_chunk = link->rig_max_samples;
+    int fits = MVP_FRAME_MAX_VALUES / link->channels;
+    if (!realtime && per_chunk > fits) per_chunk = fits;
     int rc = 0;
     for (int done = 0; done < samples && rc == 0;) {
         int n = samples - done < per_chunk ? samples - done : per_chunk;

@@ -34,6 +34,8 @@ typedef struct {
     int command_lead_samples;        /* real time: stamp commands this many samples ahead */
     int command_repeat_samples;      /* real time: repeat this many earlier commands in each frame */
     int max_samples_per_frame;       /* most samples the adapter puts in one COMMAND frame */
+    int n_sensors;                   /* the rig's accelerometers (MVP_MIN_SENSORS..MVP_MAX_SENSORS): a sensor
+                                        sample has MVP_SENSOR_CHANNELS(n_sensors) channels */
 } mvp_link_settings;
 
 /* Counters (FMU outputs). Frames are the rig's frames of this session. */
@@ -69,7 +71,9 @@ typedef struct {
     int64_t next_sample;             /* the next sample the adapter steps over */
     int rig_max_samples;             /* from WELCOME */
     double rig_watchdog_s, rig_ramp_down_s;
-    double reading[MVP_SENSOR_CHANNELS];   /* the latest sensor sample (of next_sample - 1) */
+    int channels;                    /* of a sensor sample: MVP_SENSOR_CHANNELS(settings.n_sensors) */
+    double reading[MVP_SENSOR_CHANNELS_MAX];  /* the latest sensor sample (of next_sample - 1), `channels` values:
+                                                 the accelerometers, then the platform accelerations */
 
     /* received sequence numbers */
     int rx_started;
@@ -78,7 +82,7 @@ typedef struct {
 
     /* real time: received sensor samples and sent commands, by sample index */
     int64_t rx_index[MVP_LINK_RX_RING];
-    double rx_values[MVP_LINK_RX_RING][MVP_SENSOR_CHANNELS];
+    double rx_values[MVP_LINK_RX_RING][MVP_SENSOR_CHANNELS_MAX];
     int64_t rx_newest;               /* newest sample index received */
     int64_t cmd_first;               /* first sample a command was stamped for (-1: none yet) */
     double cmd_values[MVP_LINK_CMD_RING][MVP_COMMAND_CHANNELS];

@@ -21,7 +21,7 @@ static const char *state_name(int32_t state) {
     case 4: return "converged";
     case 5: return "finished: maxIterations reached";
     case 6: return "stopped: the next drive level would exceed forceLimit";
-    case 7: return "stopped: a measurement was not finite";
+    case 7: return "stopped: a measurement was not finite, or the accelerometers left do not determine the six DOF";
     case 8: return "disabled: the enable input is low, drive ramped to zero";
     case 9: return "noise check: drive off, measuring the acquisition's floor";
     case 10: return "stopped: the identification failed";
@@ -34,6 +34,7 @@ void model_set_start_values(ModelData *data) {
     Controller_startup(&data->block);
     data->loggedState = data->block.state;
     data->reasonLogged = 0;
+    for (int k = 0; k < 12; k++) data->hardLogged[k] = 0;
 }
 
 fmi2Status model_exit_initialization(ModelData *data, const Runtime *rt) {
@@ -52,6 +53,38 @@ fmi2Status model_exit_initialization(ModelData *data, const Runtime *rt) {
 }
 
 double model_sample_period(const ModelData *data) { return (double)data->block.samplePeriod; }
+
+/* A channel found inconsistent with the others: its number, where it is, the numbers and what was done. */
+static void log_sensor_warning(const ControllerState *b, const Runtime *rt) {
+    int32_t k = b->suspectChannel >= 1 && b->suspectChannel <= 12 ? b->suspectChannel - 1 : 0;
+    const char *action = b->sensorStatus[k] > 1.5f ? "excluded from this window's evaluation on"
+                         : b->sensorAction == 1 ? "kept: the channels left would not determine the six DOF"
+                                                : "kept (sensorAction = 0)";
+    runtime_log(rt, fmi2Warning, "logStatusWarning",
+                "sensor channel %d (at %.4g, %.4g, %.4g m, axis %.4g, %.4g, %.4g) disagrees with the others: "
+                "apparent error %.4g pct (sensorTolPct %.4g), residual %.4g x its noise power (limit %.4g); %s",
+                (int)(k + 1), (double)b->sensorPosition[k][0], (double)b->sensorPosition[k][1],
+                (double)b->sensorPosition[k][2], (double)b->sensorDirection[k][0],
+                (double)b->sensorDirection[k][1], (double)b->sensorDirection[k][2],
+                (double)b->sensorErrPct[k], (double)b->sensorTolPct, (double)b->sensorScore[k],
+                (double)(b->residualLimit * b->residualLimit), action);
+}
+
+/* A channel excluded at once (saturated or not finite), and whether the rest still determine the DOF. */
+static void log_hard_faults(ModelData *data, const Runtime *rt) {
+    const ControllerState *b = &data->block;
+    for (int k = 0; k < 12; k++) {
+        int fault = b->sensorStatus[k] > 2.5f && b->sensorStatus[k] < 3.5f;
+        if (fault && !data->hardLogged[k]) {
+            runtime_log(rt, fmi2Warning, "logStatusWarning",
+                        "sensor channel %d read a sample beyond sensorRange %.4g m/s2 or not finite: excluded%s",
+                        k + 1, (double)b->sensorRange,
+                        b->sensorProblem ? "; the channels left do not determine the six DOF, stopping at the next "
+                                           "evaluation" : "");
+            data->hardLogged[k] = 1;
+        }
+    }
+}
 
 /* Why the controller stopped, in words: the line, the DOF and the numbers. */
 static void log_stop_reason(const ControllerState *b, const Runtime *rt) {
@@ -89,8 +122,10 @@ static void log_stop_reason(const ControllerState *b, const Runtime *rt) {
 fmi2Status model_do_samples(ModelData *data, uint32_t samples, const Runtime *rt) {
     ControllerState *b = &data->block;
     for (uint32_t k = 0; k < samples; k++) {
-        int32_t warnings = b->warnings;
+        int32_t warnings = b->warnings, sensorWarnings = b->sensorWarnings;
         Controller_dostep(b);
+        if (b->sensorWarnings != sensorWarnings) log_sensor_warning(b, rt);
+        log_hard_faults(data, rt);
         if (b->warnings != warnings) {
             int32_t w = b->worstIndex >= 1 && b->worstIndex <= 48 ? b->worstIndex - 1 : 0;
             runtime_log(rt, fmi2Warning, "logStatusWarning",

@@ -18,6 +18,7 @@ struct ModelData {
     ControllerState block; /* the generated block: parameters, inputs, outputs and its state */
     int32_t loggedState;   /* last state code reported through the log */
     int reasonLogged;      /* the reason of a stop in state 10 or 11 was logged */
+    int hardLogged[12];    /* channel k's exclusion as saturated or not finite was logged */
 };
 
 /* Texts of the parameter problems: CONTROLLER_PROBLEMS[code - 1] for the code

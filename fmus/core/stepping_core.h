@@ -112,7 +112,8 @@ typedef struct {
     int *status;                   /* written by fmi2GetInteger after every step */
     int last[4];                   /* the status last seen by the master */
 
-    /* accelerometer noise and ADC between the plant's sensorAccel and the controller */
+    /* accelerometer noise and ADC between the plant's sensorAccel and the controller, on the
+     * `channels` in use (the plant's nSensors); the bus's other input channels are left alone (0) */
     int32_t noise;                 /* 0: the controller reads the plant's slice */
     int32_t quantise;              /* an ADC (adc_bits > 0) */
     int64_t channels;

@@ -75,7 +75,11 @@ typedef struct {
     int rt_priority;                     /* SCHED_FIFO priority (MVP_RT_PRIORITY), 0: the normal policy */
     double latency, jitter, loss, duplicate, reorder, reorder_delay, corrupt;
     unsigned long long seed;
-    unsigned int force_vr[MVP_COMMAND_CHANNELS], reading_vr[MVP_SENSOR_CHANNELS];
+    unsigned int force_vr[MVP_COMMAND_CHANNELS], reading_vr[MVP_SENSOR_CHANNELS_MAX];
+    int channels;                        /* of a reading: the plant's nSensors accelerometers, then platformAccel */
+    int n_sensors;                       /* channels - MVP_PLATFORM_CHANNELS */
+    int frame_samples;                   /* most samples in one SENSOR frame: max_samples_per_frame, or fewer
+                                            when so many samples of `channels` values do not fit a frame */
     int n_params;
     unsigned int param_vr[MAX_PARAMS];
     char param_type[MAX_PARAMS];         /* 'r' Real, 'i' Integer, 'b' Boolean */
@@ -527,7 +531,7 @@ static void plant_stop(void)
 }
 
 /* a fresh instance, initialised with the parameters at start_time; 0 or -1 (P.error) */
-static int plant_start(double start_time, double reading[MVP_SENSOR_CHANNELS])
+static int plant_start(double start_time, double reading[MVP_SENSOR_CHANNELS_MAX])
 {
     plant_stop();
     P.failed = 0;
@@ -551,7 +555,7 @@ static int plant_start(double start_time, double reading[MVP_SENSOR_CHANNELS])
         if (plant_check(st, "setting the start values", 0, 0)) goto failed;
     }
     if (plant_check(P.exit_init(P.component), "fmi2ExitInitializationMode", 0, 0)) goto failed;
-    if (plant_check(P.get_real(P.component, S.reading_vr, MVP_SENSOR_CHANNELS, reading), "fmi2GetReal", 0, 0))
+    if (plant_check(P.get_real(P.component, S.reading_vr, (size_t)S.channels, reading), "fmi2GetReal", 0, 0))
         goto failed;
     return 0;
 failed:
@@ -560,12 +564,12 @@ failed:
 }
 
 /* hold force over sample j; the reading at its end. 0 or -1 (P.error) */
-static int plant_step(int64_t j, const double force[MVP_COMMAND_CHANNELS], double reading[MVP_SENSOR_CHANNELS])
+static int plant_step(int64_t j, const double force[MVP_COMMAND_CHANNELS], double reading[MVP_SENSOR_CHANNELS_MAX])
 {
     double t = P.start_time + (double)j * S.sample_period;
     if (plant_check(P.set_real(P.component, S.force_vr, MVP_COMMAND_CHANNELS, force), "fmi2SetReal", t, 1)) return -1;
     if (plant_check(P.do_step(P.component, t, S.sample_period, 1), "fmi2DoStep", t, 1)) return -1;
-    if (plant_check(P.get_real(P.component, S.reading_vr, MVP_SENSOR_CHANNELS, reading), "fmi2GetReal", t, 1))
+    if (plant_check(P.get_real(P.component, S.reading_vr, (size_t)S.channels, reading), "fmi2GetReal", t, 1))
         return -1;
     return 0;
 }
@@ -696,7 +700,7 @@ typedef struct {
     uint32_t id;
     struct sockaddr_in peer;
     double start_time;
-    uint8_t welcome[MVP_FRAME_OVERHEAD_BYTES + 8 * (MVP_CONFIG_VALUES + MVP_SENSOR_CHANNELS)];
+    uint8_t welcome[MVP_FRAME_OVERHEAD_BYTES + 8 * (MVP_CONFIG_VALUES + MVP_SENSOR_CHANNELS_MAX)];
     size_t welcome_len;
     int64_t last_command_ns;
     uint32_t tx_sequence;
@@ -717,7 +721,7 @@ typedef struct {
     double (*pending)[MVP_COMMAND_CHANNELS];
     int64_t history_count;               /* samples appended so far (the ring keeps the last 4096) */
     int64_t history_index[HISTORY_SAMPLES];
-    double history[HISTORY_SAMPLES][MVP_SENSOR_CHANNELS];
+    double history[HISTORY_SAMPLES][MVP_SENSOR_CHANNELS_MAX];   /* S.channels values each */
     uint8_t history_late[HISTORY_SAMPLES];
     /* ramp-down */
     int ramping;
@@ -803,13 +807,13 @@ static void plant_failed(void)
 }
 
 /* hold force over the next sample; 0 or -1 (the plant failed) */
-static int apply(const double force[MVP_COMMAND_CHANNELS], int late, double reading[MVP_SENSOR_CHANNELS])
+static int apply(const double force[MVP_COMMAND_CHANNELS], int late, double reading[MVP_SENSOR_CHANNELS_MAX])
 {
     if (plant_step(SS.next_sample, force, reading)) return -1;
     drive_log_add(SS.id, SS.next_sample, force);
     int slot = (int)(SS.history_count % HISTORY_SAMPLES);
     SS.history_index[slot] = SS.next_sample;
-    memcpy(SS.history[slot], reading, sizeof SS.history[slot]);
+    memcpy(SS.history[slot], reading, (size_t)S.channels * sizeof *reading);
     SS.history_late[slot] = (uint8_t)late;
     SS.history_count++;
     SS.next_sample++;
@@ -840,7 +844,7 @@ static void ramp_down_now(int reason)
     if (!SS.ramping) set_ramp(reason);
     int nonzero = 0;
     for (int i = 0; i < MVP_COMMAND_CHANNELS; i++) nonzero |= SS.ramp_drive0[i] != 0.0;
-    double force[MVP_COMMAND_CHANNELS], reading[MVP_SENSOR_CHANNELS];
+    double force[MVP_COMMAND_CHANNELS], reading[MVP_SENSOR_CHANNELS_MAX];
     if (nonzero) {
         while (SS.next_sample < SS.ramp_first + SS.ramp_samples) {
             ramp_force(SS.next_sample, force);
@@ -862,34 +866,69 @@ static void begin_ramp_down(int reason)
 
 /* ---- handshake ---- */
 
-static void refuse(const mvp_frame *f, const struct sockaddr_in *from, int reason)
+/* the rig's configuration vector (WELCOME, REFUSE) into v[0 .. MVP_CONFIG_VALUES - 1] */
+static void fill_config(double *v, double start_time)
+{
+    memset(v, 0, MVP_CONFIG_VALUES * sizeof *v);
+    v[MVP_CONFIG_SAMPLE_PERIOD] = S.sample_period;
+    v[MVP_CONFIG_COMMAND_CHANNELS] = MVP_COMMAND_CHANNELS;
+    v[MVP_CONFIG_SENSOR_CHANNELS] = S.channels;
+    v[MVP_CONFIG_MODE] = S.mode;
+    v[MVP_CONFIG_MAX_SAMPLES_PER_FRAME] = S.frame_samples;
+    v[MVP_CONFIG_START_TIME] = start_time;
+    v[MVP_CONFIG_WATCHDOG_TIMEOUT] = S.watchdog;
+    v[MVP_CONFIG_RAMP_DOWN_TIME] = S.ramp_down;
+}
+
+/* REFUSE, with the rig's configuration (so that the adapter can say what differs); `detail` for the log */
+static void refuse(const mvp_frame *f, const struct sockaddr_in *from, int reason, const char *detail)
 {
     rig_count[C_hello_refused_sample_period + reason - 1]++;
-    say("refused session %#010x: %s", (unsigned)f->session, REFUSE_NAMES[reason]);
-    send_frame(NULL, from, MVP_KIND_REFUSE, f->session, (uint16_t)reason, 0, 0, 0);
+    if (detail && *detail) say("refused session %#010x: %s: %s", (unsigned)f->session, REFUSE_NAMES[reason], detail);
+    else say("refused session %#010x: %s", (unsigned)f->session, REFUSE_NAMES[reason]);
+    fill_config(TX.values, f->sample_count == 1 ? f->values[MVP_CONFIG_START_TIME] : 0.0);
+    send_frame(NULL, from, MVP_KIND_REFUSE, f->session, (uint16_t)reason, 0, 1, MVP_CONFIG_VALUES);
 }
 
 static void on_hello(const mvp_frame *f, const struct sockaddr_in *from)
 {
     if (SS.active) {
         if (f->session == SS.id && same_peer(from, &SS.peer)) link_send(SS.welcome, SS.welcome_len, from);
-        else refuse(f, from, MVP_REFUSE_BUSY);
+        else refuse(f, from, MVP_REFUSE_BUSY, NULL);
         return;
     }
     const double *config = f->values;
-    if (f->session == 0 || config[MVP_CONFIG_MAX_SAMPLES_PER_FRAME] < 1) return refuse(f, from, MVP_REFUSE_CONFIG);
-    if (fabs(config[MVP_CONFIG_SAMPLE_PERIOD] - S.sample_period) > 1e-9 * S.sample_period)
-        return refuse(f, from, MVP_REFUSE_SAMPLE_PERIOD);
-    if (config[MVP_CONFIG_COMMAND_CHANNELS] != MVP_COMMAND_CHANNELS ||
-        config[MVP_CONFIG_SENSOR_CHANNELS] != MVP_SENSOR_CHANNELS)
-        return refuse(f, from, MVP_REFUSE_CHANNELS);
-    if (config[MVP_CONFIG_MODE] != S.mode) return refuse(f, from, MVP_REFUSE_MODE);
+    char detail[512];
+    if (f->session == 0 || config[MVP_CONFIG_MAX_SAMPLES_PER_FRAME] < 1)
+        return refuse(f, from, MVP_REFUSE_CONFIG, "no session id or no samples per frame");
+    if (fabs(config[MVP_CONFIG_SAMPLE_PERIOD] - S.sample_period) > 1e-9 * S.sample_period) {
+        snprintf(detail, sizeof detail, "the adapter's sample period is %.9g s, the rig's %.9g s",
+                 config[MVP_CONFIG_SAMPLE_PERIOD], S.sample_period);
+        return refuse(f, from, MVP_REFUSE_SAMPLE_PERIOD, detail);
+    }
+    if (config[MVP_CONFIG_COMMAND_CHANNELS] != MVP_COMMAND_CHANNELS) {
+        snprintf(detail, sizeof detail, "the adapter has %g command channels, the rig %d",
+                 config[MVP_CONFIG_COMMAND_CHANNELS], MVP_COMMAND_CHANNELS);
+        return refuse(f, from, MVP_REFUSE_CHANNELS, detail);
+    }
+    if (config[MVP_CONFIG_SENSOR_CHANNELS] != S.channels) {
+        double asked = config[MVP_CONFIG_SENSOR_CHANNELS];
+        snprintf(detail, sizeof detail, "the adapter asks for %g sensor channels (nSensors = %g accelerometers + %d), "
+                 "the rig's plant has %d accelerometers (%d sensor channels)", asked, asked - MVP_PLATFORM_CHANNELS,
+                 MVP_PLATFORM_CHANNELS, S.n_sensors, S.channels);
+        return refuse(f, from, MVP_REFUSE_CHANNELS, detail);
+    }
+    if (config[MVP_CONFIG_MODE] != S.mode) {
+        snprintf(detail, sizeof detail, "the adapter asks for mode %g, the rig runs in mode %d (%s)",
+                 config[MVP_CONFIG_MODE], S.mode, S.mode == MVP_MODE_LOCKSTEP ? "lockstep" : "realtime");
+        return refuse(f, from, MVP_REFUSE_MODE, detail);
+    }
     double start_time = config[MVP_CONFIG_START_TIME];
-    double reading[MVP_SENSOR_CHANNELS];
+    double reading[MVP_SENSOR_CHANNELS_MAX];
     if (plant_start(start_time, reading)) {
         rig_count[C_plant_errors]++;
         say("session %#010x: the plant did not start: %s", (unsigned)f->session, P.error);
-        return refuse(f, from, MVP_REFUSE_CONFIG);
+        return refuse(f, from, MVP_REFUSE_CONFIG, NULL);
     }
     memset(&SS, 0, sizeof SS);
     SS.id = f->session;
@@ -909,24 +948,17 @@ static void on_hello(const mvp_frame *f, const struct sockaddr_in *from)
             session_free();
             plant_stop();
             say("session %#010x: out of memory", (unsigned)f->session);
-            return refuse(f, from, MVP_REFUSE_CONFIG);
+            return refuse(f, from, MVP_REFUSE_CONFIG, NULL);
         }
         for (int64_t i = 0; i < ring; i++) SS.pending_index[i] = -1;
     }
     /* WELCOME: our configuration, then the reading at t0; sequence 0 */
     double *v = TX.values;
-    memset(v, 0, MVP_CONFIG_VALUES * sizeof *v);
-    v[MVP_CONFIG_SAMPLE_PERIOD] = S.sample_period;
-    v[MVP_CONFIG_COMMAND_CHANNELS] = MVP_COMMAND_CHANNELS;
-    v[MVP_CONFIG_SENSOR_CHANNELS] = MVP_SENSOR_CHANNELS;
-    v[MVP_CONFIG_MODE] = S.mode;
-    v[MVP_CONFIG_MAX_SAMPLES_PER_FRAME] = S.max_samples_per_frame;
-    v[MVP_CONFIG_START_TIME] = start_time;
-    v[MVP_CONFIG_WATCHDOG_TIMEOUT] = S.watchdog;
-    v[MVP_CONFIG_RAMP_DOWN_TIME] = S.ramp_down;
-    memcpy(v + MVP_CONFIG_VALUES, reading, sizeof reading);
+    fill_config(v, start_time);
+    memcpy(v + MVP_CONFIG_VALUES, reading, (size_t)S.channels * sizeof *reading);
     SS.tx_sequence = 0;
-    size_t len = send_frame(&SS, from, MVP_KIND_WELCOME, f->session, 0, 0, 1, MVP_CONFIG_VALUES + MVP_SENSOR_CHANNELS);
+    size_t len = send_frame(&SS, from, MVP_KIND_WELCOME, f->session, 0, 0, 1,
+                            (uint16_t)(MVP_CONFIG_VALUES + S.channels));
     memcpy(SS.welcome, tx_bytes, len);
     SS.welcome_len = len;
     SS.active = 1;
@@ -953,20 +985,20 @@ static void answer_stranger(const mvp_frame *f, const struct sockaddr_in *from)
 static int on_command_lockstep(const mvp_frame *f)
 {
     if (SS.ramping) return 0;
-    if ((size_t)f->sample_count * MVP_SENSOR_CHANNELS > MVP_FRAME_MAX_VALUES) {
+    if ((size_t)f->sample_count * S.channels > MVP_FRAME_MAX_VALUES) {
         rig_count[C_frames_unexpected]++;      /* its answer would not fit a frame: not applied */
         return 0;
     }
     if (f->first_sample == SS.next_sample) {
-        static double readings[MVP_FRAME_MAX_SAMPLES][MVP_SENSOR_CHANNELS];
+        static double readings[MVP_FRAME_MAX_VALUES + MVP_SENSOR_CHANNELS_MAX];   /* S.channels a sample */
         for (int i = 0; i < f->sample_count; i++) {
             memcpy(SS.drive, f->values + i * MVP_COMMAND_CHANNELS, sizeof SS.drive);
-            if (apply(SS.drive, 0, readings[i])) return -1;
+            if (apply(SS.drive, 0, readings + (size_t)i * S.channels)) return -1;
         }
         rig_count[C_commands_applied] += f->sample_count;
-        memcpy(TX.values, readings, (size_t)f->sample_count * sizeof readings[0]);
+        memcpy(TX.values, readings, (size_t)f->sample_count * S.channels * sizeof *readings);
         size_t len = send_frame(&SS, &SS.peer, MVP_KIND_SENSOR, SS.id, 0, f->first_sample, f->sample_count,
-                                MVP_SENSOR_CHANNELS);
+                                (uint16_t)S.channels);
         uint8_t *copy = realloc(SS.last_reply, len ? len : 1);
         if (copy) {
             memcpy(copy, tx_bytes, len);
@@ -1018,7 +1050,7 @@ static int realtime_block(void)
 {
     uint16_t status = 0;
     int64_t first = SS.next_sample;
-    double force[MVP_COMMAND_CHANNELS], reading[MVP_SENSOR_CHANNELS];
+    double force[MVP_COMMAND_CHANNELS], reading[MVP_SENSOR_CHANNELS_MAX];
     for (int b = 0; b < block_samples; b++) {
         int64_t j = SS.next_sample;
         int late = 0;
@@ -1041,17 +1073,17 @@ static int realtime_block(void)
     }
     int64_t fresh = SS.next_sample - first;
     int64_t total = fresh * (1 + S.sensor_repeat_frames);
-    if (total > S.max_samples_per_frame) total = S.max_samples_per_frame;
+    if (total > S.frame_samples) total = S.frame_samples;
     int64_t kept = SS.history_count < HISTORY_SAMPLES ? SS.history_count : HISTORY_SAMPLES;
     if (total > kept) total = kept;
     int64_t start = SS.history_count - total;
     for (int64_t i = 0; i < total; i++) {
         int slot = (int)((start + i) % HISTORY_SAMPLES);
-        memcpy(TX.values + i * MVP_SENSOR_CHANNELS, SS.history[slot], sizeof SS.history[slot]);
+        memcpy(TX.values + i * S.channels, SS.history[slot], (size_t)S.channels * sizeof SS.history[slot][0]);
         if (SS.history_late[slot]) status |= MVP_SENSOR_STATUS_COMMAND_LATE;
     }
     int64_t first_sent = SS.history_index[(int)(start % HISTORY_SAMPLES)];
-    send_frame(&SS, &SS.peer, MVP_KIND_SENSOR, SS.id, status, first_sent, (uint16_t)total, MVP_SENSOR_CHANNELS);
+    send_frame(&SS, &SS.peer, MVP_KIND_SENSOR, SS.id, status, first_sent, (uint16_t)total, (uint16_t)S.channels);
     return 0;
 }
 
@@ -1298,16 +1330,24 @@ static double number(const char *key, const char *text)
     return x;
 }
 
-static void vr_list(const char *key, const char *text, unsigned int *out, int n)
+/* a comma-separated list of `least`..`most` value references into out; returns how many */
+static int vr_list(const char *key, const char *text, unsigned int *out, int least, int most)
 {
     const char *p = text;
-    for (int i = 0; i < n; i++) {
+    for (int i = 0; i < most; i++) {
         char *end;
         unsigned long v = strtoul(p, &end, 10);
-        if (end == p || (i < n - 1 && *end != ',') || (i == n - 1 && *end)) fail("argument --%s: expected %d value references", key, n);
+        if (end == p || (*end != ',' && *end)) break;
         out[i] = (unsigned int)v;
+        if (!*end) {
+            if (i + 1 < least) break;
+            return i + 1;
+        }
         p = end + 1;
     }
+    if (least == most) fail("argument --%s: expected %d value references", key, least);
+    fail("argument --%s: expected %d to %d value references", key, least, most);
+    return 0;
 }
 
 static void parse(int argc, char **argv)
@@ -1365,8 +1405,11 @@ static void parse(int argc, char **argv)
         else if (!strcmp(key, "reorder-delay")) S.reorder_delay = number(key, value);
         else if (!strcmp(key, "corrupt")) S.corrupt = number(key, value);
         else if (!strcmp(key, "seed")) S.seed = (unsigned long long)strtoll(value, NULL, 10);
-        else if (!strcmp(key, "force-vr")) vr_list(key, value, S.force_vr, MVP_COMMAND_CHANNELS), have_force = 1;
-        else if (!strcmp(key, "reading-vr")) vr_list(key, value, S.reading_vr, MVP_SENSOR_CHANNELS), have_reading = 1;
+        else if (!strcmp(key, "force-vr"))
+            vr_list(key, value, S.force_vr, MVP_COMMAND_CHANNELS, MVP_COMMAND_CHANNELS), have_force = 1;
+        else if (!strcmp(key, "reading-vr"))   /* sensorAccel[1..nSensors], then platformAccel[1..6] */
+            S.channels = vr_list(key, value, S.reading_vr, MVP_SENSOR_CHANNELS_MIN, MVP_SENSOR_CHANNELS_MAX),
+            have_reading = 1;
         else if (!strcmp(key, "set-real") || !strcmp(key, "set-integer") || !strcmp(key, "set-boolean")) {
             if (S.n_params == MAX_PARAMS) fail("argument --%s: more than %d parameters", key, MAX_PARAMS);
             char *eq = strchr(value, ':');
@@ -1382,8 +1425,11 @@ static void parse(int argc, char **argv)
         fail("--fd, --library, --guid, --force-vr, --reading-vr and --mode (lockstep or realtime) are required "
              "(this program is started by `python -m mvp.rig --engine c`)");
     if (!(S.sample_period > 0) || !(S.realtime_factor > 0) || !(S.watchdog > 0) || S.max_samples_per_frame < 1 ||
-        S.max_samples_per_frame > MVP_FRAME_MAX_VALUES / MVP_SENSOR_CHANNELS)
+        S.max_samples_per_frame > MVP_FRAME_MAX_VALUES / MVP_SENSOR_CHANNELS_MIN)
         fail("invalid settings (sample period, real-time factor, watchdog or frame size)");
+    S.n_sensors = S.channels - MVP_PLATFORM_CHANNELS;
+    S.frame_samples = S.max_samples_per_frame;
+    if (S.frame_samples > MVP_FRAME_MAX_VALUES / S.channels) S.frame_samples = MVP_FRAME_MAX_VALUES / S.channels;
 }
 
 int main(int argc, char **argv)
@@ -1411,10 +1457,10 @@ int main(int argc, char **argv)
     ts_wall_ns = ts_wall * 1e9;
     block_samples = S.sensor_frame_samples ? S.sensor_frame_samples : (int)lrint(1e-3 / ts_wall);
     if (block_samples < 1) block_samples = 1;
-    if (block_samples > S.max_samples_per_frame) block_samples = S.max_samples_per_frame;
+    if (block_samples > S.frame_samples) block_samples = S.frame_samples;
 
     plant_load();
-    double reading[MVP_SENSOR_CHANNELS];
+    double reading[MVP_SENSOR_CHANNELS_MAX];
     if (plant_start(0.0, reading)) fail("argument --param: %s refused its parameters in initialisation: %s", S.label, P.error);
     plant_stop();
     if (S.remove_dir && !has_resources()) {      /* the library stays mapped: nothing is left behind, */
@@ -1422,14 +1468,14 @@ int main(int argc, char **argv)
         S.remove_dir = NULL;
     }
 
-    say("listening on %s:%d (%s, Ts = %g s, plant %s; the C emulator)", S.host ? S.host : "port", S.port,
-        S.mode == MVP_MODE_LOCKSTEP ? "lockstep" : "realtime", S.sample_period, S.label);
+    say("listening on %s:%d (%s, Ts = %g s, plant %s, %d accelerometers; the C emulator)", S.host ? S.host : "port",
+        S.port, S.mode == MVP_MODE_LOCKSTEP ? "lockstep" : "realtime", S.sample_period, S.label, S.n_sensors);
     if (S.ready_file) {
         char tmp[4096];
         snprintf(tmp, sizeof tmp, "%s.tmp", S.ready_file);
         FILE *f = fopen(tmp, "w");
         if (!f) fail("argument --ready-file: cannot write %s", S.ready_file);
-        fprintf(f, "%d\n", S.port);
+        fprintf(f, "%d %d\n", S.port, S.n_sensors);      /* the port, then the plant's accelerometers */
         fclose(f);
         rename(tmp, S.ready_file);
     }

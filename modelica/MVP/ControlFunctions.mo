@@ -21,7 +21,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
   constant Integer problemWindowTime = 4 "windowTime: must be a whole number of samples and of periods of every active line";
   constant Integer problemTargetAmp = 5 "targetAmp: must be finite and >= 0, and targetAmp[1] (Ax at line 1, the phase reference) > 0";
   constant Integer problemTargetPhase = 6 "targetPhase: must be finite";
-  constant Integer problemSensorToDof = 7 "sensorToDof: must be finite and non-singular (condition number below 1e5); when left all zero, the sensor matrix of the layout (sensorRadius, sensorHeight) must be";
+  constant Integer problemSensorLayout = 7 "sensorPosition, sensorDirection: the channels in use (1..nSensors with sensorEnabled 1) must determine the six DOF (finite, condition number of the weighted S'S below 1e7)";
   constant Integer problemGain = 8 "gain: must be > 0 and <= 2";
   constant Integer problemLineGain = 9 "lineGain: must be 0..2";
   constant Integer problemSettleTime = 10 "settleTime: must be > 0 s (the drive settles before every window)";
@@ -52,6 +52,13 @@ package ControlFunctions "Functions of the iterative frequency-response controll
   constant Integer problemGrowthTolPct = 34 "growthTolPct: must be finite and >= 0 %";
   constant Integer problemStallIterations = 35 "stallIterations: must be >= 1";
   constant Integer problemWindowMaxFactor = 36 "windowMaxFactor: must be 1..64 (the longest window, in windowTime)";
+  constant Integer problemNSensors = 37 "nSensors: must be 6..12";
+  constant Integer problemSensorEnabled = 38 "sensorEnabled: every element must be 0 or 1, and at least six channels in use";
+  constant Integer problemSensorWeight = 39 "sensorWeight: every element must be finite and > 0";
+  constant Integer problemSensorRange = 40 "sensorRange: must be > 0 m/s2 (a channel reading beyond it is saturated)";
+  constant Integer problemResidualLimit = 41 "residualLimit: must be finite and >= 0";
+  constant Integer problemSensorTolPct = 42 "sensorTolPct: must be finite and >= 0 %";
+  constant Integer problemSensorAction = 43 "sensorAction: must be 0 (warn) or 1 (warn and exclude the channel)";
 
   function parameterProblem "First invalid controller parameter: 0 if none, else one of the problem* codes"
     input Real samplePeriod;
@@ -60,7 +67,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     input Real windowTime;
     input Real targetAmp[48];
     input Real targetPhase[48];
-    input Real dofPerSensor[6, 6] "the sensorToDof matrix in use (see sensorToDofMatrix)";
+    input Real sensorCond "condition number of the weighted S'S of the channels in use (see normalCondition)";
     input Real gain;
     input Real lineGain[8];
     input Real settleTime;
@@ -86,6 +93,13 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     input Real growthTolPct;
     input Integer stallIterations;
     input Integer windowMaxFactor;
+    input Integer nSensors;
+    input Real sensorEnabled[12];
+    input Real sensorWeight[12];
+    input Real sensorRange;
+    input Real residualLimit;
+    input Real sensorTolPct;
+    input Integer sensorAction;
     output Integer code;
   protected
     Real samples;
@@ -135,7 +149,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
             end if;
           end if;
         end for;
-        kappa := ControlFunctions.conditionNumber(dofPerSensor);
+        kappa := sensorCond;
         for i in 1:8 loop
           if i <= nLines then
             highest := max(highest, lineFreq[i]);
@@ -147,8 +161,14 @@ package ControlFunctions "Functions of the iterative frequency-response controll
           code := ControlFunctions.problemTargetAmp;
         elseif not ControlFunctions.allWithinLines(targetPhase, -1.0e6, 1.0e6, nLines) then
           code := ControlFunctions.problemTargetPhase;
-        elseif not (kappa >= 1.0 and kappa < 1.0e5) then
-          code := ControlFunctions.problemSensorToDof;
+        elseif nSensors < 6 or nSensors > 12 then
+          code := ControlFunctions.problemNSensors;
+        elseif not ControlFunctions.zeroOrOne(sensorEnabled, nSensors) then
+          code := ControlFunctions.problemSensorEnabled;
+        elseif not ControlFunctions.allWithin12(sensorWeight, 1.0e-30, 1.0e30) then
+          code := ControlFunctions.problemSensorWeight;
+        elseif not (kappa >= 1.0 and kappa < 1.0e7) then
+          code := ControlFunctions.problemSensorLayout;
         elseif not (gain > 0.0 and gain <= 2.0) then
           code := ControlFunctions.problemGain;
         elseif not ControlFunctions.allWithin8(lineGain, 0.0, 2.0) then
@@ -208,6 +228,14 @@ package ControlFunctions "Functions of the iterative frequency-response controll
           code := ControlFunctions.problemStallIterations;
         elseif windowMaxFactor < 1 or windowMaxFactor > 64 then
           code := ControlFunctions.problemWindowMaxFactor;
+        elseif not (sensorRange > 0.0 and sensorRange < 1.0e30) then
+          code := ControlFunctions.problemSensorRange;
+        elseif not (residualLimit >= 0.0 and residualLimit < 1.0e15) then
+          code := ControlFunctions.problemResidualLimit;
+        elseif not (sensorTolPct >= 0.0 and sensorTolPct < 1.0e30) then
+          code := ControlFunctions.problemSensorTolPct;
+        elseif not (sensorAction == 0 or sensorAction == 1) then
+          code := ControlFunctions.problemSensorAction;
         end if;
       end if;
     end if;
@@ -281,39 +309,344 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     kappa := ControlFunctions.norm1(A)*ControlFunctions.norm1(Functions.inverse(A));
   end conditionNumber;
 
-  function rowMajor "6x6 matrix from its 36 elements in row-major order"
-    input Real v[36];
-    output Real A[6, 6];
-  algorithm
-    for i in 1:6 loop
-      for j in 1:6 loop
-        A[i, j] := v[(i - 1)*6 + j];
-      end for;
-    end for;
-  end rowMajor;
+  // ---- accelerometers: least squares, residuals, faults ---------------------------------
+  // Channel k of line i is element (i - 1)*12 + k of a 96-vector. S (12x6) is the controller's
+  // sensor matrix (MVP.Functions.sensorMatrix of its sensorPosition, sensorDirection); a
+  // channel in use has weight w_k > 0, one not in use 0. The 6-DOF acceleration is the
+  // weighted least-squares fit x = (S'WS)^-1 S'W y; the residual r = y - S x of a channel
+  // is what the other channels say it should have read.
 
-  function sensorToDofMatrix "The sensorToDof matrix in use: the parameter (row-major), or, when it is all zero, inv(S)"
-    // S = MVP.Functions.sensorMatrix of the platform's accelerometer layout
-    // (PlatformData.sensorRadius, .sensorHeight), inverted by MVP.Functions.inverse.
-    // A singular S gives non-finite elements, which parameterProblem reports.
-    input Real sensorToDof[36];
-    input Real S[6, 6] "accelerometer signals = S * 6-DOF acceleration";
-    output Real D[6, 6];
+  function zeroOrOne "True if every x[k] of the first n is 0 or 1 and at least six are 1"
+    input Real x[12];
+    input Integer n;
+    output Boolean ok;
   protected
-    Boolean allZero;
+    Real used;
   algorithm
-    allZero := true;
-    for k in 1:36 loop
-      if sensorToDof[k] <> 0.0 then
-        allZero := false;
+    ok := true;
+    used := 0.0;
+    for k in 1:12 loop
+      if k <= n then
+        if not (x[k] == 0.0 or x[k] == 1.0) then
+          ok := false;
+        end if;
+        used := used + x[k];
       end if;
     end for;
-    if allZero then
-      D := Functions.inverse(S);
-    else
-      D := ControlFunctions.rowMajor(sensorToDof);
+    if used < 5.5 then
+      ok := false;
     end if;
-  end sensorToDofMatrix;
+  end zeroOrOne;
+
+  function allWithin12 "True if lower <= x[k] <= upper (so x[k] is not NaN) for every k"
+    input Real x[12];
+    input Real lower;
+    input Real upper;
+    output Boolean ok;
+  algorithm
+    ok := true;
+    for k in 1:12 loop
+      if not (x[k] >= lower and x[k] <= upper) then
+        ok := false;
+      end if;
+    end for;
+  end allWithin12;
+
+  function initialChannels "1.0 for the channels in use at the start: k <= nSensors and sensorEnabled[k] = 1"
+    input Integer nSensors;
+    input Real sensorEnabled[12];
+    output Real inUse[12];
+  algorithm
+    for k in 1:12 loop
+      if k <= nSensors and sensorEnabled[k] > 0.5 then
+        inUse[k] := 1.0;
+      else
+        inUse[k] := 0.0;
+      end if;
+    end for;
+  end initialChannels;
+
+  function normalMatrix "S'WS of the weighted channels (W = diag(weight))"
+    input Real S[12, 6];
+    input Real weight[12];
+    output Real N[6, 6];
+  algorithm
+    N := zeros(6, 6);
+    for a in 1:6 loop
+      for b in 1:6 loop
+        for k in 1:12 loop
+          N[a, b] := N[a, b] + S[k, a]*weight[k]*S[k, b];
+        end for;
+      end for;
+    end for;
+  end normalMatrix;
+
+  function normalCondition "1-norm condition number of S'WS: huge or NaN when the channels do not determine the six DOF"
+    input Real S[12, 6];
+    input Real weight[12];
+    output Real kappa;
+  algorithm
+    kappa := ControlFunctions.conditionNumber(ControlFunctions.normalMatrix(S, weight));
+  end normalCondition;
+
+  function leastSquaresMap "R = (S'WS)^-1 S'W (6x12): the 6-DOF acceleration of the weighted channels"
+    input Real S[12, 6];
+    input Real weight[12];
+    output Real R[6, 12];
+  protected
+    Real Ninv[6, 6];
+  algorithm
+    Ninv := Functions.inverse(ControlFunctions.normalMatrix(S, weight));
+    R := zeros(6, 12);
+    for a in 1:6 loop
+      for k in 1:12 loop
+        for b in 1:6 loop
+          R[a, k] := R[a, k] + Ninv[a, b]*S[k, b]*weight[k];
+        end for;
+      end for;
+    end for;
+  end leastSquaresMap;
+
+  function inRange "1.0 where |y[k]| <= range (so y[k] is finite), 0.0 where saturated or not finite"
+    input Real y[12];
+    input Real range;
+    output Real ok[12];
+  algorithm
+    for k in 1:12 loop
+      if abs(y[k]) <= range then
+        ok[k] := 1.0;
+      else
+        ok[k] := 0.0;
+      end if;
+    end for;
+  end inRange;
+
+  function maskedSignals "y[k] where inUse[k] = 1, else exactly 0 (a NaN of an excluded channel never enters a sum)"
+    input Real y[12];
+    input Real inUse[12];
+    output Real x[12];
+  algorithm
+    for k in 1:12 loop
+      if inUse[k] > 0.5 then
+        x[k] := y[k];
+      else
+        x[k] := 0.0;
+      end if;
+    end for;
+  end maskedSignals;
+
+  function changed "True if a and b differ anywhere"
+    input Real a[12];
+    input Real b[12];
+    output Boolean differ;
+  algorithm
+    differ := false;
+    for k in 1:12 loop
+      if a[k] <> b[k] then
+        differ := true;
+      end if;
+    end for;
+  end changed;
+
+  function channelProducts "x[k]*w[i] for every line i and channel k, stacked 96"
+    input Real w[8];
+    input Real x[12];
+    output Real y[96];
+  algorithm
+    for i in 1:8 loop
+      for k in 1:12 loop
+        y[(i - 1)*12 + k] := w[i]*x[k];
+      end for;
+    end for;
+  end channelProducts;
+
+  function dofPhasors "Per line, R times the channel phasors: the 6-DOF phasors (48 from 96)"
+    input Real R[6, 12];
+    input Real y[96];
+    output Real x[48];
+  algorithm
+    x := zeros(48);
+    for i in 1:8 loop
+      for d in 1:6 loop
+        for k in 1:12 loop
+          x[(i - 1)*6 + d] := x[(i - 1)*6 + d] + R[d, k]*y[(i - 1)*12 + k];
+        end for;
+      end for;
+    end for;
+  end dofPhasors;
+
+  function residuals "Per line, y - S x: each channel's phasor minus what the 6-DOF fit says it reads (96)"
+    input Real S[12, 6];
+    input Real R[6, 12];
+    input Real y[96];
+    output Real r[96];
+  protected
+    Real x[48];
+  algorithm
+    x := ControlFunctions.dofPhasors(R, y);
+    for i in 1:8 loop
+      for k in 1:12 loop
+        r[(i - 1)*12 + k] := y[(i - 1)*12 + k];
+        for d in 1:6 loop
+          r[(i - 1)*12 + k] := r[(i - 1)*12 + k] - S[k, d]*x[(i - 1)*6 + d];
+        end for;
+      end for;
+    end for;
+  end residuals;
+
+  function redundancy "Per channel 1 - h_kk, h = S R the fit's hat matrix: the share of a channel's own error its residual shows (0: unchecked)"
+    input Real S[12, 6];
+    input Real R[6, 12];
+    input Real inUse[12];
+    output Real q[12];
+  algorithm
+    for k in 1:12 loop
+      q[k] := 1.0;
+      for d in 1:6 loop
+        q[k] := q[k] - S[k, d]*R[d, k];
+      end for;
+      if not (inUse[k] > 0.5 and q[k] > 0.05) then
+        q[k] := 0.0;
+      end if;
+    end for;
+  end redundancy;
+
+  function channelPower "Per channel the sum over the active lines of |re + j im|^2"
+    input Real re[96];
+    input Real im[96];
+    input Integer nLines;
+    output Real p[12];
+  algorithm
+    p := zeros(12);
+    for i in 1:8 loop
+      if i <= nLines then
+        for k in 1:12 loop
+          p[k] := p[k] + re[(i - 1)*12 + k]*re[(i - 1)*12 + k] + im[(i - 1)*12 + k]*im[(i - 1)*12 + k];
+        end for;
+      end if;
+    end for;
+  end channelPower;
+
+  function sensorScores "Per channel, the residual's power over what the noise explains (about 1 for a sound channel; 0 without a noise floor or redundancy)"
+    input Real residualPower[12];
+    input Real noisePower[12] "E|r|^2 of the noise over the active lines, for this window's length";
+    input Real q[12] "redundancy";
+    output Real score[12];
+  algorithm
+    for k in 1:12 loop
+      if q[k] > 0.0 and noisePower[k] > 0.0 then
+        score[k] := residualPower[k]/noisePower[k];
+      else
+        score[k] := 0.0;
+      end if;
+    end for;
+  end sensorScores;
+
+  function apparentErrorsPct "Per channel 100 |r_k|/((1 - h_kk)|y_k|): the relative error of the channel alone that explains its residual (0: unchecked)"
+    input Real residualPower[12];
+    input Real signalPower[12];
+    input Real q[12] "redundancy";
+    output Real e[12](each unit = "%");
+  algorithm
+    for k in 1:12 loop
+      if q[k] > 0.0 and signalPower[k] > 0.0 then
+        e[k] := 100.0*sqrt(residualPower[k]/signalPower[k])/q[k];
+      else
+        e[k] := 0.0;
+      end if;
+    end for;
+  end apparentErrorsPct;
+
+  function suspectChannel "The inconsistent channel (a Real 1..12), or 0: the checked channel with the largest normalised residual, if its apparent error is beyond tolPct and its score (where a noise floor is known) beyond limit^2"
+    // The normalised residual w_k |r_k|^2/(1 - h_kk) (w_k the channel's weight, 1/its noise
+    // variance) of one faulty channel among sound ones is the largest (|h_jk|^2 <= (1 - h_jj)
+    // (1 - h_kk) for a projection), so the blame goes to the channel, not to the neighbours the
+    // fit bent towards it; a neighbour with a small signal may show the larger apparent error,
+    // which is why the blame is chosen first and the thresholds applied to it alone. A score of
+    // 0 means no floor is known for the channel (no noise check, or a noise-free acquisition):
+    // the apparent error alone decides.
+    input Real score[12];
+    input Real apparentPct[12];
+    input Real residualPower[12];
+    input Real q[12];
+    input Real weight[12];
+    input Real limit;
+    input Real tolPct;
+    output Real k;
+  protected
+    Real best;
+    Real metric;
+    Real worst;
+    Real worstApparent;
+    Real worstScore;
+  algorithm
+    worst := 0.0;
+    best := -1.0;
+    worstApparent := 0.0;
+    worstScore := 0.0;
+    for j in 1:12 loop
+      if q[j] > 0.0 then
+        metric := weight[j]*residualPower[j]/q[j];
+        if metric > best then
+          best := metric;
+          worst := 1.0*j;
+          worstApparent := apparentPct[j];
+          worstScore := score[j];
+        end if;
+      end if;
+    end for;
+    if worst > 0.5 and worstApparent > tolPct and (worstScore <= 0.0 or worstScore > limit*limit) then
+      k := worst;
+    else
+      k := 0.0;
+    end if;
+  end suspectChannel;
+
+  function dropChannel "inUse with channel k (a Real 1..12; 0: none) set to 0"
+    input Real inUse[12];
+    input Real k;
+    output Real out[12];
+  algorithm
+    for j in 1:12 loop
+      if abs(1.0*j - k) < 0.5 then
+        out[j] := 0.0;
+      else
+        out[j] := inUse[j];
+      end if;
+    end for;
+  end dropChannel;
+
+  function sumOf12 "Sum of the elements"
+    input Real x[12];
+    output Real s;
+  algorithm
+    s := 0.0;
+    for k in 1:12 loop
+      s := s + x[k];
+    end for;
+  end sumOf12;
+
+  function sensorStatus "Per channel: 0 in use, 1 in use but inconsistent at the last check, 2 excluded as inconsistent, 3 excluded as saturated or not finite, 4 not in use (beyond nSensors or sensorEnabled 0)"
+    input Real startUse[12] "channels in use at the start";
+    input Real inUse[12];
+    input Real hardFault[12];
+    input Real flagged[12];
+    output Real status[12];
+  algorithm
+    for k in 1:12 loop
+      if startUse[k] < 0.5 then
+        status[k] := 4.0;
+      elseif hardFault[k] > 0.5 then
+        status[k] := 3.0;
+      elseif inUse[k] < 0.5 then
+        status[k] := 2.0;
+      elseif flagged[k] > 0.5 then
+        status[k] := 1.0;
+      else
+        status[k] := 0.0;
+      end if;
+    end for;
+  end sensorStatus;
 
   // ---- the model H(w) of eq. (11), per line ---------------------------------
   // J and M come from MVP.Functions (the plant's own formulas), evaluated by

@@ -3,7 +3,8 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   // What a rig's real-time controller runs, as one fixed-sample block:
   //  - synthesises the six leg forces as a sum of up to 8 lines (sine convention
   //    A sin(w t + phi) <-> phasor A e^(j phi)), from an integer phase clock;
-  //  - reconstructs the 6-DOF acceleration from the six accelerometers;
+  //  - reconstructs the 6-DOF acceleration from 6 to 12 accelerometer channels by weighted
+  //    least squares and checks every channel against the others (see "The accelerometers");
   //  - after a raised-cosine ramp and a settling time, measures every line's
   //    phasor over a window of whole periods (compensated sums);
   //  - converts the phasors to the paper's relative phase, compares them with
@@ -100,6 +101,44 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   // (windowFactor, up to windowMaxFactor). The secant update skips a step whose |dA|^2 is
   // below 50 E|n|^2 (the difference of two windows would teach the model the noise).
   //
+  // The accelerometers (nSensors channels, 6..12; sensorPosition, sensorDirection: the
+  // controller's calibration of the layout, shared names with the plant). S (12x6) is their
+  // sensor matrix (MVP.Functions.sensorMatrix); the channels in use (k <= nSensors,
+  // sensorEnabled[k] = 1, not excluded since) give the 6-DOF acceleration by weighted least
+  // squares, x = (S'WS)^-1 S'W y with W = diag(sensorWeight) (output dofAccel). The phasors
+  // are accumulated per channel and line; a window's 6-DOF phasors are the fit of the
+  // channels' phasors, and the residual r_k = y_k - s_k x is what the other channels say
+  // channel k should have read. With more than six channels, every window with the drive on
+  // checks each channel whose redundancy 1 - h_kk (h = S (S'WS)^-1 S'W) exceeds 0.05:
+  //   - its apparent error (output sensorErrPct) 100 |r_k|/((1 - h_kk)|y_k|), norms over the
+  //     active lines: the relative error of channel k alone that explains its residual (a
+  //     sensitivity error of 2 % shows as 2 %);
+  //   - with a noise check, its score (output sensorScore) |r_k|^2/E|r_k|^2, the residual's
+  //     power over the noise's, measured through the same fit in the noise check's windows
+  //     (about 1 for a sound channel; 0 where no floor is known, a noise-free acquisition).
+  // Of the checked channels the one with the largest normalised residual w_k |r_k|^2/(1 - h_kk)
+  // is blamed (for one faulty channel among sound ones that is the faulty one, not the
+  // neighbours the fit bent towards it, though a neighbour with a small signal may show the
+  // larger apparent error), if its apparent error exceeds sensorTolPct (0.5 %: above the
+  // 0.05-0.2 % the noise gives at trial2's level, below the 0.6-4 % of a 1 deg tilt and the 2 %
+  // of a 2 % sensitivity error; a rig whose sensors are only good to 1 % sets its class) and,
+  // where a floor is known, its score exceeds residualLimit^2 (16: a chi-square with 2 nLines
+  // degrees of freedom exceeds 16 x its mean with probability below 1e-7 for one line, far
+  // less for more). Then sensorWarnings counts up,
+  // suspectChannel names it, the FMU logs it, and with sensorAction = 1 (the default), at a
+  // drive level's window, it is excluded from that window's evaluation on (when more than six
+  // channels remain and they determine the six DOF; else it is only reported). One channel
+  // per window: the next window checks the rest again. A sample beyond sensorRange or not
+  // finite (saturated, a drop-out) excludes its channel at once; when the channels left do
+  // not determine the six DOF (sensorProblem = 1), the next evaluation stops (state 7).
+  // sensorStatus reports each channel: 0 in use, 1 inconsistent but kept, 2 excluded as
+  // inconsistent, 3 excluded as saturated or not finite, 4 not in use. After an exclusion
+  // the floors measured by the noise check are kept (excluding one of N channels raises the
+  // 6-DOF noise by about sqrt(N/(N - 1))); the window evaluated at an exclusion makes no secant
+  // update (its step would mix two fits), and the step control starts afresh from it (its error
+  // becomes the best, growths and stalls count from there): errors measured with and without
+  // a channel are not compared.
+  //
   // Parameter checks. At the configuration tick ControlFunctions.parameterProblem
   // returns 0 or the code of the first invalid parameter, one of the problem*
   // constants of ControlFunctions: that list is the one table of codes and
@@ -119,8 +158,7 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   //
   // Timing: the first tick (at the start time, run by the FMU at
   // fmi2ExitInitializationMode) only configures: it computes J, M and H, the
-  // sensor map (sensorToDof, or when that is left all zero the inverse of the
-  // sensor matrix of the layout sensorRadius/sensorHeight), the phase clock and
+  // least-squares map of the channels in use, the phase clock and
   // parameterProblem, and outputs zero force. Every later tick reads
   // sensorAccel and writes legForce for the next sample period. A level F_j
   // is ramped in (initialRampTime for F_0, rampTime after), held settleTime,
@@ -154,7 +192,8 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   // Disabled at the start time, the controller configures and goes to 8.
   //
   // Stacking: line i, component c (DOF for accelerations, leg for forces) is
-  // element k = (i - 1)*6 + c of the 48-vectors (see ControlFunctions).
+  // element k = (i - 1)*6 + c of the 48-vectors; line i, accelerometer channel k is element
+  // (i - 1)*12 + k of the 96-vectors (see ControlFunctions).
   //
   // Exported through Rumoca's GALEC C target, which computes in single
   // precision: phases come from integer indices that wrap at a whole window
@@ -224,12 +263,17 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
     "noise-limited finishing: the window doubles up to this many windowTime (1: never)";
 
   // ---- sensors --------------------------------------------------------------------
-  parameter Real sensorToDof[36] = fill(0.0, 36)
-    "6-DOF acceleration = sensorToDof * sensorAccel, row-major; all zero (default): the inverse of the sensor matrix of the platform's layout (sensorRadius, sensorHeight), computed at the configuration tick";
+  // (nSensors, sensorPosition, sensorDirection: from MVP.PlatformData, the controller's calibration)
+  parameter Real sensorEnabled[12] = fill(1.0, 12) "1: use channel k; 0: leave it out from the start (a channel known to be bad)";
+  parameter Real sensorWeight[12] = fill(1.0, 12) "relative weight of each channel in the least squares (1/its noise variance)";
+  parameter Real sensorRange(unit = "m/s2") = 1000 "a sample beyond it (or not finite) is saturated: the channel is excluded";
+  parameter Real residualLimit = 4 "a channel is inconsistent when its residual exceeds residualLimit x its noise (with a noise check) ...";
+  parameter Real sensorTolPct(unit = "%") = 0.5 "... and its apparent error exceeds sensorTolPct";
+  parameter Integer sensorAction = 1 "on an inconsistent channel: 0 warn; 1 warn and exclude it (while the rest determine the six DOF)";
 
   // ---- the controller's model of the plant -------------------------------------
   // Every value of the platform (Tables 1-2, payload, massScale, inertiaScale,
-  // legStiffness, legDamping, sensorRadius, sensorHeight) comes from
+  // legStiffness, legDamping, nSensors, sensorPosition, sensorDirection) comes from
   // MVP.PlatformData, with the plant's names and defaults, so a scenario can set
   // the controller's model apart from the plant by the same names. J, M and the
   // sensor matrix are computed with MVP.Functions, the plant's own formulas, at
@@ -237,7 +281,7 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   extends PlatformData;
 
   // ---- inputs and outputs ---------------------------------------------------------
-  input Real sensorAccel[6](each unit = "m/s2") "the six accelerometer signals";
+  input Real sensorAccel[12](each unit = "m/s2") "the accelerometer signals (channels beyond nSensors ignored)";
   input Real enable(start = 1.0)
     "run (>= 0.5, the default) or disable (< 0.5, or NaN): ramp the drive to zero over rampTime and hold it there; back to >= 0.5: ramp up to the current level, then settle and measure";
   output Real legForce[6](each unit = "N", each start = 0) "actuator force of each leg, held over the next sample";
@@ -268,6 +312,16 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   output Integer abortReason(start = 0) "0, or why state 11: 1 error beyond abortErrPct, 2 growth after a step back, 3 stall";
   output Integer windowFactor(start = 1) "length of the next drive-level window, in windowTime";
   output Integer checkWindows(start = 0) "noise-check windows in use: noiseWindows, at least 4 with identification = 1";
+  output Real sensorInUse[12](each start = 0) "1.0 for the channels the least squares uses now";
+  output Real sensorStatus[12](each start = 0)
+    "per channel: 0 in use, 1 inconsistent but kept, 2 excluded as inconsistent, 3 excluded as saturated or not finite, 4 not in use";
+  output Real sensorErrPct[12](each unit = "%", each start = 0)
+    "apparent error of each channel at the last window with the drive on: 100 |r_k|/((1 - h_kk)|y_k|) (0: unchecked)";
+  output Real sensorScore[12](each start = 0)
+    "residual power of each channel over the noise's at the last window with the drive on (0 without a noise check or redundancy)";
+  output Integer sensorWarnings(start = 0) "windows in which a channel was found inconsistent";
+  output Integer suspectChannel(start = 0) "the channel blamed at the last of those windows (0: none)";
+  output Integer sensorProblem(start = 0) "0, or 1: the channels left in use do not determine the six DOF (the next evaluation stops, state 7)";
 
 protected
   // ---- the controller's model at q = 0 (as MVP.PlatformParameters, from parameters only) ----
@@ -295,8 +349,8 @@ protected
   discrete Real Him[48, 6](each start = 0) "Im H(w_i)";
   discrete Real modelJacobian[6, 6](each start = 0) "J at q = 0 (eq. 2) of the controller's model";
   discrete Real modelMass[6, 6](each start = 0) "M at q = 0 (eq. 3) of the controller's model";
-  discrete Real dofPerSensor[6, 6](each start = 0)
-    "sensorToDof as a matrix, or (sensorToDof all zero) the inverse of the layout's sensor matrix";
+  discrete Real modelSensors[12, 6](each start = 0) "S of the controller's layout: channel signals = S * 6-DOF acceleration";
+  discrete Real initialUse[12](each start = 0) "1.0 for the channels in use at the start";
   discrete Real targetRe[48](each start = 0) "target phasors";
   discrete Real targetIm[48](each start = 0);
   discrete Real gainPerLine[48](each start = 0) "K_j of each line, stacked";
@@ -334,15 +388,39 @@ protected
   Real driveRe[48];
   Real driveIm[48];
 
-  // ---- measurement (compensated sums over the window) ---------------------------------
-  Real termSin[48];
-  Real termCos[48];
-  Real ySin[48];
-  Real yCos[48];
-  discrete Real sumSin[48](each start = 0);
-  discrete Real sumCos[48](each start = 0);
-  discrete Real compSin[48](each start = 0) "Kahan compensation of sumSin";
-  discrete Real compCos[48](each start = 0);
+  // ---- accelerometers ------------------------------------------------------------------
+  discrete Real inUse[12](each start = 0) "1.0 for the channels in use";
+  discrete Real hardFault[12](each start = 0) "1.0 for the channels excluded as saturated or not finite";
+  discrete Real flagged[12](each start = 0) "1.0 for the channel blamed at the last window with the drive on";
+  discrete Real sensorMap[6, 12](each start = 0) "(S'WS)^-1 S'W of the channels in use";
+  discrete Real sensorsDetermined(start = 1) "1.0 while the channels in use determine the six DOF";
+  discrete Real residualNoise[12](each start = 0) "sum over the noise-check windows of each channel's residual power";
+  discrete Real blamedHeld(start = 0) "the channel blamed at the last window that blamed one";
+  discrete Boolean sensorFlag(start = false) "this tick's evaluation blamed a channel";
+  Real hardNow[12] "1.0 for a channel in use whose sample is saturated or not finite at this tick";
+  Real signals[12] "sensorAccel of the channels in use, 0 for the others";
+  Real evalMap[6, 12] "the map the evaluated window's phasors are fitted with (without a channel excluded now)";
+  Real chanRe[96] "channel phasors of the evaluated window, against the phase clock";
+  Real chanIm[96];
+  Real residualRe[96] "channel residuals of the evaluated window";
+  Real residualIm[96];
+  Real redundancy[12] "1 - h_kk of each channel checked, 0 for the others";
+  Real residualPower[12];
+  Real signalPower[12];
+  Real newScore[12];
+  Real newApparent[12];
+  Real blamed "the channel blamed at this evaluation (0: none)";
+  Real excluding "1.0 if the blamed channel is excluded at this evaluation";
+
+  // ---- measurement (compensated sums over the window, per line and channel) -------------
+  Real termSin[96];
+  Real termCos[96];
+  Real ySin[96];
+  Real yCos[96];
+  discrete Real sumSin[96](each start = 0);
+  discrete Real sumCos[96](each start = 0);
+  discrete Real compSin[96](each start = 0) "Kahan compensation of sumSin";
+  discrete Real compCos[96](each start = 0);
 
   // ---- evaluation of the previous tick's completed window -----------------------------
   Real referenceAngle(unit = "rad") "phase of Ax at line 1 minus its target phase";
@@ -435,18 +513,22 @@ equation
         Functions.jointPoints(baseRadius, basePairAngle*pi/180.0, -height), rodMass, actuatorMass,
         rodCentreDistance, actuatorCentreDistance, rodInertia, actuatorInertia)
       else pre(modelMass);
-    dofPerSensor = if not pre(isConfigured) then ControlFunctions.sensorToDofMatrix(sensorToDof,
-        Functions.sensorMatrix(Functions.sensorPositions(sensorRadius, sensorHeight), Functions.sensorDirections()))
-      else pre(dofPerSensor);
+    modelSensors = if not pre(isConfigured) then Functions.sensorMatrix(sensorPosition, sensorDirection)
+      else pre(modelSensors);
+    initialUse = if not pre(isConfigured) then ControlFunctions.initialChannels(nSensors, sensorEnabled)
+      else pre(initialUse);
     parameterProblem = if not pre(isConfigured) then ControlFunctions.parameterProblem(samplePeriod, nLines,
-      lineFreq, windowTime, targetAmp, targetPhase, dofPerSensor, gain, lineGain, settleTime, rampTime,
+      lineFreq, windowTime, targetAmp, targetPhase, ControlFunctions.normalCondition(
+        Functions.sensorMatrix(sensorPosition, sensorDirection),
+        ControlFunctions.initialChannels(nSensors, sensorEnabled) .* sensorWeight), gain, lineGain, settleTime, rampTime,
       initialRampTime, maxIterations, ampTolPct, phaseTolDeg, forceLimit,
       ControlFunctions.initialPeakForce(modelJacobian, modelMass, legStiffness, legDamping, lineFreq, nLines,
         targetAmp, targetPhase),
       modelParameters, modelUpdate, secantMinStep, ioDelay, noiseWindows, identification, identLevel,
       ControlFunctions.identificationPeakForce(modelJacobian, modelMass, legStiffness, legDamping, lineFreq, nLines,
         targetAmp, targetPhase, identLevel),
-      identMinSnr, identMaxCond, warnErrPct, abortErrPct, growthTolPct, stallIterations, windowMaxFactor)
+      identMinSnr, identMaxCond, warnErrPct, abortErrPct, growthTolPct, stallIterations, windowMaxFactor,
+      nSensors, sensorEnabled, sensorWeight, sensorRange, residualLimit, sensorTolPct, sensorAction)
       else pre(parameterProblem);
     // eq. (11), rotated by the loop's known transport delay: H_i e^(+j w_i ioDelay)
     Hre = if configuring then ControlFunctions.delayedRe(ControlFunctions.forcePerAccelRe(modelJacobian, modelMass,
@@ -486,10 +568,15 @@ equation
     // x(t) = A sin(phi_t + phi) over whole periods: sum x sin(phi_t) = N/2 A cos(phi),
     // sum x cos(phi_t) = N/2 A sin(phi). The relative phase (paper Sec. 4.3) rotates
     // every phasor by -(phase of Ax at line 1 - its target phase).
-    referenceAngle = atan2(pre(sumCos[1]), pre(sumSin[1])) - targetPhase[1]*pi/180;
-    // (a drive level's window lasts windowFactor windows of windowTime)
-    relRe = (2.0/(pre(windowSamples)*pre(windowFactor)))*(pre(sumSin)*cos(referenceAngle) + pre(sumCos)*sin(referenceAngle));
-    relIm = (2.0/(pre(windowSamples)*pre(windowFactor)))*(pre(sumCos)*cos(referenceAngle) - pre(sumSin)*sin(referenceAngle));
+    // The channels' phasors (a drive level's window lasts windowFactor windows of windowTime),
+    // fitted to the 6-DOF phasors with the map in use, or without the channel excluded now.
+    chanRe = (2.0/(pre(windowSamples)*pre(windowFactor)))*pre(sumSin);
+    chanIm = (2.0/(pre(windowSamples)*pre(windowFactor)))*pre(sumCos);
+    clockRe = ControlFunctions.dofPhasors(evalMap, chanRe);
+    clockIm = ControlFunctions.dofPhasors(evalMap, chanIm);
+    referenceAngle = atan2(clockIm[1], clockRe[1]) - targetPhase[1]*pi/180;
+    relRe = clockRe*cos(referenceAngle) + clockIm*sin(referenceAngle);
+    relIm = clockIm*cos(referenceAngle) - clockRe*sin(referenceAngle);
     newAmp = ControlFunctions.magnitudes(relRe, relIm);
     newPhase = ControlFunctions.phasesDeg(relRe, relIm);
     newAmpErr = ControlFunctions.amplitudeErrorsPct(newAmp, targetAmp, nLines);
@@ -503,13 +590,12 @@ equation
     // F_(j-1) -> F_j and its measurements against the phase clock, per line
     // H_i + (dF - H_i dA) dA^H/(dA^H dA) where |dA| >= secantMinStep |A_target|.
     // Evaluated only at evaluation ticks (pre(windowDone)); applied if `update`.
-    clockRe = (2.0/(pre(windowSamples)*pre(windowFactor)))*pre(sumSin);
-    clockIm = (2.0/(pre(windowSamples)*pre(windowFactor)))*pre(sumCos);
     stepForceRe = pre(currentRe) - pre(lastLevelRe);
     stepForceIm = pre(currentIm) - pre(lastLevelIm);
     stepAccelRe = clockRe - pre(lastClockRe);
     stepAccelIm = clockIm - pre(lastClockIm);
-    secantLine = if pre(windowDone) and modelUpdate == 1 and pre(iteration) >= 1
+    // (not across an exclusion: A_(j-1) was fitted with the channel that has just left)
+    secantLine = if pre(windowDone) and modelUpdate == 1 and pre(iteration) >= 1 and excluding < 0.5
       then ControlFunctions.secantApplies(stepAccelRe, stepAccelIm, pre(targetRe), pre(targetIm), secantMinStep,
         noiseBase)
       else zeros(8);
@@ -566,9 +652,11 @@ equation
     limitedLine = ControlFunctions.noiseLimited(errRe, errIm, noiseBase, pre(windowFactor), pre(weight));
     newWeight = ControlFunctions.averageWeight(pre(weight), limitedLine, pre(windowFactor));
     gainsNow = pre(gainPerLine) .* ControlFunctions.perLine(pre(windowFactor) ./ newWeight);
-    grewFlag = if pre(windowDone) and pre(iteration) >= 1
+    // (an exclusion changes what is measured: the error norms before it are not compared with
+    // the ones after, and the level measured now becomes the best)
+    grewFlag = if pre(windowDone) and pre(iteration) >= 1 and excluding < 0.5
       and newErrorNorm > pre(bestNorm) + max(growthTolPct, 3.0*noiseNorm) then 1.0 else 0.0;
-    stallFlag = if pre(sinceBest) + 1 >= stallIterations and not newErrorNorm < pre(bestNorm)
+    stallFlag = if pre(sinceBest) + 1 >= stallIterations and not newErrorNorm < pre(bestNorm) and excluding < 0.5
       and newGuardErr > warnErrPct then 1.0 else 0.0;
     // eq. (12): F_(j+1) = F_j - K_j H (A_j - A), H the (secant-updated) model; evaluation ticks
     // only. After a growth (grewFlag): back to the best level with half the step the model asks.
@@ -604,7 +692,7 @@ equation
     enabling = enabledIn and state == disabled;
     evaluating = pre(windowDone);
     // at an evaluation tick the state is still the one the window was measured in: pre(state)
-    decision = ControlFunctions.decide(pre(state), pre(identPattern), nonFinite < 0.5,
+    decision = ControlFunctions.decide(pre(state), pre(identPattern), nonFinite < 0.5 and pre(sensorsDetermined) > 0.5,
       pre(noiseCount) + 1 >= pre(checkWindows),
       ControlFunctions.identificationProblem(newSnr, newCond, identMinSnr, identMaxCond, nLines) == 0,
       ControlFunctions.peakForceBound(identRe, identIm) <= forceLimit,
@@ -650,19 +738,19 @@ equation
       windowMaxFactor) else pre(nextFactor);
     windowFactor = if not pre(isConfigured) then 1 elseif pre(update) then pre(nextFactor) else pre(windowFactor);
     // the step control's memory, at updates
-    bestNorm = if configuring then 1e30 elseif update and newErrorNorm < pre(bestNorm) then newErrorNorm
-      else pre(bestNorm);
-    bestLevelRe = if configuring then zeros(48) elseif update and newErrorNorm < pre(bestNorm) then pre(currentRe)
-      else pre(bestLevelRe);
-    bestLevelIm = if configuring then zeros(48) elseif update and newErrorNorm < pre(bestNorm) then pre(currentIm)
-      else pre(bestLevelIm);
-    bestErrRe = if configuring then zeros(48) elseif update and newErrorNorm < pre(bestNorm) then errRe
-      else pre(bestErrRe);
-    bestErrIm = if configuring then zeros(48) elseif update and newErrorNorm < pre(bestNorm) then errIm
-      else pre(bestErrIm);
+    bestNorm = if configuring then 1e30 elseif update and (newErrorNorm < pre(bestNorm) or excluding > 0.5)
+      then newErrorNorm else pre(bestNorm);
+    bestLevelRe = if configuring then zeros(48) elseif update and (newErrorNorm < pre(bestNorm) or excluding > 0.5)
+      then pre(currentRe) else pre(bestLevelRe);
+    bestLevelIm = if configuring then zeros(48) elseif update and (newErrorNorm < pre(bestNorm) or excluding > 0.5)
+      then pre(currentIm) else pre(bestLevelIm);
+    bestErrRe = if configuring then zeros(48) elseif update and (newErrorNorm < pre(bestNorm) or excluding > 0.5)
+      then errRe else pre(bestErrRe);
+    bestErrIm = if configuring then zeros(48) elseif update and (newErrorNorm < pre(bestNorm) or excluding > 0.5)
+      then errIm else pre(bestErrIm);
     growths = if configuring then 0.0 elseif update then grewFlag*(pre(growths) + 1.0) else pre(growths);
-    sinceBest = if configuring then 0.0 elseif update then (if newErrorNorm < pre(bestNorm) then 0.0
-      else pre(sinceBest) + 1.0) else pre(sinceBest);
+    sinceBest = if configuring then 0.0 elseif update then (if newErrorNorm < pre(bestNorm) or excluding > 0.5
+      then 0.0 else pre(sinceBest) + 1.0) else pre(sinceBest);
     weight = if configuring then zeros(8) elseif update then newWeight else pre(weight);
 
     // ---- drive: raised-cosine ramp from the previous level to the current one -------
@@ -710,16 +798,62 @@ equation
     secantUpdates = if configuring then zeros(8) elseif update then pre(secantUpdates) + secantLine
       else pre(secantUpdates);
 
-    // ---- measurement: 6-DOF acceleration and compensated (Kahan) phasor sums ----------
-    dofAccel = dofPerSensor*sensorAccel;
-    termSin = ControlFunctions.lineProducts(sinPhase, dofAccel);
-    termCos = ControlFunctions.lineProducts(cosPhase, dofAccel);
-    ySin = termSin - (if tick == 1 then zeros(48) else pre(compSin));
-    yCos = termCos - (if tick == 1 then zeros(48) else pre(compCos));
-    sumSin = (if tick == 1 then zeros(48) else pre(sumSin)) + ySin;
-    sumCos = (if tick == 1 then zeros(48) else pre(sumCos)) + yCos;
-    compSin = (sumSin - (if tick == 1 then zeros(48) else pre(sumSin))) - ySin;
-    compCos = (sumCos - (if tick == 1 then zeros(48) else pre(sumCos))) - yCos;
+    // ---- accelerometers: the channels in use, their fit, the checks (see the header) --------
+    // (the Reals that decisions read depend on pre() values only: GALEC rule 1)
+    hardNow = if not pre(isConfigured) then zeros(12)
+      else pre(inUse) .* (ones(12) - ControlFunctions.inRange(sensorAccel, sensorRange));
+    hardFault = if not pre(isConfigured) then zeros(12) else pre(hardFault) + hardNow;
+    residualRe = ControlFunctions.residuals(modelSensors, pre(sensorMap), chanRe);
+    residualIm = ControlFunctions.residuals(modelSensors, pre(sensorMap), chanIm);
+    redundancy = ControlFunctions.redundancy(modelSensors, pre(sensorMap), pre(inUse));
+    residualPower = ControlFunctions.channelPower(residualRe, residualIm, nLines);
+    signalPower = ControlFunctions.channelPower(chanRe, chanIm, nLines);
+    residualNoise = if not pre(isConfigured) then zeros(12) elseif pre(windowDone) and pre(state) == noiseCheck
+      then pre(residualNoise) + residualPower else pre(residualNoise);
+    newScore = ControlFunctions.sensorScores(residualPower,
+      pre(residualNoise)/(max(1, pre(checkWindows))*pre(windowFactor)), redundancy);
+    newApparent = ControlFunctions.apparentErrorsPct(residualPower, signalPower, redundancy);
+    blamed = if pre(windowDone) and pre(state) <> noiseCheck then ControlFunctions.suspectChannel(newScore,
+      newApparent, residualPower, redundancy, sensorWeight, residualLimit, sensorTolPct) else 0.0;
+    // (sensorAction as a factor, not in the condition: see the blend rule at currentRe)
+    excluding = sensorAction*(if pre(windowDone) and pre(identPattern) == 0 and pre(state) <> noiseCheck
+      and blamed > 0.5 and ControlFunctions.sumOf12(pre(inUse)) > 6.5
+      and ControlFunctions.normalCondition(modelSensors, ControlFunctions.dropChannel(pre(inUse), blamed) .* sensorWeight)
+        < 1.0e7 then 1.0 else 0.0);
+    evalMap = if excluding > 0.5 then ControlFunctions.leastSquaresMap(modelSensors,
+      ControlFunctions.dropChannel(pre(inUse), blamed) .* sensorWeight) else pre(sensorMap);
+    inUse = if not pre(isConfigured) then initialUse
+      else ControlFunctions.dropChannel(pre(inUse) .* (ones(12) - hardNow), excluding*blamed);
+    sensorsDetermined = if not pre(isConfigured) then 1.0
+      elseif ControlFunctions.changed(inUse, pre(inUse)) then
+        (if ControlFunctions.normalCondition(modelSensors, inUse .* sensorWeight) < 1.0e7 then 1.0 else 0.0)
+      else pre(sensorsDetermined);
+    sensorMap = if not pre(isConfigured) then ControlFunctions.leastSquaresMap(modelSensors, initialUse .* sensorWeight)
+      elseif ControlFunctions.changed(inUse, pre(inUse)) and sensorsDetermined > 0.5
+      then ControlFunctions.leastSquaresMap(modelSensors, inUse .* sensorWeight) else pre(sensorMap);
+    flagged = if not pre(isConfigured) then zeros(12) elseif pre(windowDone) and pre(state) <> noiseCheck
+      then ones(12) - ControlFunctions.dropChannel(ones(12), blamed) else pre(flagged);
+    blamedHeld = if blamed > 0.5 then blamed else pre(blamedHeld);
+    sensorFlag = blamed > 0.5;
+    sensorWarnings = if pre(sensorFlag) then pre(sensorWarnings) + 1 else pre(sensorWarnings);
+    suspectChannel = if pre(sensorFlag) then ControlFunctions.roundToInteger(pre(blamedHeld)) else pre(suspectChannel);
+    sensorProblem = if not pre(isConfigured) then 0 elseif pre(sensorsDetermined) < 0.5 then 1 else pre(sensorProblem);
+    sensorInUse = inUse;
+    sensorStatus = ControlFunctions.sensorStatus(initialUse, inUse, hardFault, flagged);
+    sensorErrPct = if pre(windowDone) and pre(state) <> noiseCheck then newApparent else pre(sensorErrPct);
+    sensorScore = if pre(windowDone) and pre(state) <> noiseCheck then newScore else pre(sensorScore);
+
+    // ---- measurement: 6-DOF acceleration and compensated (Kahan) phasor sums per channel ----
+    signals = ControlFunctions.maskedSignals(sensorAccel, inUse);
+    dofAccel = sensorMap*signals;
+    termSin = ControlFunctions.channelProducts(sinPhase, signals);
+    termCos = ControlFunctions.channelProducts(cosPhase, signals);
+    ySin = termSin - (if tick == 1 then zeros(96) else pre(compSin));
+    yCos = termCos - (if tick == 1 then zeros(96) else pre(compCos));
+    sumSin = (if tick == 1 then zeros(96) else pre(sumSin)) + ySin;
+    sumCos = (if tick == 1 then zeros(96) else pre(sumCos)) + yCos;
+    compSin = (sumSin - (if tick == 1 then zeros(96) else pre(sumSin))) - ySin;
+    compCos = (sumCos - (if tick == 1 then zeros(96) else pre(sumCos))) - yCos;
 
     // ---- reported results of the last evaluated window ---------------------------------
     measAmp = if levelEvaluation then newAmp else pre(measAmp);
@@ -747,20 +881,22 @@ floor with the drive off (noiseWindows) and identifies H at the lines from six d
 (identification = 1). Guards warn and abort on errors beyond limits, step back when an update
 makes the error grow, and abort if it grows again; once the errors are noise sized the updates
 average and the windows lengthen. It stops at convergence, after maxIterations, or safely
-(ramp to zero) on the force limit, a non-finite measurement, a failed identification or a guard. Exported through Rumoca's GALEC C
+(ramp to zero) on the force limit, a non-finite measurement, a failed identification or a guard.
+With more than six accelerometer channels it checks each against the others at every window and
+names, and by default excludes, a channel that disagrees beyond its noise and sensorTolPct. Exported through Rumoca's GALEC C
 target (single precision) as fmus/Controller.fmu. The comments at the top of Controller.mo describe
 the law, the timing, the enable input and the delay compensation in full.</p>
 <h4>Interface</h4>
 <table border=1 cellpadding=3>
 <tr><th>variable</th><th>causality</th><th>unit</th><th>meaning</th></tr>
-<tr><td>sensorAccel[6]</td><td>input</td><td>m/s2</td><td>the six accelerometer signals</td></tr>
+<tr><td>sensorAccel[12]</td><td>input</td><td>m/s2</td><td>the accelerometer signals, channels 1..nSensors (the rest ignored)</td></tr>
 <tr><td>enable</td><td>input</td><td>1</td><td>&ge; 0.5 (start 1): run; &lt; 0.5 or NaN: ramp the drive to zero and hold (state 8)</td></tr>
 <tr><td>legForce[6]</td><td>output</td><td>N</td><td>actuator force of each leg, held over the next sample</td></tr>
 <tr><td>state</td><td>output</td><td>code</td><td>0 configured, 1 ramping, 2 settling, 3 acquiring, 4 converged, 5 finished iterations, 6 stopped: force limit, 7 stopped: non-finite measurement or invalid parameters, 8 disabled, 9 noise check, 10 stopped: identification failed, 11 aborted by a guard</td></tr>
 <tr><td>iteration</td><td>output</td><td>count</td><td>index j of the drive level F_j being applied</td></tr>
 <tr><td>acquisitions</td><td>output</td><td>count</td><td>evaluated measurement windows</td></tr>
 <tr><td>parameterProblem</td><td>output</td><td>code</td><td>0, or the code of the first invalid parameter (the problem* constants of ControlFunctions; the FMU's log gives the text)</td></tr>
-<tr><td>dofAccel[6]</td><td>output</td><td>m/s2, rad/s2</td><td>6-DOF acceleration reconstructed from the sensors</td></tr>
+<tr><td>dofAccel[6]</td><td>output</td><td>m/s2, rad/s2</td><td>6-DOF acceleration, the weighted least-squares fit of the channels in use</td></tr>
 <tr><td>measAmp[48], measPhase[48]</td><td>output</td><td>m/s2 or rad/s2, deg</td><td>measured amplitudes and relative phases of the last window, k = (line - 1)*6 + DOF</td></tr>
 <tr><td>ampErrPct[48], phaseErrDeg[48]</td><td>output</td><td>%, deg</td><td>signed errors of the last window</td></tr>
 <tr><td>maxAmpErrPct, maxPhaseErrDeg</td><td>output</td><td>%, deg</td><td>largest absolute errors of the last window; NaN when a measurement was not finite</td></tr>
@@ -770,6 +906,9 @@ the law, the timing, the enable input and the delay compensation in full.</p>
 <tr><td>checkWindows</td><td>output</td><td>count</td><td>noise-check windows in use: noiseWindows, at least 4 with identification = 1</td></tr>
 <tr><td>noiseAccel[48], dcAccel[6]</td><td>output</td><td>m/s2, rad/s2</td><td>the noise check's floor (RMS of one window's phasor) per line and DOF, and its mean acceleration</td></tr>
 <tr><td>ampCiPct[48], phaseCiDeg[48]</td><td>output</td><td>%, deg</td><td>95 % half-widths of the last window's errors (0 without a noise check)</td></tr>
+<tr><td>sensorInUse[12], sensorStatus[12]</td><td>output</td><td>1, code</td><td>the channels in use; per channel 0 in use, 1 inconsistent but kept, 2 excluded as inconsistent, 3 excluded as saturated or not finite, 4 not in use</td></tr>
+<tr><td>sensorErrPct[12], sensorScore[12]</td><td>output</td><td>%, 1</td><td>each channel's apparent error and residual power over the noise's, at the last window with the drive on</td></tr>
+<tr><td>sensorWarnings, suspectChannel, sensorProblem</td><td>output</td><td>count, index, code</td><td>windows that found a channel inconsistent, the channel blamed last, 1 when the channels left do not determine the six DOF</td></tr>
 <tr><td>errorNormPct, warnings, worstIndex, abortReason, windowFactor</td><td>output</td><td>%, count, index, code, 1</td><td>the guards' error norm, warning count, worst line-DOF, why state 11 (1 limit, 2 growth, 3 stall), next window length</td></tr>
 </table>
 <h4>Parameters</h4>
@@ -779,8 +918,10 @@ every line), rampTime, initialRampTime. Lines: nLines (1..8), lineFreq[8] (Hz), 
 maxIterations, ampTolPct (%), phaseTolDeg (deg), forceLimit (N), modelUpdate, secantMinStep,
 ioDelay (s, 0 &le; ioDelay &lt; settleTime). Noise check and identification: noiseWindows,
 identification (0/1), identLevel, identMinSnr, identMaxCond. Guards and finishing: warnErrPct,
-abortErrPct (%), growthTolPct (%), stallIterations, windowMaxFactor. Sensors: sensorToDof[36] (all zero: the inverse of the
-layout's sensor matrix). The controller's model of the plant: every parameter of
+abortErrPct (%), growthTolPct (%), stallIterations, windowMaxFactor. Accelerometers: nSensors,
+sensorPosition[12, 3] (m), sensorDirection[12, 3] (the calibration, from <b>PlatformData</b>),
+sensorEnabled[12], sensorWeight[12], sensorRange (m/s2), residualLimit, sensorTolPct (%),
+sensorAction (0 warn, 1 exclude). The controller's model of the plant: every parameter of
 <b>PlatformData</b>. An invalid value stops the FMU at initialization with parameterProblem and a
 log message naming the parameter.</p>
 </html>"));

@@ -188,18 +188,19 @@ package Functions "Geometry, Jacobian and matrices of the platform at a given po
     I := diagonal(platformInertia + payloadInertia + {offsets, offsets, 0.0});
   end bodyInertia;
 
-  function sensorMatrix "Map from the 6-DOF acceleration of O to the six accelerometer signals"
+  function sensorMatrix "Map from the 6-DOF acceleration of O to the accelerometer signals"
     // A single-axis accelerometer at p with sensitive axis d reads
     // d'(a + alpha x p) = [d', (p x d)'] [a; alpha] (centripetal terms are
-    // second order at micro-vibration levels).
-    input Real position[6, 3](each unit = "m") "relative to O, in {P}";
-    input Real direction[6, 3] "unit sensitive axes, in {P}";
-    output Real S[6, 6];
+    // second order at micro-vibration levels). d's length is the channel's
+    // sensitivity relative to nominal.
+    input Real position[:, 3](each unit = "m") "relative to O, in {P}";
+    input Real direction[size(position, 1), 3] "sensitive axes, in {P}";
+    output Real S[size(position, 1), 6];
   protected
     Real m[3];
   algorithm
-    S := zeros(6, 6);
-    for i in 1:6 loop
+    S := zeros(size(position, 1), 6);
+    for i in 1:size(position, 1) loop
       m := cross(row3(position, i), row3(direction, i));
       for j in 1:3 loop
         S[i, j] := direction[i, j];
@@ -208,40 +209,23 @@ package Functions "Geometry, Jacobian and matrices of the platform at a given po
     end for;
   end sensorMatrix;
 
-  function sensorPositions "Accelerometer positions: three pairs on a circle at 0, 120, 240 deg"
-    input Real radius(unit = "m");
-    input Real height(unit = "m") "above O";
-    output Real p[6, 3](each unit = "m");
-  protected
-    Real az;
+  function channelRows "Rows 1..nSensors of an n x 3 matrix, the rest 0 (a channel not in use is a dead channel)"
+    // For the fmi2 target (the plants): an element assignment in the else branch of an if,
+    // as in channelMask, is rejected there ("tensor map"), and so is a product of function
+    // results in a parameter binding; a plant masks its sensor directions with this instead.
+    input Integer nSensors;
+    input Real A[:, 3];
+    output Real B[size(A, 1), 3];
   algorithm
-    p := zeros(6, 3);
-    for k in 1:3 loop
-      az := 2*3.14159265358979323846*(k - 1)/3;
-      for s in 1:2 loop
-        p[2*(k - 1) + s, 1] := radius*cos(az);
-        p[2*(k - 1) + s, 2] := radius*sin(az);
-        p[2*(k - 1) + s, 3] := height;
-      end for;
+    B := zeros(size(A, 1), 3);
+    for k in 1:size(A, 1) loop
+      if k <= nSensors then
+        B[k, 1] := A[k, 1];
+        B[k, 2] := A[k, 2];
+        B[k, 3] := A[k, 3];
+      end if;
     end for;
-  end sensorPositions;
-
-  function sensorDirections "Sensitive axes: the first sensor of each pair tangential (horizontal), the second vertical"
-    output Real d[6, 3];
-  protected
-    Real az;
-  algorithm
-    d := zeros(6, 3);
-    for k in 1:3 loop
-      az := 2*3.14159265358979323846*(k - 1)/3;
-      d[2*k - 1, 1] := -sin(az);
-      d[2*k - 1, 2] := cos(az);
-      d[2*k - 1, 3] := 0;
-      d[2*k, 1] := 0;
-      d[2*k, 2] := 0;
-      d[2*k, 3] := 1;
-    end for;
-  end sensorDirections;
+  end channelRows;
 
   function inverse "Inverse of a square matrix by Gauss-Jordan elimination with partial pivoting"
     input Real A[:, size(A, 1)];
@@ -355,26 +339,6 @@ package Functions "Geometry, Jacobian and matrices of the platform at a given po
     end for;
   end legLengths;
 
-  function sensorReadings "Accelerometer signals on the moving platform (finite motion)"
-    input Real R[3, 3] "rotation {P} -> {B}";
-    input Real position[6, 3](each unit = "m") "relative to O, in {P}";
-    input Real direction[6, 3] "sensitive axes, in {P}";
-    input Real accel[6] "acceleration of O and angular acceleration, in {B}";
-    input Real omega[3](each unit = "rad/s") "angular velocity, in {B}";
-    output Real s[6](each unit = "m/s2");
-  protected
-    Real p[3];
-    Real a[3];
-    Real alpha[3];
-  algorithm
-    s := zeros(6);
-    a := {accel[1], accel[2], accel[3]};
-    alpha := {accel[4], accel[5], accel[6]};
-    for i in 1:6 loop
-      p := R*row3(position, i);
-      s[i] := (R*row3(direction, i))*(a + cross(alpha, p) + cross(omega, cross(omega, p)));
-    end for;
-  end sensorReadings;
   annotation(Documentation(info = "<html>
 <p>The platform's geometry and matrices at a given pose, shared by the plants and the
 controller's own model: joint points, the actuator Jacobian J (eq. 2, leg length rates = J q'),

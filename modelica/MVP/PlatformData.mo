@@ -1,5 +1,5 @@
 within MVP;
-partial block PlatformData "The 6-MVP's parameter values (Tables 1-2), payload, model-error factors and sensor layout"
+partial block PlatformData "The 6-MVP's parameter values (Tables 1-2), payload, model-error factors and accelerometer layout"
   // Every value of the platform is defined here, once: the plants extend it
   // through PlatformParameters, the controller extends it for its own model,
   // and the Python model (python/mvp/model.py) reads the values back from the
@@ -37,11 +37,27 @@ partial block PlatformData "The 6-MVP's parameter values (Tables 1-2), payload, 
   parameter Real inertiaScale = 1 "factor on the moving body's inertia about its centre of mass";
 
   // ---- Accelerometers ------------------------------------------------------
-  // Three pairs on a circle of sensorRadius at 0, 120, 240 deg, sensorHeight
-  // above O: one tangential (horizontal) and one vertical sensor per pair. The
-  // tangential ones see x, y and rz, the vertical ones z, rx and ry.
-  parameter Real sensorRadius(unit = "m") = 0.10 "radius of the accelerometer circle";
-  parameter Real sensorHeight(unit = "m") = 0.02 "height of the accelerometers above O";
+  // Up to 12 single-axis channels; channels 1..nSensors are mounted, the rest read 0 and are
+  // ignored. The default positions and directions are a ring of 0.10 m radius, 0.02 m above
+  // O: one tangential (horizontal) and one vertical sensor at each azimuth. Channels 1-6 (at
+  // 0, 120, 240 deg) are the built-in six-sensor layout; channels 7-12 (at 60, 180, 300 deg)
+  // complete the recommended twelve-channel layout (nSensors = 12), which halves the noise
+  // power on every DOF (README, "Accelerometers").
+  parameter Integer nSensors = 6 "accelerometer channels in use, 6..12 (channels beyond it read 0 and are ignored)";
+  parameter Real sensorPosition[12, 3](each unit = "m") = {{0.1, 0, 0.02}, {0.1, 0, 0.02},
+    {-0.05, 0.08660254037844388, 0.02}, {-0.05, 0.08660254037844388, 0.02},
+    {-0.05, -0.08660254037844384, 0.02}, {-0.05, -0.08660254037844384, 0.02},
+    {0.05, 0.08660254037844387, 0.02}, {0.05, 0.08660254037844387, 0.02},
+    {-0.1, 0, 0.02}, {-0.1, 0, 0.02},
+    {0.05, -0.08660254037844387, 0.02}, {0.05, -0.08660254037844387, 0.02}}
+    "accelerometer positions relative to O, in {P}";
+  parameter Real sensorDirection[12, 3] = {{0, 1, 0}, {0, 0, 1},
+    {-0.8660254037844387, -0.5, 0}, {0, 0, 1},
+    {0.8660254037844384, -0.5, 0}, {0, 0, 1},
+    {-0.8660254037844386, 0.5, 0}, {0, 0, 1},
+    {0, -1, 0}, {0, 0, 1},
+    {0.8660254037844386, 0.5, 0}, {0, 0, 1}}
+    "sensitive axis of each channel in {P}, times its sensitivity relative to nominal (unit length: as calibrated; 0: a dead channel)";
   annotation(Documentation(info = "<html>
 <p>The 6-MVP's parameter values, defined once: the structure of Table 1, the mass properties of
 Table 2, the payload, the model-error factors and the accelerometer layout. Literal values only,
@@ -59,8 +75,15 @@ controller's model differ from the plant by setting the same names to other valu
 <tr><td>legStiffness</td><td>N/m</td><td>axial stiffness k of a leg</td></tr>
 <tr><td>legDamping</td><td>N.s/m</td><td>axial damping c of a leg</td></tr>
 </table>
-<p>Accelerometers: three pairs on a circle of sensorRadius (m) at 0, 120, 240 deg, sensorHeight (m)
-above O; one tangential (horizontal) and one vertical sensor per pair.</p>
+<h4>Accelerometers</h4>
+<p>nSensors (6..12) single-axis channels, channel k at sensorPosition[k, :] (m, from O in {P})
+with its sensitive axis sensorDirection[k, :]: a unit vector for a calibrated sensor, its length
+the sensitivity relative to nominal otherwise (0: a dead channel). Channels beyond nSensors read 0
+and are ignored. Defaults: a ring of 0.10 m radius, 0.02 m above O, one tangential (horizontal) and
+one vertical sensor per azimuth; channels 1&ndash;6 at 0, 120, 240 deg are the built-in
+six-sensor layout, channels 7&ndash;12 at 60, 180, 300 deg complete the recommended
+twelve-channel layout. In a plant these are the sensors as mounted; in the controller, the layout
+it believes (its calibration).</p>
 <p>A partial class: no inputs, outputs or equations.</p>
 </html>"));
 end PlatformData;

@@ -2,12 +2,6 @@ within MVP;
 partial model PlatformParameters "The 6-MVP's parameters, sensor geometry and its matrices at q = 0 (eqs. 2-6)"
   extends PlatformData;
 
-  // ---- Accelerometer geometry (from sensorRadius, sensorHeight) -------------
-  parameter Real sensorPosition[6, 3](each unit = "m") = Functions.sensorPositions(sensorRadius, sensorHeight)
-    "accelerometer positions relative to O, in {P}";
-  parameter Real sensorDirection[6, 3] = Functions.sensorDirections()
-    "accelerometer sensitive axes (unit vectors), in {P}";
-
   // ---- Derived: the moving body and the matrices at q = 0 (eqs. 2-6) -------
   final parameter Real bodyMass(unit = "kg") = massScale*(platformMass + payloadMass);
   final parameter Real bodyComHeight(unit = "m") =
@@ -25,8 +19,11 @@ partial model PlatformParameters "The 6-MVP's parameters, sensor geometry and it
       actuatorCentreDistance, rodInertia, actuatorInertia) "M at q = 0 (eq. 3)";
   final parameter Real stiffnessMatrix[6, 6] = Functions.legSpringMatrix(legStiffness, jacobian) "K (eq. 5)";
   final parameter Real dampingMatrix[6, 6] = Functions.legSpringMatrix(legDamping, jacobian) "C (eq. 6)";
-  final parameter Real sensorMatrix[6, 6] = Functions.sensorMatrix(sensorPosition, sensorDirection)
-    "accelerometer signals = sensorMatrix * 6-DOF acceleration of O";
+  // ---- Accelerometers: the channels in use (a channel beyond nSensors is a dead one) --------
+  final parameter Real sensorDirectionInUse[12, 3] = Functions.channelRows(nSensors, sensorDirection)
+    "sensorDirection with the rows beyond nSensors 0";
+  final parameter Real sensorMatrix[12, 6] = Functions.sensorMatrix(sensorPosition, sensorDirectionInUse)
+    "accelerometer signals = sensorMatrix * 6-DOF acceleration of O (rows beyond nSensors 0)";
 equation
   assert(platformMass + payloadMass > 0 and payloadMass >= 0, "payloadMass must be >= 0 kg");
   assert(massScale > 0, "massScale must be > 0");
@@ -34,14 +31,18 @@ equation
   assert(min(payloadInertia) >= 0, "payloadInertia must be >= 0 kg.m2");
   assert(legStiffness > 0, "legStiffness must be > 0 N/m");
   assert(legDamping >= 0, "legDamping must be >= 0 N.s/m");
+  assert(nSensors >= 6 and nSensors <= 12, "nSensors must be 6..12");
   annotation(Documentation(info = "<html>
 <p>The parameters of <b>PlatformData</b> plus the accelerometer geometry and the platform's
 matrices at q = 0, computed with <b>Functions</b>: the joint points, the Jacobian J (eq. 2), the
 mass matrix M (eq. 3, moving body and legs), K = k J'J and C = c J'J (eqs. 5&ndash;6) and the
-sensor matrix (accelerometer signals = sensorMatrix * 6-DOF acceleration of O).</p>
+sensor matrix sensorMatrix[12, 6] (accelerometer signals = sensorMatrix * 6-DOF acceleration of O):
+row k = [d_k', (p_k x d_k)'] of channel k for k &le; nSensors, 0 beyond it
+(sensorDirectionInUse: the directions with the rows beyond nSensors 0, so that a channel not in
+use is a dead one).</p>
 <p>Initialization fails, with a message naming the parameter, when payloadMass &lt; 0,
-massScale &le; 0, inertiaScale &le; 0, an element of payloadInertia &lt; 0, legStiffness &le; 0 or
-legDamping &lt; 0.</p>
+massScale &le; 0, inertiaScale &le; 0, an element of payloadInertia &lt; 0, legStiffness &le; 0,
+legDamping &lt; 0, or nSensors outside 6..12.</p>
 <p>A partial class: the plants (SimplifiedPlant, VirtualPrototype) extend it and add the
 interface.</p>
 </html>"));

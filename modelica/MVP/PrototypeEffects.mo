@@ -114,18 +114,21 @@ package PrototypeEffects "What a real rig has and eqs. 1-6 leave out: actuators,
   end flexureBendingMatrix;
 
   function sensorAxes "Accelerometer axes as mounted: sensitivity error, transverse sensitivity and misalignment"
-    // Sensor j reads g_j (d_j + t_j)'a with d_j its nominal axis, g_j = 1 + its
-    // sensitivity error and t_j (across d_j) the sum of its transverse
-    // sensitivity and its mounting misalignment (a small tilt of the axis). Each
-    // component of each across-vector is a seeded draw in [-1, 1] times its
-    // tolerance; scale multiplies every error (0: the nominal axes).
-    input Real direction[6, 3] "nominal unit axes, in {P}";
+    // Channel j reads g_j (d_j + |d_j| t_j)'a with d_j its nominal axis (its length the channel's
+    // sensitivity relative to nominal), g_j = 1 + its sensitivity error and t_j (across d_j) the
+    // sum of its transverse sensitivity and its mounting misalignment (a small tilt of the axis),
+    // both relative to the channel's own sensitivity. Each component of each across-vector is a
+    // seeded draw in [-1, 1] times its tolerance; scale multiplies every error (0: the nominal
+    // axes). Channel j's draws depend on j alone, so channels 1-6 draw what the six-channel
+    // prototype drew, and channels 7-12 draw their own. A zero d_j (a dead channel, or one
+    // beyond nSensors) stays zero.
+    input Real direction[:, 3] "nominal axes times their sensitivity, in {P}";
     input Real sensitivityTolerance "relative";
     input Real transverseSensitivity "ratio, per across-axis component";
     input Real misalignment(unit = "rad") "per across-axis component";
     input Real seed;
     input Real scale;
-    output Real axis[6, 3] "sensed axis times sensitivity, in {P}";
+    output Real axis[size(direction, 1), 3] "sensed axis times sensitivity, in {P}";
   protected
     Real u1 "draws: sensitivity, transverse (2 components), misalignment (2 components)";
     Real u2;
@@ -141,34 +144,44 @@ package PrototypeEffects "What a real rig has and eqs. 1-6 leave out: actuators,
     Real t1;
     Real t2;
   algorithm
-    axis := zeros(6, 3);
-    for j in 1:6 loop
-      // uniformDraws' hash for quantities 11 to 15, written out (see scatter)
-      x := sin(12.9898*(seed + 1) + 78.233*j + 37.719*11)*43758.5453;
-      u1 := 2*(x - floor(x)) - 1;
-      x := sin(12.9898*(seed + 1) + 78.233*j + 37.719*12)*43758.5453;
-      u2 := 2*(x - floor(x)) - 1;
-      x := sin(12.9898*(seed + 1) + 78.233*j + 37.719*13)*43758.5453;
-      u3 := 2*(x - floor(x)) - 1;
-      x := sin(12.9898*(seed + 1) + 78.233*j + 37.719*14)*43758.5453;
-      u4 := 2*(x - floor(x)) - 1;
-      x := sin(12.9898*(seed + 1) + 78.233*j + 37.719*15)*43758.5453;
-      u5 := 2*(x - floor(x)) - 1;
-      // e1 = d x h / |d x h| with a helper axis h = (0.6, 0, 0.8) that is neither
-      // horizontal nor vertical, so never along a sensor's axis; e2 = d x e1
+    axis := zeros(size(direction, 1), 3);
+    for j in 1:size(direction, 1) loop
       d := Functions.row3(direction, j);
-      e1 := {d[2]*0.8, d[3]*0.6 - d[1]*0.8, -d[2]*0.6};
-      g := sqrt(e1[1]^2 + e1[2]^2 + e1[3]^2);
-      e1 := {e1[1]/g, e1[2]/g, e1[3]/g};
-      e2 := {d[2]*e1[3] - d[3]*e1[2], d[3]*e1[1] - d[1]*e1[3], d[1]*e1[2] - d[2]*e1[1]};
-      g := 1 + scale*sensitivityTolerance*u1;
-      t1 := scale*(transverseSensitivity*u2 + misalignment*u4);
-      t2 := scale*(transverseSensitivity*u3 + misalignment*u5);
-      a := {g*(d[1] + t1*e1[1] + t2*e2[1]), g*(d[2] + t1*e1[2] + t2*e2[2]), g*(d[3] + t1*e1[3] + t2*e2[3])};
-      // element by element: the fmi2 C target takes no a[c] with an inner loop's c here
-      axis[j, 1] := a[1];
-      axis[j, 2] := a[2];
-      axis[j, 3] := a[3];
+      // a dead channel: nothing to tilt (and no axis to build e1 from); its row stays 0
+      if d*d > 0 then
+        // uniformDraws' hash for quantities 11 to 15, written out (see scatter)
+        x := sin(12.9898*(seed + 1) + 78.233*j + 37.719*11)*43758.5453;
+        u1 := 2*(x - floor(x)) - 1;
+        x := sin(12.9898*(seed + 1) + 78.233*j + 37.719*12)*43758.5453;
+        u2 := 2*(x - floor(x)) - 1;
+        x := sin(12.9898*(seed + 1) + 78.233*j + 37.719*13)*43758.5453;
+        u3 := 2*(x - floor(x)) - 1;
+        x := sin(12.9898*(seed + 1) + 78.233*j + 37.719*14)*43758.5453;
+        u4 := 2*(x - floor(x)) - 1;
+        x := sin(12.9898*(seed + 1) + 78.233*j + 37.719*15)*43758.5453;
+        u5 := 2*(x - floor(x)) - 1;
+        // e1 = d x h / |d x h| with a helper axis h = (0.6, 0, 0.8) that is neither
+        // horizontal nor vertical, so never along the default layout's axes; for an axis
+        // within 30 deg of h, h = (0, 1, 0) instead. e2 = d x e1 (length |d|)
+        e1 := {d[2]*0.8, d[3]*0.6 - d[1]*0.8, -d[2]*0.6};
+        g := e1[1]^2 + e1[2]^2 + e1[3]^2;
+        if g < 0.25*(d*d) then
+          e1 := {-d[3], 0.0, d[1]};
+          g := e1[1]^2 + e1[2]^2 + e1[3]^2;
+        end if;
+        g := sqrt(g);
+        e1 := {e1[1]/g, e1[2]/g, e1[3]/g};
+        e2 := {d[2]*e1[3] - d[3]*e1[2], d[3]*e1[1] - d[1]*e1[3], d[1]*e1[2] - d[2]*e1[1]};
+        g := 1 + scale*sensitivityTolerance*u1;
+        // t1 along e1 times |d|, as t2 along e2: both across-errors scale with the sensitivity
+        t1 := scale*(transverseSensitivity*u2 + misalignment*u4)*sqrt(d*d);
+        t2 := scale*(transverseSensitivity*u3 + misalignment*u5);
+        a := {g*(d[1] + t1*e1[1] + t2*e2[1]), g*(d[2] + t1*e1[2] + t2*e2[2]), g*(d[3] + t1*e1[3] + t2*e2[3])};
+        // element by element: the fmi2 C target takes no a[c] with an inner loop's c here
+        axis[j, 1] := a[1];
+        axis[j, 2] := a[2];
+        axis[j, 3] := a[3];
+      end if;
     end for;
   end sensorAxes;
 
@@ -383,7 +396,7 @@ rodVelocity[6] (um/s).</p>
 </html>"));
   end CompliantLegs;
 
-  block SensorChain "Six accelerometer channels: mounted resonance, anti-alias filter and converter delay"
+  block SensorChain "Twelve accelerometer channels: mounted resonance, anti-alias filter and converter delay"
     // Per channel: 2nd-order mounted resonance (fr, zr), 2-pole Butterworth
     // anti-alias low-pass (fa), and the converter's delay of N samples as a
     // 2nd-order Pade all-pass (1 - a s + b s^2)/(1 + a s + b s^2), a = T/2,
@@ -395,29 +408,29 @@ rodVelocity[6] (um/s).</p>
     parameter Real antiAliasFrequency(unit = "Hz") = 4000 "fa, -3 dB of the 2-pole Butterworth";
     parameter Real delaySamples = 2 "converter delay N, in samples (> 0, may be fractional)";
     parameter Real samplePeriod(unit = "s") = 1e-4;
-    input Real u[6](each unit = "m/s2") "acceleration along each sensed axis";
-    output Real y[6](each unit = "m/s2") "the acquired signals";
-    Real sensed[6](each start = 0, each fixed = true, each unit = "m/s2") "the mounted resonance's output";
-    Real sensedRate[6](each start = 0, each fixed = true, each unit = "m/s3");
-    Real filtered[6](each start = 0, each fixed = true, each unit = "m/s2") "after the anti-alias filter";
-    Real filteredRate[6](each start = 0, each fixed = true, each unit = "m/s3");
-    Real pade[6](each start = 0, each fixed = true, each unit = "m/s2") "the delay's inner state w";
-    Real padeRate[6](each start = 0, each fixed = true, each unit = "m/s3");
+    input Real u[12](each unit = "m/s2") "acceleration along each sensed axis";
+    output Real y[12](each unit = "m/s2") "the acquired signals";
+    Real sensed[12](each start = 0, each fixed = true, each unit = "m/s2") "the mounted resonance's output";
+    Real sensedRate[12](each start = 0, each fixed = true, each unit = "m/s3");
+    Real filtered[12](each start = 0, each fixed = true, each unit = "m/s2") "after the anti-alias filter";
+    Real filteredRate[12](each start = 0, each fixed = true, each unit = "m/s3");
+    Real pade[12](each start = 0, each fixed = true, each unit = "m/s2") "the delay's inner state w";
+    Real padeRate[12](each start = 0, each fixed = true, each unit = "m/s3");
   protected
     final parameter Real wr = 2*3.14159265358979323846*resonanceFrequency;
     final parameter Real wa = 2*3.14159265358979323846*antiAliasFrequency;
     final parameter Real delayTime(unit = "s") = delaySamples*samplePeriod;
     final parameter Real padeA(unit = "s") = delayTime/2;
     final parameter Real padeB(unit = "s2") = delayTime^2/12;
-    Real antiAliased[6](each unit = "m/s2") "output of the anti-alias stage";
-    Real resonant[6](each unit = "m/s2") "output of the resonance stage";
+    Real antiAliased[12](each unit = "m/s2") "output of the anti-alias stage";
+    Real resonant[12](each unit = "m/s2") "output of the resonance stage";
   equation
     assert(delaySamples > 0, "converterDelaySamples must be > 0 (a sigma-delta converter always delays)");
     // The three stages are linear and commute, so the channel's transfer function
     // does not depend on their order; the anti-alias filter comes first here
     // because it turns the held steps of a co-simulation into a smooth signal,
     // which the lightly damped resonance then costs the integrator little.
-    for i in 1:6 loop
+    for i in 1:12 loop
       der(filtered[i]) = acquisitionOn*filteredRate[i];
       der(filteredRate[i]) = acquisitionOn*wa*(wa*(u[i] - filtered[i]) - 1.4142135623730951*filteredRate[i]);
       antiAliased[i] = acquisitionOn*filtered[i] + (1 - acquisitionOn)*u[i];
@@ -429,8 +442,9 @@ rodVelocity[6] (um/s).</p>
       y[i] = resonant[i] - acquisitionOn*2*padeA*padeRate[i];
     end for;
     annotation(Documentation(info = "<html>
-<p>Six accelerometer channels from the acceleration along each sensed axis to the acquired
-signal: the accelerometer's mounted resonance (second order, f<sub>r</sub>, &zeta;<sub>r</sub>), the
+<p>Twelve accelerometer channels (the most a plant has: nSensors of them in use, the others'
+inputs 0, so their states stay at rest) from the acceleration along each sensed axis to the
+acquired signal: the accelerometer's mounted resonance (second order, f<sub>r</sub>, &zeta;<sub>r</sub>), the
 acquisition's anti-alias filter (2-pole Butterworth, f<sub>a</sub>) and the converter's delay of N
 samples as a second-order Pad&eacute; all-pass, (1 &minus; a s + b s&sup2;)/(1 + a s + b s&sup2;),
 a = T/2, b = T&sup2;/12, T = N samplePeriod (phase error below 1e-6 rad up to 100 Hz for N = 2).</p>
@@ -442,8 +456,8 @@ low-latency sigma-delta converter: a sinc3 decimation filter delays by 3(R&minus
 samples, 1.5 output samples, plus the transfer of the sample). Wide-band linear-phase FIR
 decimators delay by 30&ndash;40 samples instead: then set delaySamples and tell the controller
 (ioDelay). sensorOn, acquisitionOn = 0: the stages pass their input through.</p>
-<p>Interface: input u[6] (m/s2, the acceleration along each sensed axis); output y[6] (m/s2, the
-acquired signals).</p>
+<p>Interface: input u[12] (m/s2, the acceleration along each sensed axis); output y[12] (m/s2, the
+acquired signals); states sensed, sensedRate, filtered, filteredRate, pade, padeRate [12] each.</p>
 </html>"));
   end SensorChain;
   annotation(Documentation(info = "<html>

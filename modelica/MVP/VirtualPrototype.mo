@@ -10,7 +10,8 @@ model VirtualPrototype "The 6-MVP rig as built: finite motion, actuators and amp
   //    centripetal acceleration of the upper joints (last term of eq. 4); the
   //    legs' own velocity-product terms (from the rate of change of their
   //    effective mass) are neglected;
-  //  - accelerometers that move with the platform, centripetal terms included;
+  //  - accelerometers that move with the platform, centripetal terms included: up to 12
+  //    channels (nSensors in use, sensorPosition, sensorDirection as mounted), the rest read 0;
   //  - the rig's own dynamics (PrototypeEffects), each with one switch or scale:
   //    actuatorDynamics, legCompliance, jointBending, sensorEffects,
   //    acquisitionDynamics, manufacturingScatter (on by default) and baseCompliance
@@ -19,7 +20,8 @@ model VirtualPrototype "The 6-MVP rig as built: finite motion, actuators and amp
   input Real legForce[6](each unit = "N", each start = 0) "commanded actuator forces, positive extending";
   output Real platformAccel[6](unit = {"m/s2", "m/s2", "m/s2", "rad/s2", "rad/s2", "rad/s2"})
     "acceleration of O and angular acceleration, in {B}: x, y, z, rx, ry, rz";
-  output Real sensorAccel[6](each unit = "m/s2") "accelerometer signals as acquired";
+  output Real sensorAccel[12](each unit = "m/s2")
+    "accelerometer signals as acquired: channels 1..nSensors, the rest 0";
   output Real legLength[6](each unit = "m") "current leg lengths";
   output Real actuatorForce[6](each unit = "N") "forces the actuators apply";
 
@@ -112,9 +114,16 @@ protected
   final parameter Real rodAxialShare = 1 - legCompliance;
   final parameter Real bendingMatrix[6, 6] = PrototypeEffects.flexureBendingMatrix(upperJoint, baseJoint,
     jointBending*flexureBendingStiffness);
-  final parameter Real sensorAxis[6, 3] = PrototypeEffects.sensorAxes(sensorDirection, sensitivityTolerance,
+  // each channel's own drawn errors (channels 1-6 as the six-channel prototype drew them); the
+  // channels beyond nSensors have a zero axis (PlatformParameters.sensorDirectionInUse) and read 0
+  final parameter Real sensorAxis[12, 3] = PrototypeEffects.sensorAxes(sensorDirectionInUse, sensitivityTolerance,
     transverseSensitivity, sensorMisalignment*pi/180, prototypeSeed, sensorEffects)
-    "accelerometer axes as mounted, times their sensitivity, in {P}";
+    "accelerometer axes as mounted, times their sensitivity, in {P} (rows beyond nSensors 0)";
+  // channel i reads (R a_i)'(a + alpha x R p_i + omega x (omega x R p_i)), a_i its axis as mounted;
+  // in {P}: a_i'(a_P + alpha_P x p_i) + (a_i'omega_P)(p_i'omega_P) - |omega_P|^2 a_i'p_i, with
+  // a_P = R'a, ...: one rotation of the acceleration for all channels instead of two per channel
+  final parameter Real sensedMatrix[12, 6] = Functions.sensorMatrix(sensorPosition, sensorAxis)
+    "the axes as mounted: signals = sensedMatrix * [a_P; alpha_P] + centripetal terms";
   final parameter Real prototypeMassMatrix[6, 6] = Functions.bodyMassMatrix(bodyMass, {0, 0, bodyComHeight}, bodyInertia)
     + PrototypeEffects.legMassMatrixPerLeg(upperJoint, baseJoint, rodMass, actuatorMass, rodCentreDistance,
       actuatorCentreDistance, rodInertia, actuatorInertia, mDeviation, rodAxialShare) "M at q = 0, as built";
@@ -131,6 +140,9 @@ protected
   Real generalisedForce[6] "right-hand side of M(q)*accel = generalisedForce";
   Real accelFirst[6] "M0^-1 * generalisedForce";
   Real accelSecond[6] "after one refinement step";
+  Real bodyAccel[6] "acceleration of O and angular acceleration, in {P}";
+  Real bodyOmega[3](each unit = "rad/s") "angular velocity, in {P}";
+  Real centripetal[12](each unit = "m/s2") "the centripetal part of each channel's reading";
   // M(q)*accel = f is solved by iterative refinement with the equilibrium
   // inverse: a <- a + M0^-1 (f - M(q) a). The error shrinks by |E - M0^-1 M(q)|
   // per step (about 1e-5 at micro-vibration levels, 1e-2 at millimetres), so
@@ -170,7 +182,17 @@ equation
   der(velocity) = {platformAccel[1], platformAccel[2], platformAccel[3]};
   der(omega) = {platformAccel[4], platformAccel[5], platformAccel[6]};
   der(angles) = Functions.anglesRate(angles, omega);
-  sensors.u = Functions.sensorReadings(R, sensorPosition, sensorAxis, platformAccel, omega);
+  // the accelerometers move with the platform (a channel with a zero axis reads 0)
+  bodyAccel = cat(1, transpose(R)*{platformAccel[1], platformAccel[2], platformAccel[3]},
+    transpose(R)*{platformAccel[4], platformAccel[5], platformAccel[6]});
+  bodyOmega = transpose(R)*omega;
+  for i in 1:12 loop
+    centripetal[i] = (sensorAxis[i, 1]*bodyOmega[1] + sensorAxis[i, 2]*bodyOmega[2] + sensorAxis[i, 3]*bodyOmega[3])
+      *(sensorPosition[i, 1]*bodyOmega[1] + sensorPosition[i, 2]*bodyOmega[2] + sensorPosition[i, 3]*bodyOmega[3])
+      - (bodyOmega*bodyOmega)*(sensorAxis[i, 1]*sensorPosition[i, 1] + sensorAxis[i, 2]*sensorPosition[i, 2]
+        + sensorAxis[i, 3]*sensorPosition[i, 3]);
+  end for;
+  sensors.u = sensedMatrix*bodyAccel + centripetal;
   sensorAccel = sensors.y;
   annotation(Documentation(info = "<html>
 <p>The 6-MVP rig as built, where the paper used ADAMS. Its mechanics: finite rotations (X-Y-Z fixed
@@ -191,9 +213,10 @@ backEmfScale 1, forceConstantTolerance 0.10 (drawn) or forceConstantDeviation[6]
 <td>legSeriesStiffness 1.6e7 N/m, legSeriesDampingRatio 0.02 (mode at about 790 Hz)</td></tr>
 <tr><td>jointBending</td><td>factor on the flexure joints' bending stiffness (<b>flexureBendingMatrix</b>)</td>
 <td>flexureBendingStiffness 36 N.m/rad per joint and axis</td></tr>
-<tr><td>sensorEffects</td><td>factor on the accelerometers' errors (<b>sensorAxes</b>); &gt; 0: their mounted
-resonance (<b>SensorChain</b>)</td><td>sensitivityTolerance 0.01, transverseSensitivity 0.01,
-sensorMisalignment 0.5 deg (each drawn per component), sensorResonance 10 kHz, sensorResonanceDamping 0.02</td></tr>
+<tr><td>sensorEffects</td><td>factor on the accelerometers' errors (<b>sensorAxes</b>, each channel its
+own draws); &gt; 0: their mounted resonance (<b>SensorChain</b>)</td><td>sensitivityTolerance 0.01,
+transverseSensitivity 0.01, sensorMisalignment 0.5 deg (each drawn per component), sensorResonance
+10 kHz, sensorResonanceDamping 0.02</td></tr>
 <tr><td>acquisitionDynamics</td><td>anti-alias filter and converter delay (<b>SensorChain</b>)</td>
 <td>antiAliasFrequency 4 kHz (2-pole Butterworth), converterDelaySamples 2, acquisitionSamplePeriod 100 us</td></tr>
 <tr><td>baseCompliance</td><td>optional, default 0: the base as a seismic block on isolator mounts
@@ -213,10 +236,12 @@ micro-vibration amplitudes. The sources of the defaults are in each block's docu
 <tr><th>variable</th><th>causality</th><th>unit</th><th>meaning</th></tr>
 <tr><td>legForce[6]</td><td>input</td><td>N</td><td>commanded actuator force of leg i, positive extending</td></tr>
 <tr><td>platformAccel[6]</td><td>output</td><td>m/s2 (1..3), rad/s2 (4..6)</td><td>6-DOF acceleration of the {P} origin O, in {B}: x, y, z, rx, ry, rz</td></tr>
-<tr><td>sensorAccel[6]</td><td>output</td><td>m/s2</td><td>the six single-axis accelerometer signals, as acquired</td></tr>
+<tr><td>sensorAccel[12]</td><td>output</td><td>m/s2</td><td>the single-axis accelerometer signals, as
+acquired: channels 1..nSensors as mounted (sensorPosition, sensorDirection: a direction's length is
+the channel's sensitivity, 0 a dead channel), the rest exactly 0</td></tr>
 </table>
 <p>Parameters: those of <b>PlatformData</b> (payload, massScale, inertiaScale, legStiffness,
-legDamping, ...) and the effects' above.</p>
+legDamping, nSensors, sensorPosition, sensorDirection, ...) and the effects' above.</p>
 <p>Additional outputs: legLength[6] (m), the current leg lengths; actuatorForce[6] (N), the forces
 the actuators apply.</p>
 </html>"));

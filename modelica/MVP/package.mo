@@ -18,8 +18,12 @@ frequency-response controller, each exported as an FMI 2.0 Co-Simulation FMU (fm
 <ul>
 <li><b>PlatformData</b>: every parameter value (Tables 1&ndash;2, payload, model-error factors,
 accelerometer layout), defined once; <b>PlatformParameters</b> adds J, M, K, C at q = 0 (eqs. 2&ndash;6).</li>
-<li><b>SimplifiedPlant</b>: eq. (1) with constant matrices; <b>VirtualPrototype</b>: finite motion
-(where the paper used ADAMS).</li>
+<li><b>SimplifiedPlant</b>: eq. (1) with constant matrices; <b>VirtualPrototype</b>: the rig as
+built, finite motion (where the paper used ADAMS) and the rig's own dynamics; both with up to 12
+accelerometer channels (nSensors in use).</li>
+<li><b>PrototypeEffects</b>: what a real rig has and eqs. 1&ndash;6 leave out (actuators and
+amplifiers, compliant legs and flexure joints, accelerometers and acquisition, manufacturing scatter,
+an optional seismic base), each a block or function that VirtualPrototype composes with one switch.</li>
 <li><b>Controller</b>: the iterative controller of eq. (12), one sample per clock tick;
 <b>ControlFunctions</b>: its functions.</li>
 <li><b>MountingLoads</b>: force and moment at the payload's mounting surface;

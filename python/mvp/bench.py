@@ -75,14 +75,15 @@ def exchange_work_s(scenario, choice, calls: int = 20000) -> float:
     plant = Instance("plant", choice.fmu, scen.plant_start_values(scenario))
     ctrl = Instance("controller", controller_fmu(scenario), scen.controller_start_values(scenario))
     try:
-        buf, ibuf = (ctypes.c_double * 12)(), (ctypes.c_int * 3)()
+        m = contract.MAX_SENSORS
+        buf, ibuf = (ctypes.c_double * (6 + m))(), (ctypes.c_int * 3)()
         for inst in (plant, ctrl):
             inst.do_step(inst.c, ctypes.c_double(0.0), ctypes.c_double(scenario.simulation.step_s), ctypes.c_int(1))
         v = contract.vector
         loop_calls = [
             (plant.set_real, plant.c, plant.refs(v("legForce", 6)), 6, buf),
-            (plant.get_real, plant.c, plant.refs(v("platformAccel", 6) + v("sensorAccel", 6)), 12, buf),
-            (ctrl.set_real, ctrl.c, ctrl.refs(v("sensorAccel", 6)), 6, buf),
+            (plant.get_real, plant.c, plant.refs(v("platformAccel", 6) + v("sensorAccel", m)), 6 + m, buf),
+            (ctrl.set_real, ctrl.c, ctrl.refs(v("sensorAccel", m)), m, buf),
             (ctrl.get_real, ctrl.c, ctrl.refs(v("legForce", 6)), 6, buf),
             (ctrl.get_integer, ctrl.c, ctrl.refs(list(contract.CONTROLLER_STATUS)), 3, ibuf),
         ]
@@ -137,9 +138,8 @@ def run(name: str = "trial2", plant: str | None = None, repeat: int = 3, realtim
     overhead_p = max(0.0, stepping_p - sum(fmu_p.values()) - exchange_p)
     _, py_prof = _timed_run(sc, choice, loop="python", profile=True)
     differential = exchange_work_s(sc, choice) * steps_p if not choice.rig else 0.0
-    from mvp.noise import AccelerometerNoise
-    loop_alone = min(stepping_core.loop_alone_s(steps_p, AccelerometerNoise(sc.noise, sc.simulation.step_s)
-                                                if sc.noise.enabled else None, jacobi=sc.simulation.coupling == "jacobi")
+    loop_alone = min(stepping_core.loop_alone_s(steps_p, campaign.plan(sc, choice).noise(),
+                                                jacobi=sc.simulation.coupling == "jacobi")
                      for _ in range(3))
 
     wall_c, ref = best["core"]

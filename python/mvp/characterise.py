@@ -118,15 +118,16 @@ def effect_table(scenario: str = "sim-table4", cosim: bool = False) -> dict:
     Rows: every effect on (the prototype's defaults), each effect alone, every effect off.
     For each row, the amplitude (%) and phase (deg) differences per line and DOF against the
     simplified plant, for the true platform acceleration ("true") and for the six
-    accelerations the controller reconstructs from the accelerometers with the nominal sensor
-    map ("measured"). Linearised FRFs; with ``cosim`` the "every effect on" and "every effect
+    accelerations the controller reconstructs from the accelerometers in use with the nominal
+    sensor map, least squares ("measured"). Linearised FRFs; with ``cosim`` the "every effect on" and "every effect
     off" rows are also co-simulated at 100 us (true accelerations, as :func:`compare`)."""
     from mvp.cosim.linear import linearise
     from mvp.paths import built_fmu
     freqs, targets = scenario_lines(scenario)
     F0 = initial_forces(model.load_platform(), freqs, targets)
     simplified = linearise("SimplifiedPlant")
-    sensor_to_dof = np.linalg.inv(model.sensor_matrix(model.load_platform(built_fmu("VirtualPrototype"))))
+    prototype = model.load_platform(built_fmu("VirtualPrototype"))
+    n_sensors, sensor_to_dof = prototype.n_sensors, model.sensor_to_dof(prototype)   # nominal layout, channels in use
     reference = np.array([simplified.platform_frf(f) @ F for f, F in zip(freqs, F0)])
     rows = {"every effect on": {}, **{f"{name} alone": {switch: 1} for name, switch in EFFECTS.items()},
             "every effect off": EFFECTS_OFF}
@@ -140,7 +141,7 @@ def effect_table(scenario: str = "sim-table4", cosim: bool = False) -> dict:
     for label, switches in rows.items():
         lin = linearise("VirtualPrototype", **{**EFFECTS_OFF, **switches} if switches else {})
         true = np.array([lin.platform_frf(f) @ F for f, F in zip(freqs, F0)])
-        measured = np.array([sensor_to_dof @ lin.sensor_frf(f) @ F for f, F in zip(freqs, F0)])
+        measured = np.array([sensor_to_dof @ lin.sensor_frf(f)[:n_sensors] @ F for f, F in zip(freqs, F0)])
         table[label] = {"true": _differences(true, reference), "measured": _differences(measured, reference)}
     out = {"scenario": scenario, "frequency_Hz": freqs, "rows": table}
     if cosim:

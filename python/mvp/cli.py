@@ -115,12 +115,16 @@ def _load_master(name: str):
         raise SystemExit(f"mvp: the {name} master is not available ({exc})") from None
 
 
-def _sensor_to_dof(fmu):
-    """Inverse of the plant's sensor matrix (for the spectrum figure), or None."""
+def _sensor_to_dof(p):
+    """The least-squares map of the controller's layout (6 x nSensors: the channel count and
+    calibration the scenario gives the controller), for the spectrum figure; None if it cannot be
+    built."""
     try:
-        import numpy as np
-        from mvp import model
-        return np.linalg.inv(model.sensor_matrix(model.load_platform(fmu)))
+        from mvp import model, scenario as scen_mod
+        values = scen_mod.controller_start_values(p.scenario)
+        layout = {k: v for k, v in values.items() if k == "nSensors" or k.startswith(("sensorPosition[",
+                                                                                        "sensorDirection["))}
+        return model.sensor_to_dof(model.load_platform(p.physics_fmu, **layout))
     except Exception:          # the figure then shows the true acceleration only
         return None
 
@@ -174,7 +178,7 @@ def simulate(args: argparse.Namespace) -> int:
         run = {"run_id": new_run_id(p.plant.label, sc.noise.seed), "master": args.master,
                "command": " ".join(["python -m mvp"] + sys.argv[1:]) if sys.argv else ""}
         writer = RunWriter(sc, run, args.out, log_decimation=args.log_decimation,
-                           sensor_to_dof=_sensor_to_dof(p.physics_fmu))
+                           sensor_to_dof=_sensor_to_dof(p))
         print(f"{sc.name}: {sc.title}")
         print(f"{sc.name}: plant {p.plant.fmu.name} ({p.plant.label}), master {args.master}, "
               f"{sc.simulation.coupling}, step {p.step_s:g} s, noise "

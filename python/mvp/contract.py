@@ -2,7 +2,7 @@
 
 - DOF order, names and units (x, y, z in m/s2; rx, ry, rz in rad/s2, frame {B});
 - the plant's and the controller's FMU variable names (plant interface:
-  ``legForce[1..6]`` in, ``platformAccel[1..6]`` and ``sensorAccel[1..6]`` out);
+  ``legForce[1..6]`` in, ``platformAccel[1..6]`` and ``sensorAccel[1..MAX_SENSORS]`` out);
 - the controller's state codes, read from the ``constant Integer`` table of
   ``modelica/MVP/Controller.mo`` (the one place they are written; the C code is
   generated from that model), and which of them end a campaign;
@@ -21,7 +21,8 @@ from typing import Any, Iterable, Mapping, Sequence
 
 from mvp.paths import MODELICA_DIR
 
-__all__ = ["DOF_NAMES", "DOF_UNITS", "MAX_LINES", "LEG_FORCE", "PLATFORM_ACCEL", "SENSOR_ACCEL",
+__all__ = ["DOF_NAMES", "DOF_UNITS", "MAX_LINES", "LEG_FORCE", "PLATFORM_ACCEL", "SENSOR_ACCEL", "MAX_SENSORS",
+           "MIN_SENSORS", "SENSOR_IN_USE", "SENSOR_REPORT_REALS", "SENSOR_STATUS",
            "CONTROLLER_STATUS", "ControllerState", "STATES", "TERMINAL_STATES", "state_name",
            "LINK_COUNTERS", "vector", "start_values"]
 
@@ -35,6 +36,14 @@ MAX_LINES = 8
 LEG_FORCE = "legForce"              # controller output -> plant input, N
 PLATFORM_ACCEL = "platformAccel"    # plant output: true 6-DOF acceleration
 SENSOR_ACCEL = "sensorAccel"        # plant output -> controller input, m/s2
+#: accelerometer channels of the sensor interface, ``sensorAccel[1..MAX_SENSORS]``: the FMUs'
+#: ``nSensors`` (6..MAX_SENSORS) says how many are mounted, the channels beyond it read 0. Read
+#: from the layout's dimension, ``sensorPosition[MAX_SENSORS, 3]`` in modelica/MVP/PlatformData.mo
+#: (the C side's MVP_MAX_SENSORS, fmus/adapter/frame.h, is kept equal to it by tests/test_protocol.py)
+MAX_SENSORS = int(re.search(r"parameter\s+Real\s+sensorPosition\[\s*(\d+)\s*,\s*3\s*\]",
+                            (MODELICA_DIR / "MVP" / "PlatformData.mo").read_text()).group(1))
+#: the fewest channels that determine the six DOF (nSensors >= MIN_SENSORS)
+MIN_SENSORS = 6
 #: the controller's integer outputs a master follows every step, in this order
 CONTROLLER_STATUS = ("iteration", "state", "acquisitions")
 #: the controller's per-acquisition outputs (48-vectors stacked (line - 1)*6 + dof, and maxima)
@@ -44,7 +53,15 @@ CONTROLLER_MAXIMA = ("maxAmpErrPct", "maxPhaseErrDeg")
 AMPLITUDE_CI, PHASE_CI = "ampCiPct", "phaseCiDeg"
 #: what the controller reports once, at the end: noise floor, identification, guards
 CONTROLLER_REPORT_REALS = ("identSnr", "identCond")
-CONTROLLER_REPORT_INTEGERS = ("identProblem", "identLine", "warnings", "abortReason", "windowFactor", "worstIndex")
+CONTROLLER_REPORT_INTEGERS = ("identProblem", "identLine", "warnings", "abortReason", "windowFactor", "worstIndex",
+                              "sensorWarnings", "suspectChannel", "sensorProblem")
+#: the channels the controller uses (MAX_SENSORS, 1.0 in use), read with every acquisition
+SENSOR_IN_USE = "sensorInUse"
+#: ... and per accelerometer channel (MAX_SENSORS each): status code, apparent error (%), score
+SENSOR_REPORT_REALS = ("sensorStatus", "sensorErrPct", "sensorScore")
+#: sensorStatus codes (MVP.ControlFunctions.sensorStatus)
+SENSOR_STATUS = {0: "in use", 1: "inconsistent, kept", 2: "excluded: inconsistent",
+                 3: "excluded: saturated or not finite", 4: "not in use"}
 
 #: Integer outputs of the hardware adapter that count what happened on the wire
 LINK_COUNTERS = ("framesSent", "framesReceived", "framesLost", "framesLate", "framesDuplicated",

@@ -8,9 +8,12 @@ computes in single precision (Rumoca's GALEC C), tick for tick:
 - the drive: leg forces ``sum_i Im(D_i e^{j phase_i})`` (sine convention
   ``A sin(wt + phi) <-> A e^{j phi}``), the drive level ``D`` ramping with a
   raised cosine from the previous level ``F_(j-1)`` to ``F_j``;
-- the measurement: 6-DOF acceleration ``sensorToDof @ sensorAccel``, phasors
-  ``(2/N) sum a (sin + j cos)`` over one window of whole periods, rotated to the
-  paper's relative phase (Ax at line 1 is the reference);
+- the measurement: phasors ``(2/N) sum y (sin + j cos)`` of every accelerometer channel over
+  one window of whole periods, fitted to the 6-DOF phasors by weighted least squares
+  (:func:`least_squares_map`) and rotated to the paper's relative phase (Ax at line 1 is the
+  reference); with more than six channels every window with the drive on checks each channel
+  against the others (:func:`sensor_check`) and blames, and by default excludes, one that
+  disagrees; a saturated or non-finite sample excludes its channel at once;
 - eq. (12): ``F_(j+1) = F_j - K H (A_j - A)``, ``F_0 = H A``, and the stop rules;
 - with ``io_delay_s`` (the FMU's ``ioDelay``), H of every line is first rotated by the
   loop's known transport delay, ``H_i e^{+j w_i ioDelay}`` (:attr:`LawSettings.model`);
@@ -78,7 +81,10 @@ class LawSettings:
     target_amp: np.ndarray            # targetAmp, (nL, 6)
     target_phase_deg: np.ndarray      # targetPhase, (nL, 6)
     force_per_accel: np.ndarray       # H(w_i) of eq. (11), (nL, 6, 6) complex, N per m/s^2
-    sensor_to_dof: np.ndarray         # sensorToDof, (6, 6)
+    sensor_to_dof: np.ndarray | None = None   # the map of the channels in use at the start, (6, n)
+    #                                   (default: the least squares of sensor_matrix)
+    sensor_matrix: np.ndarray | None = None   # S (n x 6) of sensorPosition, sensorDirection, channels
+    #                                   1..n = nSensors (default: the inverse of a 6 x 6 sensor_to_dof)
     gain: float = 1.0                 # gain
     line_gain: np.ndarray | None = None   # lineGain, (nL,)
     settle_time_s: float = 1.0        # settleTime
@@ -102,6 +108,33 @@ class LawSettings:
     growth_tol_pct: float = 0.5       # growthTolPct: growth of the error norm the step control allows
     stall_iterations: int = 3         # stallIterations: updates without improvement (above warnErrPct)
     window_max_factor: int = 16       # windowMaxFactor: the longest window, in windowTime, once noise-limited
+    sensor_enabled: np.ndarray | None = None  # sensorEnabled[1..n] (default: all 1)
+    sensor_weight: np.ndarray | None = None   # sensorWeight[1..n] (default: all 1)
+    sensor_range: float = 1000.0      # sensorRange: |sample| beyond it (or not finite) excludes the channel
+    residual_limit: float = 4.0       # residualLimit: score beyond its square (with a noise check) ...
+    sensor_tol_pct: float = 0.5       # sensorTolPct: ... and apparent error beyond it: inconsistent
+    sensor_action: int = 1            # sensorAction: 0 warn, 1 warn and exclude
+
+    def __post_init__(self):
+        if self.sensor_matrix is None and self.sensor_to_dof is None:
+            raise ValueError("LawSettings needs sensor_matrix (n x 6) or sensor_to_dof")
+        if self.sensor_matrix is None:
+            object.__setattr__(self, "sensor_matrix", np.linalg.inv(np.asarray(self.sensor_to_dof, float)))
+        n = len(self.sensor_matrix)
+        for name in ("sensor_enabled", "sensor_weight"):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, np.ones(n))
+        if self.sensor_to_dof is None:
+            object.__setattr__(self, "sensor_to_dof", least_squares_map(self.sensor_matrix, self.initial_weights))
+
+    @property
+    def initial_in_use(self) -> np.ndarray:
+        """The channels in use at the start (the FMU's initialUse), (n,) bool."""
+        return np.asarray(self.sensor_enabled) > 0.5
+
+    @property
+    def initial_weights(self) -> np.ndarray:
+        return np.where(self.initial_in_use, self.sensor_weight, 0.0)
 
     @property
     def check_windows(self) -> int:
@@ -159,15 +192,83 @@ def line_phases(ticks: np.ndarray, cycles: np.ndarray, window_samples: int) -> n
     return 2 * np.pi * index / window_samples
 
 
+def phasors(signals: np.ndarray, phases: np.ndarray) -> np.ndarray:
+    """Phasors against the phase clock (nL, c) of one window: signals (N, c), phases (N, nL)."""
+    return (np.sin(phases).T @ signals + 1j * (np.cos(phases).T @ signals)) * (2.0 / len(signals))
+
+
+def relative_phase(clock: np.ndarray, target_phase_deg: np.ndarray) -> np.ndarray:
+    """The paper's relative phase: every phasor rotated so that Ax at line 1 has its target phase."""
+    reference = np.angle(clock[0, 0]) - np.radians(target_phase_deg[0, 0])
+    return clock * np.exp(-1j * reference)
+
+
 def measure(dof_accel: np.ndarray, phases: np.ndarray, target_phase_deg: np.ndarray, clock_frame: bool = False):
     """Relative-phase phasors (nL, 6) of one window: dof_accel (N, 6), phases (N, nL).
 
     With ``clock_frame``, returns (relative-phase phasors, phasors against the phase clock)."""
-    n = len(dof_accel)
-    raw = (np.sin(phases).T @ dof_accel + 1j * (np.cos(phases).T @ dof_accel)) * (2.0 / n)
-    reference = np.angle(raw[0, 0]) - np.radians(target_phase_deg[0, 0])
-    relative = raw * np.exp(-1j * reference)
+    raw = phasors(dof_accel, phases)
+    relative = relative_phase(raw, target_phase_deg)
     return (relative, raw) if clock_frame else relative
+
+
+# ---- accelerometers: least squares and the consistency check (MVP.ControlFunctions) --------
+
+#: the condition number of S'WS beyond which the channels do not determine the six DOF
+NORMAL_CONDITION_LIMIT = 1e7
+#: a channel's redundancy 1 - h_kk below which it is not checked
+MIN_REDUNDANCY = 0.05
+
+
+def least_squares_map(S: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """R = (S'WS)^-1 S'W, (6, n): the 6-DOF acceleration of the weighted channels (weight 0: unused)."""
+    SW = S.T * weights
+    return np.linalg.solve(SW @ S, SW)
+
+
+def determined(S: np.ndarray, weights: np.ndarray) -> bool:
+    """Whether the weighted channels determine the six DOF (1-norm condition of S'WS)."""
+    N = (S.T * weights) @ S
+    with np.errstate(all="ignore"):
+        return bool(np.linalg.cond(N, 1) < NORMAL_CONDITION_LIMIT)
+
+
+@dataclass
+class SensorCheck:
+    """One window's check of every channel against the others (the FMU's sensor* outputs)."""
+    residual_power: np.ndarray     # (n,) sum over lines of |r_k|^2
+    redundancy: np.ndarray         # (n,) 1 - h_kk of the channels checked, 0 for the others
+    apparent_pct: np.ndarray       # (n,) 100 |r_k|/((1 - h_kk)|y_k|)  (sensorErrPct)
+    score: np.ndarray              # (n,) |r_k|^2 over the noise's  (sensorScore)
+    blamed: int                    # 1-based channel, 0: none  (suspectChannel)
+
+
+def sensor_check(chan: np.ndarray, S: np.ndarray, R: np.ndarray, in_use: np.ndarray,
+                 residual_noise: np.ndarray | None, s: "LawSettings") -> SensorCheck:
+    """Residuals of the channels' phasors ``chan`` (nL, n) against their fit ``R`` (6, n);
+    ``residual_noise``: E|r_k|^2 summed over lines for this window's length (None: no noise check).
+
+    The channel with the largest normalised residual ``w_k |r_k|^2/(1 - h_kk)`` is blamed when its
+    apparent error exceeds ``sensor_tol_pct`` and (where a noise floor is known) its score exceeds
+    ``residual_limit``^2."""
+    residual = chan - (chan @ R.T) @ S.T
+    q = 1.0 - np.einsum("kd,dk->k", S, R)
+    q = np.where(in_use & (q > MIN_REDUNDANCY), q, 0.0)
+    power = np.sum(np.abs(residual) ** 2, axis=0)
+    signal = np.sum(np.abs(chan) ** 2, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        apparent = np.where((q > 0) & (signal > 0), 100.0 * np.sqrt(power / signal) / np.where(q > 0, q, 1), 0.0)
+        noise = residual_noise if residual_noise is not None else np.zeros_like(power)
+        score = np.where((q > 0) & (noise > 0), power / np.where(noise > 0, noise, 1), 0.0)
+        metric = np.asarray(s.sensor_weight) * power / np.where(q > 0, q, 1)
+    # the largest normalised residual is blamed first, then the thresholds judge it alone (a
+    # neighbour with a small signal may show the larger apparent error); a score of 0: no floor
+    # known for the channel, the apparent error alone decides
+    worst = int(np.argmax(np.where(q > 0, metric, -1.0)))
+    inconsistent = (q[worst] > 0 and apparent[worst] > s.sensor_tol_pct
+                    and (score[worst] <= 0 or score[worst] > s.residual_limit ** 2))
+    blamed = worst + 1 if inconsistent else 0
+    return SensorCheck(power, q, apparent, score, blamed)
 
 
 def amplitude_errors_pct(meas_amp: np.ndarray, target_amp: np.ndarray) -> np.ndarray:
@@ -380,6 +481,7 @@ class Evaluation:
     phase_ci_deg: np.ndarray | None = None
     error_norm_pct: float = 0.0               # 100 max_i |e_i|/|A_target,i|
     window_factor: int = 1                    # the window's length, in windowTime
+    sensor: SensorCheck | None = None         # the window's check of the channels
 
     @property
     def max_amp_err_pct(self) -> float:
@@ -394,7 +496,7 @@ class Evaluation:
 class LawRun:
     """The result of :func:`simulate`: forces at every tick and every evaluation."""
     leg_force: np.ndarray                  # (n_ticks, 6), legForce after each tick
-    sensor_accel: np.ndarray               # (n_ticks, 6), the input of each tick
+    sensor_accel: np.ndarray               # (n_ticks, n), the input of each tick (n channels)
     evaluations: list[Evaluation] = field(default_factory=list)
     final_state: int = CONFIGURED
     model: np.ndarray | None = None        # the controller's H at the end (nL, 6, 6)
@@ -406,6 +508,11 @@ class LawRun:
     ident_line: int = 0                    # 1-based line of the problem
     abort_reason: int = 0                  # ABORT_LIMIT, ABORT_GREW or ABORT_STALLED
     warnings: int = 0                      # evaluated windows with a line-DOF beyond warnErrPct
+    sensor_warnings: int = 0               # windows with the drive on that blamed a channel
+    suspect_channel: int = 0               # the channel blamed last (1-based, 0: none)
+    sensor_in_use: np.ndarray | None = None    # (n,) bool at the end
+    sensor_checks: list = field(default_factory=list)   # (tick, SensorCheck, excluded) per driven window
+    hard_faults: list = field(default_factory=list)     # (tick, channel) excluded as saturated or not finite
 
 
 def _check_drive_levels(s: LawSettings) -> None:
@@ -428,9 +535,15 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
     _check_drive_levels(s)
     N, cycles = s.window_samples, s.cycles
     R0, R, S = s.samples(s.initial_ramp_time_s), s.samples(s.ramp_time_s), s.samples(s.settle_time_s)
+    layout = np.asarray(s.sensor_matrix, float)     # S of the controller's calibration
+    n_sensors = len(layout)
     force = np.zeros((n_ticks, 6))
-    accel = np.zeros((n_ticks, 6))
+    accel = np.zeros((n_ticks, n_sensors))
     run = LawRun(force, accel)
+    in_use = s.initial_in_use.copy()                  # the FMU's inUse
+    dof_map = np.asarray(s.sensor_to_dof, float)      # the map of the channels in use (sensorMap)
+    sensors_determined = True
+    residual_noise_sum = np.zeros(n_sensors)
     H = s.model.astype(complex).copy()               # the controller's model, updated by the secant
     patterns = identification_patterns(s) if s.identification else None
     responses = np.zeros((s.n_lines, 6, 6), complex)
@@ -449,8 +562,9 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
 
     def drive_phase(n: int, ramp: bool, off: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Ticks k..k+n-1 at the current levels (ramping over all n if ``ramp``, zero if ``off``);
-        returns (ticks, 6-DOF accelerations read at those ticks)."""
-        nonlocal k, last_force
+        returns (ticks, the signals of the channels in use read at those ticks, 0 for the others).
+        A sample beyond sensorRange or not finite excludes its channel from its tick on."""
+        nonlocal k, last_force, in_use, dof_map, sensors_determined
         r = raised_cosine(np.arange(1, n + 1), n) if ramp else np.ones(n)
         n = min(n, n_ticks - k)
         r = r[:n]
@@ -460,12 +574,25 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
         if off:
             f = np.zeros_like(f)
         held = np.vstack([last_force[None], f[:-1]]) if n else f
-        y = plant.run(held) if n else np.zeros((0, 6))
+        y = plant.run(held) if n else np.zeros((0, n_sensors))
         force[k:k + n], accel[k:k + n] = f, y
+        use = np.broadcast_to(in_use, y.shape).copy()
+        with np.errstate(invalid="ignore"):
+            bad = use & ~(np.abs(y) <= s.sensor_range)
+        for channel in np.flatnonzero(bad.any(axis=0)):
+            first = int(np.argmax(bad[:, channel]))
+            use[first:, channel] = False
+            in_use[channel] = False
+            run.hard_faults.append((int(ticks[first]), int(channel) + 1))
+        if bad.any():
+            weights = np.where(in_use, s.sensor_weight, 0.0)
+            sensors_determined = determined(layout, weights)
+            if sensors_determined:
+                dof_map = least_squares_map(layout, weights)
         if n:
             last_force = f[-1]
         k += n
-        return ticks, y @ s.sensor_to_dof.T
+        return ticks, np.where(use, y, 0.0)
 
     while k < n_ticks:
         if state in (RAMPING,) + STOPS:
@@ -482,11 +609,30 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
         # a window (noise check, identification pattern, drive level or monitoring), evaluated
         # at the next tick
         n_window = N * (guard.window_factor if state != NOISE_CHECK and pattern == 0 else 1)
-        ticks, dof = drive_phase(n_window, ramp=False, off=state == NOISE_CHECK)
+        ticks, signals = drive_phase(n_window, ramp=False, off=state == NOISE_CHECK)
         if len(ticks) < n_window or k >= n_ticks:
             break
-        measured, clock = measure(dof, line_phases(ticks, cycles, N), s.target_phase_deg, clock_frame=True)
-        finite = bool(np.all(np.isfinite(clock)))
+        chan = phasors(signals, line_phases(ticks, cycles, N))
+        window = guard.window_factor if state != NOISE_CHECK and pattern == 0 else 1
+        check = sensor_check(chan, layout, dof_map, in_use, residual_noise_sum / (max(1, s.check_windows) * window)
+                             if s.check_windows else None, s)
+        if state == NOISE_CHECK:
+            residual_noise_sum += check.residual_power
+        else:
+            excluded = False
+            if check.blamed:
+                run.sensor_warnings += 1
+                run.suspect_channel = check.blamed
+                without = in_use.copy()
+                without[check.blamed - 1] = False
+                weights = np.where(without, s.sensor_weight, 0.0)
+                if (s.sensor_action == 1 and pattern == 0 and in_use.sum() > 6
+                        and determined(layout, weights)):
+                    in_use, dof_map, excluded = without, least_squares_map(layout, weights), True
+            run.sensor_checks.append((k, check, excluded))
+        clock = chan @ dof_map.T
+        measured = relative_phase(clock, s.target_phase_deg)
+        finite = bool(np.all(np.isfinite(clock))) and sensors_determined
         if state == NOISE_CHECK:
             noise_sum += np.abs(clock) ** 2
             noise_count += 1
@@ -503,7 +649,8 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
                     decision = STOPPED_FORCE_LIMIT
         else:
             decision, nxt, H_next, applied, ev = _evaluate(s, run, guard, state, iteration, k, measured, clock,
-                                                         current, H, last_level, last_clock)
+                                                         current, H, last_level, last_clock, finite, excluded)
+            ev.sensor = check
             run.evaluations.append(ev)
         if decision == state:
             continue              # back-to-back windows: the evaluation tick is the first of the next one
@@ -524,6 +671,7 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
         state = decision
     run.final_state = state
     run.model = H
+    run.sensor_in_use = in_use
     return run
 
 
@@ -555,8 +703,10 @@ class _Guard:
         self.weight = np.zeros(s.n_lines)
 
 
-def _evaluate(s, run, guard, state, iteration, tick, measured, clock, current, H, last_level, last_clock):
-    """A drive level's window: errors, confidence, the guards and eq. (12).
+def _evaluate(s, run, guard, state, iteration, tick, measured, clock, current, H, last_level, last_clock, valid,
+              excluded=False):
+    """A drive level's window: errors, confidence, the guards and eq. (12). ``excluded``: a channel
+    left the fit at this window (no secant step across it; the step control starts afresh).
 
     Returns (decision, F_(j+1), the secant-updated model, lines updated, the evaluation)."""
     amp, phase = np.abs(measured), np.degrees(np.angle(measured))
@@ -568,7 +718,7 @@ def _evaluate(s, run, guard, state, iteration, tick, measured, clock, current, H
     ev = Evaluation(tick, iteration, state, amp, phase, amp_err, phase_errors_deg(phase, s.target_phase_deg, s.target_amp),
                     amp_ci, phase_ci, error_norm_pct(error, s), window)
     H_next, applied = H, np.zeros(s.n_lines, bool)
-    if s.model_update == 1 and iteration >= 1 and last_level is not None:
+    if s.model_update == 1 and iteration >= 1 and last_level is not None and not excluded:
         H_next, applied = secant_update(H, current - last_level, clock - last_clock, s, run.noise_power)
     # noise-aware finishing: a noise-sized line's drive becomes the running average of its
     # corrections, weighted by window length (gain K W/sum W); all lines noise-sized: the next
@@ -578,11 +728,12 @@ def _evaluate(s, run, guard, state, iteration, tick, measured, clock, current, H
     gains = s.gains * window / weight
     nxt = current - gains[:, None] * np.einsum("ild,id->il", H_next, error)
     noise_norm = error_norm_pct(np.sqrt(run.noise_power), s)
-    grew = iteration >= 1 and ev.error_norm_pct > guard.best_norm + max(s.growth_tol_pct, 3.0 * noise_norm)
+    grew = (not excluded and iteration >= 1
+            and ev.error_norm_pct > guard.best_norm + max(s.growth_tol_pct, 3.0 * noise_norm))
     guard_err = np.max(np.abs(guard_errors_pct(amp, s.target_amp)))
     if guard_err > s.warn_err_pct:
         run.warnings += 1
-    if not np.all(np.isfinite(measured)):
+    if not valid:
         decision = STOPPED_OTHER
     elif guard_err > s.abort_err_pct:
         decision, run.abort_reason = ABORTED, ABORT_LIMIT
@@ -595,7 +746,7 @@ def _evaluate(s, run, guard, state, iteration, tick, measured, clock, current, H
     elif grew and guard.growths >= 1:
         decision, run.abort_reason = ABORTED, ABORT_GREW
     elif (guard.since_best + 1 >= s.stall_iterations and not ev.error_norm_pct < guard.best_norm
-          and guard_err > s.warn_err_pct):
+          and guard_err > s.warn_err_pct and not excluded):
         decision, run.abort_reason = ABORTED, ABORT_STALLED
     else:
         decision = RAMPING
@@ -608,7 +759,7 @@ def _evaluate(s, run, guard, state, iteration, tick, measured, clock, current, H
         guard.weight = weight
         guard.window_factor = min(2 * window, s.window_max_factor) if np.all(limited) else window
         guard.growths = guard.growths + 1 if grew else 0
-        if ev.error_norm_pct < guard.best_norm:
+        if ev.error_norm_pct < guard.best_norm or excluded:
             guard.best_norm, guard.best_level, guard.best_error, guard.since_best = ev.error_norm_pct, current, error, 0
         else:
             guard.since_best += 1

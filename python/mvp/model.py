@@ -12,12 +12,21 @@ comments there for the derivation):
   ``damping_matrix`` C = c J'J (eqs. 3, 5, 6);
 - ``frf_force_per_accel(platform, f_hz)`` H (6x6 complex, N per m/s^2 or per
   rad/s^2): leg forces = H @ accelerations (eq. 11);
-- ``sensor_matrix`` S (6x6): accelerometer signals = S @ 6-DOF acceleration.
+- ``sensor_matrix`` S (nSensors x 6): the signals of the accelerometer channels in use
+  = S @ 6-DOF acceleration; ``sensor_to_dof`` its least-squares inverse (6 x nSensors), what
+  turns the channels' signals into the six accelerations.
+
+The accelerometer layout is Modelica's too (``PlatformData``: ``nSensors`` channels in use,
+6..12, at ``sensorPosition[12, 3]`` with axes ``sensorDirection[12, 3]``, a direction's length
+the channel's sensitivity relative to nominal); the rows beyond ``nSensors`` are not part of the
+model.
 
 Usage::
 
     p = load_platform(payloadMass=10.0)
     H = frf_force_per_accel(p, 60.0)
+    q = load_platform(nSensors=12, **{"sensorDirection[2,3]": 1.05})   # 12 channels, one reading 5 % high
+    dof = sensor_to_dof(q) @ signals[:q.n_sensors]
 """
 from __future__ import annotations
 
@@ -57,7 +66,8 @@ def parameter_defaults(fmu: str | Path | None = None) -> dict[str, float | np.nd
     """The platform's parameters as defined in Modelica, read from ``fmu``.
 
     Scalarised array entries (``payloadInertia[2]``, ``sensorPosition[3,1]``)
-    are gathered back into numpy arrays under their base name.
+    are gathered back into numpy arrays under their base name; Integer parameters
+    (``nSensors``) arrive as floats (:attr:`Platform.n_sensors` is the int).
     """
     flat = _read_start_values(str(fmu or source_fmu("SimplifiedPlant")))
     scalars: dict[str, float] = {}
@@ -116,17 +126,20 @@ class Platform:
         return joint_points(self.baseRadius, np.radians(self.basePairAngle), -self.height)
 
     @property
+    def n_sensors(self) -> int:
+        """Accelerometer channels in use (``nSensors``, 6..12)."""
+        return int(round(float(self.nSensors)))
+
+    @property
     def sensor_positions(self) -> np.ndarray:
-        """Accelerometers relative to O, in {P} (6x3, m): pairs at 0, 120, 240 deg."""
-        return joint_points(self.sensorRadius, 0.0, self.sensorHeight)
+        """The channels in use relative to O, in {P} (nSensors x 3, m): ``sensorPosition[:nSensors]``."""
+        return np.asarray(self.sensorPosition, float)[:self.n_sensors]
 
     @property
     def sensor_directions(self) -> np.ndarray:
-        """Sensitive axes (6x3): the first of each pair tangential, the second vertical."""
-        az = 2 * np.pi * np.repeat(np.arange(3), 2) / 3
-        tangential = np.stack([-np.sin(az), np.cos(az), np.zeros(6)], axis=1)
-        vertical = np.tile([0.0, 0.0, 1.0], (6, 1))
-        return np.where((np.arange(6) % 2 == 0)[:, None], tangential, vertical)
+        """Sensitive axes of the channels in use, in {P} (nSensors x 3), each times its sensitivity
+        relative to nominal (unit length: as calibrated; 0: a dead channel)."""
+        return np.asarray(self.sensorDirection, float)[:self.n_sensors]
 
     @property
     def leg_vectors(self) -> np.ndarray:
@@ -197,9 +210,22 @@ def damping_matrix(p: Platform) -> np.ndarray:
 
 
 def sensor_matrix(p: Platform) -> np.ndarray:
-    """S (6x6): accelerometer signals (m/s^2) = S @ [a_O; alpha]."""
+    """S (nSensors x 6): the signals (m/s^2) of the channels in use = S @ [a_O; alpha]; row k =
+    [d_k, p_k x d_k] (Functions.sensorMatrix: the plants' sensorMatrix, rows 1..nSensors)."""
     d = p.sensor_directions
     return np.hstack([d, np.cross(p.sensor_positions, d)])
+
+
+def sensor_to_dof(p: Platform) -> np.ndarray:
+    """The least-squares reconstruction (6 x nSensors): [a_O; alpha] = sensor_to_dof(p) @ signals of
+    the channels in use, the pseudo-inverse (S'S)^-1 S' of :func:`sensor_matrix` (with six channels
+    its inverse, computed as such so that six-channel numbers stay what they were). Raises
+    ``numpy.linalg.LinAlgError`` when the layout does not determine the six DOF."""
+    S = sensor_matrix(p)
+    if np.linalg.matrix_rank(S) < 6:
+        raise np.linalg.LinAlgError(f"the {len(S)} accelerometer channels in use do not determine the six DOF "
+                                    f"(sensor matrix of rank {np.linalg.matrix_rank(S)})")
+    return np.linalg.inv(S) if len(S) == 6 else np.linalg.pinv(S)
 
 
 def frf_force_per_accel(p: Platform, f_hz: float) -> np.ndarray:
@@ -226,7 +252,8 @@ def state_space(p: Platform):
     """Continuous state space of eq. (1) as a python-control ``StateSpace``.
 
     States [q, qdot] (12); inputs the six leg forces (N); outputs the six
-    platform accelerations followed by the six accelerometer signals.
+    platform accelerations followed by the signals of the nSensors accelerometer
+    channels in use (the plant FMU's ``sensorAccel[1..nSensors]``).
     """
     import control
     M_inv = np.linalg.inv(mass_matrix(p))
@@ -245,11 +272,33 @@ def load_platform(fmu: str | Path | None = None, **overrides) -> Platform:
     """The platform as defined in Modelica, with scenario ``overrides`` (SI units).
 
     ``overrides`` take the FMU parameter names (``payloadMass=10.0``,
-    ``payloadInertia=[0.1, 0.1, 0.2]``, ``massScale=1.05``, ...).
+    ``payloadInertia=[0.1, 0.1, 0.2]``, ``massScale=1.05``, ``nSensors=12``,
+    ``sensorDirection=<12 x 3>``, ...), whole arrays in the FMU's shape or single
+    scalarised elements as the FMU names them (``**{"sensorDirection[2,3]": 1.05}``).
     """
     values = parameter_defaults(fmu)
     for name, value in overrides.items():
-        if name not in values:
+        base, index = (name[:-1].split("[", 1) if name.endswith("]") and "[" in name else (name, None))
+        if base not in values:
             raise KeyError(f"unknown platform parameter {name!r}; known: {sorted(values)}")
-        values[name] = np.asarray(value, dtype=float) if np.ndim(value) else float(value)
+        if index is not None:
+            current = values[base]
+            try:
+                ix = tuple(int(i) - 1 for i in index.split(","))
+                if np.ndim(current) != len(ix) or not all(0 <= i < n for i, n in zip(ix, np.shape(current))):
+                    raise ValueError
+            except ValueError:
+                raise KeyError(f"{name!r}: {base} has the shape {np.shape(current)} (1-based elements)") from None
+            values[base] = current = np.array(current, dtype=float)     # a copy: a caller's array stays as it was
+            current[ix] = float(value)
+        elif np.ndim(value) or np.ndim(values[name]):
+            array = np.asarray(value, dtype=float)
+            if array.shape != np.shape(values[name]):
+                raise ValueError(f"{name}: expected the shape {np.shape(values[name])}, got {array.shape}")
+            values[name] = array
+        else:
+            values[name] = float(value)
+    n = values.get("nSensors")
+    if n is not None and not (float(n).is_integer() and 6 <= n <= len(values["sensorPosition"])):
+        raise ValueError(f"nSensors must be an integer 6..{len(values['sensorPosition'])}, got {n}")
     return Platform(values)

@@ -146,7 +146,7 @@ def errors_vs_iteration(scenario: Scenario, records: list[IterationRecord]):
 def spectrum(scenario: Scenario, series: Series, records: list[IterationRecord], max_Hz: float | None = None,
              sensor_to_dof: np.ndarray | None = None):
     """Amplitude spectrum of the achieved accelerations over the last acquisition window (Figs. 9-10):
-    the plant's true platform acceleration and, given ``sensor_to_dof`` (6x6, the inverse of the
+    the plant's true platform acceleration and, given ``sensor_to_dof`` (6 x nSensors, the least squares of the
     sensor matrix), the 6-DOF acceleration the controller reconstructs from its noisy accelerometers."""
     rec = records[-1]
     h = float(series.time_s[1] - series.time_s[0])
@@ -156,7 +156,8 @@ def spectrum(scenario: Scenario, series: Series, records: list[IterationRecord],
     freq, amp = report.amplitude_spectrum(series.platform_accel[sel], h)
     amp_meas = None
     if sensor_to_dof is not None:
-        _, amp_meas = report.amplitude_spectrum(series.controller_input[sel] @ np.asarray(sensor_to_dof).T, h)
+        to_dof = np.asarray(sensor_to_dof)          # 6 x nSensors: the channels in use come first
+        _, amp_meas = report.amplitude_spectrum(series.controller_input[sel][:, :to_dof.shape[1]] @ to_dof.T, h)
     f, ta, _ = report.targets(scenario)
     max_Hz = max_Hz or max(2.5 * f.max(), 200.0)
     keep = (freq > 0) & (freq <= max_Hz)

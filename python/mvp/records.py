@@ -38,6 +38,7 @@ class IterationRecord:
     peak_leg_force_N: float | None = None         # max |leg force| over the window
     amplitude_ci_pct: np.ndarray | None = None    # 95 % half-width of each amplitude error (from the
     phase_ci_deg: np.ndarray | None = None        #   controller's noise check; None without one)
+    sensors_in_use: tuple[int, ...] | None = None  # accelerometer channels the controller used (1-based)
 
 
 @dataclass

@@ -180,6 +180,8 @@ def iteration_entry(record: IterationRecord, scenario: Scenario) -> dict[str, An
         entry["controller_reported_max_phase_error_deg"] = _num(record.controller_max_phase_error_deg)
     if record.peak_leg_force_N is not None:
         entry["peak_leg_force_N"] = _num(record.peak_leg_force_N)
+    if record.sensors_in_use is not None:
+        entry["sensor_channels_in_use"] = list(record.sensors_in_use)
     entry["table"] = rows
     return entry
 

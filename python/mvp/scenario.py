@@ -58,6 +58,25 @@ The format, with units (every key is required unless marked optional)::
     stop_time_s = 20.0                  # hard limit on simulated time (>= the first acquisition)
     coupling = "gauss-seidel"           # or "jacobi" (see mvp.cosim.fmpy_master)
 
+    [sensors]                           # optional; absent: the six built-in channels
+    channels = 12                       # nSensors, 6..12, of the plant and the controller: channels
+                                        #   1-6 the built-in ring, 7-12 the recommended additions
+    position_m = [[0.1, 0, 0.02], ...]  # optional: one [x, y, z] per channel (m, from O in {P})
+    direction = [[0, 1, 0], ...]        # optional: one sensitive axis per channel (unit vectors)
+                                        #   (both: the layout as mounted and as the controller knows it)
+    excluded = [7]                      # optional: channels the controller leaves out (sensorEnabled 0)
+    weight = [1.0, ...]                 # optional: least-squares weights, one per channel
+    range_m_s2 = 98.0                   # optional: a sample beyond it is saturated (sensorRange)
+    residual_limit = 4.0                # optional: inconsistent beyond this x the noise (residualLimit)
+    tolerance_pct = 1.0                 # optional: ... and an apparent error beyond (sensorTolPct)
+    action = "exclude"                  # optional: "exclude" (the FMU's default) or "warn"
+    [[sensors.fault]]                   # optional: what a mounted sensor does that nobody was told
+    channel = 7                         #   1..channels
+    gain = 1.05                         #   optional (1): sensitivity factor (0: a dead channel)
+    tilt_deg = 0.0                      #   optional (0): its axis tilted about the channel's radial
+                                        #   line (a horizontal axis towards the vertical, a vertical
+                                        #   one towards the tangential)
+
     [rig]                               # optional; used only with the rig as the plant
     mode = "lockstep"                   #   (keys and defaults: mvp.rig.settings.RIG_SETTINGS_DEFAULTS)
 
@@ -206,6 +225,32 @@ class ControllerSpec:
 
 
 @dataclass(frozen=True)
+class SensorFault:
+    channel: int                  # 1-based
+    gain: float = 1.0             # sensitivity factor of the mounted sensor (0: dead)
+    tilt_deg: float = 0.0         # its axis tilted about the channel's radial line
+
+
+SENSOR_ACTIONS = {"warn": 0, "exclude": 1}   # -> the controller FMU's sensorAction
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """The accelerometers: how many, where (None: the FMUs' defaults), what the controller does
+    with them, and faults of the mounted sensors (applied to the plant only)."""
+    channels: int = 6
+    position_m: tuple[tuple[float, float, float], ...] | None = None
+    direction: tuple[tuple[float, float, float], ...] | None = None
+    excluded: tuple[int, ...] = ()
+    weight: tuple[float, ...] | None = None
+    range_m_s2: float | None = None
+    residual_limit: float | None = None
+    tolerance_pct: float | None = None
+    action: str | None = None
+    fault: tuple[SensorFault, ...] = ()
+
+
+@dataclass(frozen=True)
 class SimulationSpec:
     step_s: float
     stop_time_s: float
@@ -248,6 +293,7 @@ class Scenario:
     simulation: SimulationSpec
     noise: NoiseSpec
     rig: dict[str, Any] = field(default_factory=dict)   # settings of the rig emulator (PLANT=rig)
+    sensors: SensorSpec = field(default_factory=SensorSpec)
 
     @property
     def n_lines(self) -> int:
@@ -689,12 +735,94 @@ def parse(data: dict[str, Any], path: Path | str) -> Scenario:
     simulation = _simulation(top.table("simulation"))
     noise = _noise(top.table("noise")) if top.has("noise") else NoiseSpec()
     rig = _rig_settings(top.table("rig", optional=True))
+    sensors = _sensors(top.table("sensors", optional=True))
     top.finish()
 
     _check_consistency(path, plant, controller, lines, simulation, rig)
+    for section, params in (("plant.parameters", plant.parameters), ("controller.model", controller.model)):
+        clash = sorted(set(params) & set(SENSOR_PARAMETERS))
+        if clash and sensors != SensorSpec():
+            raise ScenarioError(path, f"{section}.{clash[0]}", "no accelerometer parameter beside a [sensors] "
+                                "table (the table sets nSensors, sensorPosition and sensorDirection of both FMUs)")
     return Scenario(name=name, path=path, title=title, source=source,
                     assumptions=tuple(a.strip() for a in assumptions), plant=plant, controller=controller,
-                    lines=tuple(lines), simulation=simulation, noise=noise, rig=rig)
+                    lines=tuple(lines), simulation=simulation, noise=noise, rig=rig, sensors=sensors)
+
+
+#: the FMU parameters the [sensors] table sets
+SENSOR_PARAMETERS = ("nSensors", "sensorPosition", "sensorDirection")
+
+
+def _sensors(t: _Table) -> SensorSpec:
+    """The ``[sensors]`` table (empty: the defaults, six channels)."""
+    if not t.data:
+        return SensorSpec()
+    n = t.integer("channels", minimum=contract.MIN_SENSORS, maximum=contract.MAX_SENSORS, default=6)
+
+    def rows(key: str, what: str):
+        if not t.has(key):
+            return None
+        value = t.raw(key)
+        ok = (isinstance(value, list) and len(value) == n and all(
+            isinstance(r, list) and len(r) == 3 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in r)
+            for r in value))
+        if not ok:
+            raise t.error(key, f"{n} rows (one per channel) of 3 finite numbers ({what})", value)
+        return tuple(tuple(float(v) for v in r) for r in value)
+
+    position = rows("position_m", "x, y, z in m from O in {P}")
+    direction = rows("direction", "a sensitive axis in {P}")
+    if direction is not None:
+        for k, d in enumerate(direction):
+            if abs(math.sqrt(sum(v * v for v in d)) - 1.0) > 1e-6:
+                raise t.error("direction", f"unit vectors (row {k + 1} has length "
+                              f"{math.sqrt(sum(v * v for v in d)):.6g}; a sensitivity error is a [[sensors.fault]])",
+                              list(direction[k]))
+    excluded = t.raw("excluded", [])
+    if not (isinstance(excluded, list) and all(isinstance(k, int) and not isinstance(k, bool) and 1 <= k <= n
+                                               for k in excluded) and len(set(excluded)) == len(excluded)):
+        raise t.error("excluded", f"distinct channel numbers 1..{n}", excluded)
+    if n - len(excluded) < contract.MIN_SENSORS:
+        raise t.error("excluded", f"at most {n - contract.MIN_SENSORS} channels (six must remain)", excluded)
+    weight = None
+    if t.has("weight"):
+        weight = t.raw("weight")
+        if not (isinstance(weight, list) and len(weight) == n and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+                for v in weight)):
+            raise t.error("weight", f"{n} numbers > 0 (one per channel)", weight)
+        weight = tuple(float(v) for v in weight)
+    big = dict(maximum=1.0e15, strict_maximum=True)
+    spec = SensorSpec(
+        channels=n, position_m=position, direction=direction, excluded=tuple(excluded), weight=weight,
+        range_m_s2=t.number("range_m_s2", minimum=0.0, strict_minimum=True, what="an acceleration in m/s2",
+                            **big) if t.has("range_m_s2") else None,
+        residual_limit=t.number("residual_limit", minimum=0.0, **big) if t.has("residual_limit") else None,
+        tolerance_pct=t.number("tolerance_pct", minimum=0.0, **big) if t.has("tolerance_pct") else None,
+        action=t.string("action", tuple(SENSOR_ACTIONS)) if t.has("action") else None,
+        fault=_sensor_faults(t, n),
+    )
+    t.finish()
+    return spec
+
+
+def _sensor_faults(t: _Table, n: int) -> tuple[SensorFault, ...]:
+    raw = t.raw("fault", [])
+    if not isinstance(raw, list):
+        raise t.error("fault", "[[sensors.fault]] tables", raw)
+    faults = []
+    for i, item in enumerate(raw):
+        ft = _Table(t.path, f"{t.prefix}.fault[{i + 1}]", item, t.origins)
+        faults.append(SensorFault(
+            channel=ft.integer("channel", minimum=1, maximum=n),
+            gain=ft.number("gain", minimum=0.0, maximum=10.0, default=1.0),
+            tilt_deg=ft.number("tilt_deg", minimum=-90.0, maximum=90.0, default=0.0, what="an angle in deg")))
+        ft.finish()
+    channels = [f.channel for f in faults]
+    if len(set(channels)) != len(channels):
+        raise t.error("fault", "one [[sensors.fault]] per channel", channels)
+    return tuple(faults)
 
 
 def _rig_settings(t: _Table) -> dict[str, Any]:
@@ -836,9 +964,63 @@ def controller_start_values(scenario: Scenario, capacity: int = MAX_LINES) -> di
             values[f"targetAmp[{k}]"] = line.amplitude[d] if line else 0.0
             values[f"targetPhase[{k}]"] = line.phase_deg[d] if line else 0.0
     values.update(start_values(c.model))
+    values.update(_sensor_start_values(scenario.sensors, faults=False))
+    sn = scenario.sensors
+    if sn != SensorSpec():
+        values.update({f"sensorEnabled[{k}]": 0.0 if k in sn.excluded else 1.0
+                       for k in range(1, contract.MAX_SENSORS + 1)})
+        if sn.weight is not None:
+            values.update({f"sensorWeight[{k + 1}]": w for k, w in enumerate(sn.weight)})
+        for key, name in (("range_m_s2", "sensorRange"), ("residual_limit", "residualLimit"),
+                          ("tolerance_pct", "sensorTolPct")):
+            if getattr(sn, key) is not None:
+                values[name] = getattr(sn, key)
+        if sn.action is not None:
+            values["sensorAction"] = SENSOR_ACTIONS[sn.action]
     return values
 
 
 def plant_start_values(scenario: Scenario) -> dict[str, float]:
-    """Start values of the plant FMU for ``scenario`` (``[plant.parameters]``)."""
-    return start_values(scenario.plant.parameters)
+    """Start values of the plant FMU for ``scenario`` (``[plant.parameters]``, and the
+    accelerometers of ``[sensors]`` with their faults)."""
+    values = start_values(scenario.plant.parameters)
+    values.update(_sensor_start_values(scenario.sensors, faults=True))
+    return values
+
+
+def _sensor_start_values(sn: SensorSpec, faults: bool) -> dict[str, float]:
+    """nSensors, sensorPosition[k,j], sensorDirection[k,j] of ``[sensors]`` (nothing for the
+    default table); with ``faults``, the directions as mounted: times the gain, tilted about the
+    channel's radial line. The defaults of positions and directions are the Modelica ones
+    (read from the plant FMU's model description)."""
+    if sn == SensorSpec():
+        return {}
+    values: dict[str, float] = {"nSensors": sn.channels}
+    if sn.position_m is not None:
+        values.update({f"sensorPosition[{k + 1},{j + 1}]": v for k, row in enumerate(sn.position_m)
+                       for j, v in enumerate(row)})
+    if sn.direction is not None:
+        values.update({f"sensorDirection[{k + 1},{j + 1}]": v for k, row in enumerate(sn.direction)
+                       for j, v in enumerate(row)})
+    if faults and sn.fault:
+        from mvp import model
+        defaults = model.parameter_defaults()
+        position = [list(r) for r in (sn.position_m or defaults["sensorPosition"])]
+        direction = [list(r) for r in (sn.direction or defaults["sensorDirection"])]
+        for f in sn.fault:
+            k = f.channel - 1
+            axis = _tilted(direction[k], position[k], f.tilt_deg)
+            values.update({f"sensorDirection[{k + 1},{j + 1}]": f.gain * axis[j] for j in range(3)})
+    return values
+
+
+def _tilted(axis: list[float], position: list[float], tilt_deg: float) -> list[float]:
+    """``axis`` rotated by ``tilt_deg`` about the radial line through ``position`` (x for a channel
+    on the z axis): Rodrigues' formula."""
+    r = [position[0], position[1], 0.0]
+    norm = math.hypot(r[0], r[1])
+    u = [r[0] / norm, r[1] / norm, 0.0] if norm > 1e-12 else [1.0, 0.0, 0.0]
+    a = math.radians(tilt_deg)
+    cross = [u[1] * axis[2] - u[2] * axis[1], u[2] * axis[0] - u[0] * axis[2], u[0] * axis[1] - u[1] * axis[0]]
+    dot = sum(ui * vi for ui, vi in zip(u, axis))
+    return [axis[j] * math.cos(a) + cross[j] * math.sin(a) + u[j] * dot * (1 - math.cos(a)) for j in range(3)]

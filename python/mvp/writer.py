@@ -142,7 +142,7 @@ class RunWriter:
         self.run["run_id"] = self.dir.name
         self.dir.mkdir(parents=True)
         self.log_decimation = log_decimation
-        self.sensor_to_dof = sensor_to_dof      # 6x6, for the controller's view in the spectrum figure
+        self.sensor_to_dof = sensor_to_dof      # 6 x nSensors, for the controller's view in the spectrum figure
         self._base = base
         self.finished = False
         self._write_summary(Outcome(status="starting"))

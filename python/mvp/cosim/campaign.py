@@ -123,15 +123,19 @@ class Plan:
     target_amplitude: np.ndarray
     target_phase_deg: np.ndarray
     window_samples: int
+    #: accelerometer channels in use (the physics' nSensors: the scenario's, else the FMU's default)
+    n_sensors: int = 6
 
     @property
     def n_lines(self) -> int:
         return len(self.frequency_Hz)
 
     def noise(self) -> AccelerometerNoise | None:
-        """A fresh accelerometer noise and ADC model (seeded), or None without noise."""
+        """A fresh accelerometer noise and ADC model (seeded), or None without noise: on the
+        channels 1..n_sensors of the interface's sensorAccel[1..MAX_SENSORS] (the rest stay 0)."""
         sc = self.scenario
-        return AccelerometerNoise(sc.noise, self.step_s) if sc.noise.enabled else None
+        return (AccelerometerNoise(sc.noise, self.step_s, self.n_sensors, contract.MAX_SENSORS)
+                if sc.noise.enabled else None)
 
 
 def plan(scenario: Scenario, plant: PlantChoice | None = None) -> Plan:
@@ -148,6 +152,8 @@ def plan(scenario: Scenario, plant: PlantChoice | None = None) -> Plan:
                             plant.fmu.stem if plant.fmu.stem in NOT_PLANTS else physics.stem)
     ctrl = controller_fmu(scenario)
     from fmpy import read_model_description
+    plant_values = plant_start_values(scenario)
+    n_sensors = 6
     for field_name, fmu, section in (("plant.fmu", plant.fmu, None), ("controller.fmu", ctrl, "controller.model"),
                                      ("plant.fmu", physics, "plant.parameters")):
         if not fmu.is_file():
@@ -160,20 +166,31 @@ def plan(scenario: Scenario, plant: PlantChoice | None = None) -> Plan:
             check_parameter_names(scenario, section, md)
         if field_name == "plant.fmu":
             _check_plant_interface(scenario, fmu, md)
+        if section == "plant.parameters":
+            n_sensors = sensors_in_use(md, plant_values)
     h = scenario.simulation.step_s
     freq, amp, phase = targets(scenario)
     return Plan(scenario=scenario, plant=plant, controller_fmu=ctrl, physics_fmu=physics, step_s=h,
                 n_steps=int(round(scenario.simulation.stop_time_s / h)),
                 jacobi=scenario.simulation.coupling == "jacobi",
-                controller_values=controller_start_values(scenario), plant_values=plant_start_values(scenario),
+                controller_values=controller_start_values(scenario), plant_values=plant_values,
                 frequency_Hz=freq, target_amplitude=amp, target_phase_deg=phase,
-                window_samples=int(round(scenario.controller.window_s / h)))
+                window_samples=int(round(scenario.controller.window_s / h)), n_sensors=n_sensors)
+
+
+def sensors_in_use(md, values: dict[str, Any] | None = None) -> int:
+    """The accelerometer channels a plant FMU (its model description ``md``) has in use: its
+    ``nSensors`` as ``values`` set it, else the FMU's start value; 6 for an FMU without one."""
+    if values and "nSensors" in values:
+        return int(values["nSensors"])
+    v = next((v for v in md.modelVariables if v.name == "nSensors"), None)
+    return int(float(v.start)) if v is not None and v.start is not None else 6
 
 
 def _check_plant_interface(scenario: Scenario, fmu: Path, md) -> None:
     names = {v.name for v in md.modelVariables}
     wanted = (contract.vector(contract.LEG_FORCE, 6) + contract.vector(contract.PLATFORM_ACCEL, 6)
-              + contract.vector(contract.SENSOR_ACCEL, 6))
+              + contract.vector(contract.SENSOR_ACCEL, contract.MAX_SENSORS))
     missing = [n for n in wanted if n not in names]
     if missing:
         raise ScenarioError(scenario.path, "plant.fmu",
@@ -293,13 +310,15 @@ def record_variables(n_lines: int) -> list[str]:
     n = n_lines * 6
     return (contract.vector(contract.MEASURED_AMPLITUDE, n) + contract.vector(contract.MEASURED_PHASE, n)
             + list(contract.CONTROLLER_MAXIMA) + contract.vector(contract.AMPLITUDE_CI, n)
-            + contract.vector(contract.PHASE_CI, n))
+            + contract.vector(contract.PHASE_CI, n) + contract.vector(contract.SENSOR_IN_USE, contract.MAX_SENSORS))
 
 
 #: log columns every master writes, in this order (row k = time t_k)
-LOG_COLUMNS = {"platformAccel": slice(0, 6), "sensorAccel": slice(6, 12), "controllerInput": slice(12, 18),
-               "legForce": slice(18, 24)}
-LOG_WIDTH = 24
+#: (platformAccel 6, sensorAccel and controllerInput MAX_SENSORS each: channels beyond nSensors are 0)
+_M = contract.MAX_SENSORS
+LOG_COLUMNS = {"platformAccel": slice(0, 6), "sensorAccel": slice(6, 6 + _M),
+               "controllerInput": slice(6 + _M, 6 + 2 * _M), "legForce": slice(6 + 2 * _M, 12 + 2 * _M)}
+LOG_WIDTH = 12 + 2 * _M
 
 
 class Campaign:
@@ -370,7 +389,9 @@ class Campaign:
         n, shape = p.n_lines * 6, (p.n_lines, 6)
         values = np.asarray(controller_outputs, dtype=float)
         amp, phase, maxima = values[:n].reshape(shape), values[n:2 * n].reshape(shape), values[2 * n:2 * n + 2]
-        ci = values[2 * n + 2:].reshape(2, *shape) if len(values) >= 4 * n + 2 else None
+        ci = values[2 * n + 2:4 * n + 2].reshape(2, *shape) if len(values) >= 4 * n + 2 else None
+        in_use = values[4 * n + 2:]
+        channels = tuple(int(k + 1) for k in np.flatnonzero(in_use > 0.5)) if len(in_use) else None
         if not (self.controller_values.get("noiseWindows") or self.controller_values.get("identification")):
             ci = None             # no noise check: the controller reports no interval
         last_tick = n_report - 1
@@ -387,6 +408,7 @@ class Campaign:
             controller_max_phase_error_deg=float(maxima[1]) if len(maxima) > 1 else None,
             peak_leg_force_N=float(np.abs(force).max()) if len(force) else None,
             amplitude_ci_pct=None if ci is None else ci[0], phase_ci_deg=None if ci is None else ci[1],
+            sensors_in_use=channels,
         )
         self.records.append(rec)
         if self.on_record is not None:
@@ -430,6 +452,8 @@ class Campaign:
             outcome.message += ": " + stop_reason(report, p)
         clipped = self.noise.clipped if self.noise is not None else 0
         judged = judge(outcome, self.records, p)
+        if report and sensor_warning(report):
+            judged.message += "; " + sensor_warning(report)
         if clipped and judged.status in GOOD_ENDINGS + ("diverged",):
             judged.message += (f"; the ADC clipped {clipped} sensor samples (adc_full_scale = "
                                f"{p.scenario.noise.adc_full_scale:g} m/s2): the measurement is not the motion")
@@ -449,21 +473,24 @@ class Campaign:
 
 
 #: campaign statuses whose controller logged why (identification, guards)
-STOPS_WITH_REASONS = ("identification-failed", "aborted")
+STOPS_WITH_REASONS = ("identification-failed", "aborted", "stopped")
 
 
 def report_variables(n_lines: int) -> tuple[list[str], list[str]]:
     """The controller's end-of-run outputs (Real names, Integer names) of :func:`controller_report`."""
     n = n_lines * 6
+    sensors = [name for base in contract.SENSOR_REPORT_REALS for name in contract.vector(base, contract.MAX_SENSORS)]
     return (contract.vector("noiseAccel", n) + contract.vector("identSnr", n_lines)
-            + contract.vector("identCond", n_lines) + ["errorNormPct"]), list(contract.CONTROLLER_REPORT_INTEGERS)
+            + contract.vector("identCond", n_lines) + ["errorNormPct"] + sensors), list(contract.CONTROLLER_REPORT_INTEGERS)
 
 
 def controller_report(reals, integers, n_lines: int) -> dict:
     """The run's ``controller_report`` from the values of :func:`report_variables`: the noise floor
     the controller measured (per line and DOF, the RMS of one windowTime window's phasor), the
     identification's per-line SNR and condition number (0 without one), its problem and line, the
-    guards' warning count and abort reason, and the last window's length in windowTime."""
+    guards' warning count and abort reason, the last window's length in windowTime, and the
+    accelerometers: per channel its status, apparent error (%) and score at the last window with
+    the drive on, the windows that found a channel inconsistent and the channel blamed last."""
     n = n_lines * 6
     reals = np.asarray(reals, dtype=float)
     ints = dict(zip(contract.CONTROLLER_REPORT_INTEGERS, (int(v) for v in integers)))
@@ -473,12 +500,44 @@ def controller_report(reals, integers, n_lines: int) -> dict:
             "ident_problem": ints["identProblem"], "ident_line": ints["identLine"],
             "warnings": ints["warnings"], "abort_reason": ints["abortReason"],
             "window_factor": ints["windowFactor"], "error_norm_pct": float(reals[n + 2 * n_lines]),
-            "worst_line": worst // 6 + 1, "worst_dof": contract.DOF_NAMES[worst % 6]}
+            "worst_line": worst // 6 + 1, "worst_dof": contract.DOF_NAMES[worst % 6],
+            "sensors": _sensor_report(reals[n + 2 * n_lines + 1:], ints)}
+
+
+def _sensor_report(reals: np.ndarray, ints: dict) -> dict:
+    m = contract.MAX_SENSORS
+    status, apparent, score = reals[:m], reals[m:2 * m], reals[2 * m:3 * m]
+    channels = [{"channel": k + 1, "status": contract.SENSOR_STATUS.get(int(round(status[k])), "unknown"),
+                 "apparent_error_pct": float(apparent[k]), "score": float(score[k])}
+                for k in range(m) if int(round(status[k])) != 4]
+    return {"channels": channels, "warnings": ints["sensorWarnings"], "suspect_channel": ints["suspectChannel"],
+            "undetermined": bool(ints["sensorProblem"]),
+            "excluded": [c["channel"] for c in channels if c["status"].startswith("excluded")]}
+
+
+def sensor_warning(report: dict) -> str:
+    """The accelerometer check's finding in words ("" when every channel agreed)."""
+    sensors = report.get("sensors") or {}
+    if not sensors.get("warnings"):
+        return ""
+    k = sensors["suspect_channel"]
+    entry = next((c for c in sensors["channels"] if c["channel"] == k), None)
+    text = (f"accelerometer channel {k} disagreed with the others in {sensors['warnings']} window"
+            f"{'' if sensors['warnings'] == 1 else 's'}")
+    if entry is not None:
+        text += f" ({entry['status']})"
+    if sensors["excluded"]:
+        text += "; excluded: " + ", ".join(f"channel {c}" for c in sensors["excluded"])
+    return text
 
 
 def stop_reason(report: dict, p: Plan) -> str:
     """Why the controller stopped in state 10 or 11, in words, from its report ("" if it did not)."""
     c = p.controller_values
+    sensors = report.get("sensors") or {}
+    if sensors.get("undetermined"):
+        return ("the accelerometer channels left in use do not determine the six DOF (excluded: "
+                + ", ".join(f"channel {k}" for k in sensors.get("excluded", [])) + ")")
     if report.get("ident_problem"):
         i = report["ident_line"]
         f = p.frequency_Hz[i - 1] if 1 <= i <= len(p.frequency_Hz) else float("nan")

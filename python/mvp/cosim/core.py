@@ -13,10 +13,13 @@ through :meth:`Instance.check`, so that the FMU's own log reaches the message.
 
 Noise. :class:`NoiseFeed` takes over a campaign's
 :class:`~mvp.noise.AccelerometerNoise`: it draws the same blocks from the same
-generator (``standard_normal((BLOCK_SAMPLES, channels))`` times the scale, as
+generator(s) (:meth:`~mvp.noise.AccelerometerNoise.draw_block`, as
 ``AccelerometerNoise._refill``), starting with what is left of the block the
 Python side already began, and hands the core a contiguous array; the core
-applies exactly the operations of ``apply_at``.
+applies exactly the operations of ``apply_at`` to the channels in use
+(``channels``, the plant's nSensors); the controller's inputs beyond them are
+never written, so they stay the 0 the bus starts with (``apply_at`` writes 0
+there).
 
 Pacing. :data:`PACE_SLEEP` releases step k at ``epoch + k * period`` (absolute
 deadlines, ``clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)``); a step released
@@ -35,8 +38,9 @@ from pathlib import Path
 
 import numpy as np
 
+from mvp.contract import MAX_SENSORS
 from mvp.paths import BUILD_DIR
-from mvp.noise import BLOCK_SAMPLES, AccelerometerNoise
+from mvp.noise import AccelerometerNoise
 
 __all__ = ["LIBRARY", "CoreUnavailable", "available", "library", "NoiseFeed", "SteppingCore", "BLOCK_STEPS",
            "PACE_OFF", "PACE_MEASURE", "PACE_SLEEP", "STOP_BLOCK_END", "STOP_STATUS", "STOP_FMI_ERROR",
@@ -154,7 +158,7 @@ def clock_cost_s(reads: int = 200_000) -> float:
     return library().mvp_core_clock_cost_ns(reads) * 1e-9
 
 
-def loop_alone_s(steps: int, noise: AccelerometerNoise | None, jacobi: bool = False, width: int = 24) -> float:
+def loop_alone_s(steps: int, noise: AccelerometerNoise | None, jacobi: bool = False, width: int = 0) -> float:
     """Wall time (s) of ``steps`` steps of the core with FMI functions that do nothing: the loop's
     own cost (the row copy, the noise and ADC, seven calls through pointers, the status check,
     the blocks' Python), for the benchmark."""
@@ -167,12 +171,17 @@ def loop_alone_s(steps: int, noise: AccelerometerNoise | None, jacobi: bool = Fa
         set_real, get_real = lib.mvp_core_null_set_real, lib.mvp_core_null_get_real
         do_step, get_integer = lib.mvp_core_null_do_step, lib.mvp_core_null_get_integer
 
+    from mvp.cosim.campaign import LOG_COLUMNS          # the masters' bus layout
+    sensor_col, input_col = LOG_COLUMNS["sensorAccel"].start, LOG_COLUMNS["controllerInput"].start
+    force_col, m = LOG_COLUMNS["legForce"].start, MAX_SENSORS
+    width = max(width, LOG_COLUMNS["legForce"].stop)
     bus = (ctypes.c_double * width)()
     status, status_vr = (ctypes.c_int * 3)(), (ctypes.c_uint * 3)(0, 1, 2)
-    vr6, vr12 = (ctypes.c_uint * 6)(*range(6)), (ctypes.c_uint * 12)(*range(12))
-    sc = SteppingCore(bus, width, (_Null, vr6, 18, vr12, 0), (_Null, vr6, 12 if noise else 6, vr6, 18),
-                      jacobi=jacobi, h=1e-4, status=status, status_vr=status_vr, noise=noise, sensor_col=6,
-                      input_col=12)
+    vr6, vr_out, vr_in = ((ctypes.c_uint * n)(*range(n)) for n in (6, 6 + m, m))
+    sc = SteppingCore(bus, width, (_Null, vr6, force_col, vr_out, 0),
+                      (_Null, vr_in, input_col if noise else sensor_col, vr6, force_col),
+                      jacobi=jacobi, h=1e-4, status=status, status_vr=status_vr, noise=noise, sensor_col=sensor_col,
+                      input_col=input_col)
     rows = np.zeros((BLOCK_STEPS, width))
     t0 = time.perf_counter()
     k = 0
@@ -208,11 +217,9 @@ class NoiseFeed:
         if have >= count:
             return
         parts = [self.values[self.next:]]
-        n = self.noise
         while have < count:
-            block = n._rng.standard_normal((BLOCK_SAMPLES, n.channels))
-            block *= n._scale
-            parts.append(block.ravel())
+            block = self.noise.draw_block()
+            parts.append(block)
             have += block.size
         self.values = np.ascontiguousarray(np.concatenate(parts))
         self.next = 0

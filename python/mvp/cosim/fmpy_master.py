@@ -1,8 +1,10 @@
 """The co-simulation master: drives the plant FMU and the controller FMU through fmpy.
 
 System. The controller's ``legForce[1..6]`` drive the plant's ``legForce[1..6]``,
-and the plant's ``sensorAccel[1..6]`` reach the controller's ``sensorAccel[1..6]``
-through the accelerometer noise and ADC model (:mod:`mvp.noise`). Any FMU with
+and the plant's ``sensorAccel[1..MAX_SENSORS]`` (:data:`mvp.contract.MAX_SENSORS`; the
+channels beyond the plant's ``nSensors`` read 0) reach the controller's
+``sensorAccel[1..MAX_SENSORS]`` through the accelerometer noise and ADC model
+(:mod:`mvp.noise`, on the channels in use; the others reach it as 0). Any FMU with
 the plant's interface can be the plant (:func:`mvp.cosim.campaign.resolve_plant`:
 the simplified model, the virtual prototype, the hardware adapter, or a path).
 Everything around the loop (start values, the rig, records, the end of the run)
@@ -317,10 +319,11 @@ def _loop(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: Log, prof
     V = contract.vector
     # the controller reads the noisy copy, or (without noise) the plant's own slice
     sensor_col, input_col = LOG_COLUMNS["sensorAccel"].start, LOG_COLUMNS["controllerInput"].start
+    sensors = V(contract.SENSOR_ACCEL, contract.MAX_SENSORS)          # every channel, in use or not
     stages = [
-        _stage(plant, V(contract.LEG_FORCE, 6), "legForce",
-               V(contract.PLATFORM_ACCEL, 6) + V(contract.SENSOR_ACCEL, 6), "platformAccel", bus),
-        _stage(ctrl, V(contract.SENSOR_ACCEL, 6), "controllerInput" if noise is not None else "sensorAccel",
+        _stage(plant, V(contract.LEG_FORCE, 6), "legForce", V(contract.PLATFORM_ACCEL, 6) + sensors,
+               "platformAccel", bus),
+        _stage(ctrl, sensors, "controllerInput" if noise is not None else "sensorAccel",
                V(contract.LEG_FORCE, 6), "legForce", bus),
     ]
     fmu_time = {"plant": 0.0, "controller": 0.0}
@@ -399,10 +402,10 @@ def _core_loop(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: Log,
     V = contract.vector
     col = {name: sl.start for name, sl in LOG_COLUMNS.items()}
     sensor_col, input_col = col["sensorAccel"], col["controllerInput"]
+    sensors = V(contract.SENSOR_ACCEL, contract.MAX_SENSORS)          # every channel, in use or not
     plant_stage = (plant, plant.refs(V(contract.LEG_FORCE, 6), "input"), col["legForce"],
-                   plant.refs(V(contract.PLATFORM_ACCEL, 6) + V(contract.SENSOR_ACCEL, 6), "output"),
-                   col["platformAccel"])
-    ctrl_stage = (ctrl, ctrl.refs(V(contract.SENSOR_ACCEL, 6), "input"),
+                   plant.refs(V(contract.PLATFORM_ACCEL, 6) + sensors, "output"), col["platformAccel"])
+    ctrl_stage = (ctrl, ctrl.refs(sensors, "input"),
                   input_col if noise is not None else sensor_col,
                   ctrl.refs(V(contract.LEG_FORCE, 6), "output"), col["legForce"])
     status_vr = ctrl.refs(list(contract.CONTROLLER_STATUS), "output")

@@ -24,13 +24,15 @@ What libcosim does, and what this module does around it:
   :func:`compare_with_fmpy`).
 - The force path is a libcosim connection (controller ``legForce[1..6]`` ->
   plant ``legForce[1..6]``).
-- The sensor path goes through the accelerometer noise and ADC model
-  (:mod:`mvp.noise`), which is Python: after every step this module reads the
-  plant's ``sensorAccel`` through a time-series observer, applies the noise and
-  writes the result into the controller's inputs through libcosim's override
-  manipulator, which libcosim applies at the start of the next step, exactly
-  where its own connection would have delivered the clean value. Without noise
-  the sensor path is a plain libcosim connection.
+- The sensor path (``sensorAccel[1..MAX_SENSORS]``) goes through the accelerometer
+  noise and ADC model (:mod:`mvp.noise`), which is Python: after every step this
+  module reads the plant's channels in use (``sensorAccel[1..nSensors]``, the
+  others read 0) through a time-series observer, applies the noise and writes
+  the result into the controller's inputs (every channel: those beyond nSensors
+  as 0) through libcosim's override manipulator, which libcosim applies at the
+  start of the next step, exactly where its own connection would have delivered
+  the clean value. Without noise the sensor path is a plain libcosim connection
+  of every channel.
 - Observation: two time-series observers of only the variables the master
   reads (libcosim's last-value observer would read every variable of both FMUs
   at every step, about 55 us per step here): a 4-sample one for what is needed
@@ -65,7 +67,7 @@ from typing import Any, Callable
 import numpy as np
 from fmpy import read_model_description
 
-from mvp.contract import CONTROLLER_STATUS, LINK_COUNTERS, vector
+from mvp.contract import CONTROLLER_STATUS, LINK_COUNTERS, MAX_SENSORS, vector
 from mvp.cosim.campaign import (LOG_COLUMNS, LOG_WIDTH, Campaign, Log, Plan, PlantChoice, RunResult, StatusWatch,
                                 controller_report, record_variables, report_variables)
 from mvp.cosim.campaign import plan as make_plan
@@ -265,7 +267,7 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
             connect(execution, ctrl, "legForce", plnt, "legForce")
             noise = cp.noise
             if noise is None:
-                connect(execution, plnt, "sensorAccel", ctrl, "sensorAccel")
+                connect(execution, plnt, "sensorAccel", ctrl, "sensorAccel", MAX_SENSORS)
             # time-series observers of only the variables the master reads (libcosim's last-value
             # observer reads every variable of both FMUs at every step): a short one for what the
             # master needs at every step, a long one read in blocks (a read costs in proportion
@@ -284,10 +286,10 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
             for vr in ctrl.refs(report_ints):
                 last.start_time_series(ctrl.index, vr, CosimVariableType.INTEGER)
             counters = [n for n in LINK_COUNTERS if n in plnt.variables]     # the hardware adapter's
-            per_step = {plnt.index: (plnt.refs(vector("sensorAccel", 6)) if noise is not None else [],
-                                     plnt.refs(counters)),
+            in_use = vector("sensorAccel", noise.channels) if noise is not None else []
+            per_step = {plnt.index: (plnt.refs(in_use), plnt.refs(counters)),
                         ctrl.index: ([], ctrl.refs(list(CONTROLLER_STATUS)))}
-            per_block = {plnt.index: (plnt.refs(vector("platformAccel", 6) + vector("sensorAccel", 6)), []),
+            per_block = {plnt.index: (plnt.refs(vector("platformAccel", 6) + vector("sensorAccel", MAX_SENSORS)), []),
                          ctrl.index: (ctrl.refs(vector("legForce", 6) + record_variables(p.n_lines)), [])}
             for observer, watched in ((every_step, per_step), (blocks, per_block)):
                 for index, (reals, integers) in watched.items():
@@ -330,15 +332,16 @@ def _loop(p: Plan, cp: Campaign, raw: "_Raw", ctrl: Slave, plnt: Slave, noise, l
     h, n_steps = p.step_s, p.n_steps
     samples = _Samples(raw, raw.blocks, BLOCK_STEPS + 1)
     now = _Samples(raw, raw.every_step, 1)
-    plant_refs = plnt.refs(vector("platformAccel", 6) + vector("sensorAccel", 6))
-    sensor_refs = plnt.refs(vector("sensorAccel", 6))
+    plant_refs = plnt.refs(vector("platformAccel", 6) + vector("sensorAccel", MAX_SENSORS))
+    # the channels in use only, read at every step (the noise writes 0 to the others)
+    sensor_refs = plnt.refs(vector("sensorAccel", noise.channels)) if noise is not None else []
     force_refs = ctrl.refs(vector("legForce", 6))
     status_refs = ctrl.refs(list(CONTROLLER_STATUS))
     record_refs = ctrl.refs(record_variables(p.n_lines))
-    input_vr = _uint_array(ctrl.refs(vector("sensorAccel", 6)))
+    input_vr = _uint_array(ctrl.refs(vector("sensorAccel", MAX_SENSORS)))
     status = (ctypes.c_int * len(CONTROLLER_STATUS))()
-    sensor_now = (ctypes.c_double * 6)()    # plant's sensorAccel at t_k (zero at t_0: at rest, no force)
-    noisy = (ctypes.c_double * 6)()         # what the controller is given at t_k
+    sensor_now = (ctypes.c_double * MAX_SENSORS)()  # plant's sensorAccel at t_k (zero at t_0: at rest, no force)
+    noisy = (ctypes.c_double * MAX_SENSORS)()       # what the controller is given at t_k
     noisy_np = np.frombuffer(noisy, dtype=np.float64)
     sensor_address, noisy_address = ctypes.addressof(sensor_now), ctypes.addressof(noisy)
     ex, man = raw.execution, raw.manipulator
@@ -380,7 +383,7 @@ def _loop(p: Plan, cp: Campaign, raw: "_Raw", ctrl: Slave, plnt: Slave, noise, l
                 noise.apply(sensor_now, noisy)
                 chunk, j = log.chunk(k)
                 chunk[j, cols_input] = noisy_np
-                if set_real(man, ctrl.index, input_vr, 6, noisy_address) != 0:
+                if set_real(man, ctrl.index, input_vr, MAX_SENSORS, noisy_address) != 0:
                     raise FMUError("controller", "libcosim override of sensorAccel", time_s=t)
             if profile:
                 t0 = perf()

@@ -18,13 +18,14 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Model
 
-from mvp.contract import LEG_FORCE, PLATFORM_ACCEL, SENSOR_ACCEL, vector
+from mvp.contract import LEG_FORCE, MAX_SENSORS, PLATFORM_ACCEL, SENSOR_ACCEL, vector
 from mvp.paths import built_fmu
 
 
 @dataclass
 class StateSpace:
-    """x' = A x + B u, y = C x + D u; u = legForce[1..6], y = platformAccel[1..6] + sensorAccel[1..6]."""
+    """x' = A x + B u, y = C x + D u; u = legForce[1..6],
+    y = platformAccel[1..6] + sensorAccel[1..MAX_SENSORS] (rows beyond the plant's nSensors 0)."""
     A: np.ndarray
     B: np.ndarray
     C: np.ndarray
@@ -32,7 +33,7 @@ class StateSpace:
     states: list[str]
 
     def frf(self, f_hz: float) -> np.ndarray:
-        """(12, 6) complex response of the outputs to the leg forces at ``f_hz``."""
+        """(6 + MAX_SENSORS, 6) complex response of the outputs to the leg forces at ``f_hz``."""
         s = 2j * np.pi * f_hz
         return self.C @ np.linalg.solve(s * np.eye(len(self.A)) - self.A, self.B) + self.D
 
@@ -59,6 +60,7 @@ def linearise(fmu: str | Path, step: float = 1e-7, **params) -> StateSpace:
     path = Path(fmu) if str(fmu).endswith(".fmu") else built_fmu(str(fmu))
     md = read_model_description(str(path))
     vrs = {v.name: v.valueReference for v in md.modelVariables}
+    types = {v.name: v.type for v in md.modelVariables}
     unzip = extract(str(path))
     model = FMU2Model(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.modelExchange.modelIdentifier,
                       instanceName="linearise")
@@ -66,8 +68,13 @@ def linearise(fmu: str | Path, step: float = 1e-7, **params) -> StateSpace:
         model.instantiate()
         model.setupExperiment(startTime=0.0)
         model.enterInitializationMode()
-        for name, value in params.items():
-            model.setReal([vrs[name]], [float(value)])
+        for name, value in params.items():       # (nSensors, an Integer, among them)
+            if types[name] in ("Integer", "Enumeration"):
+                model.setInteger([vrs[name]], [int(value)])
+            elif types[name] == "Boolean":
+                model.setBoolean([vrs[name]], [bool(value)])
+            else:
+                model.setReal([vrs[name]], [float(value)])
         model.exitInitializationMode()
         model.newDiscreteStates()
         model.enterContinuousTimeMode()
@@ -75,7 +82,7 @@ def linearise(fmu: str | Path, step: float = 1e-7, **params) -> StateSpace:
         states = [d.variable.name[4:-1] for d in md.derivatives]     # "der(x)" -> "x"
         x_c, dx_c = (ctypes.c_double * nx)(), (ctypes.c_double * nx)()
         u_vr = [vrs[n] for n in vector(LEG_FORCE, 6)]
-        y_vr = [vrs[n] for n in vector(PLATFORM_ACCEL, 6) + vector(SENSOR_ACCEL, 6)]
+        y_vr = [vrs[n] for n in vector(PLATFORM_ACCEL, 6) + vector(SENSOR_ACCEL, MAX_SENSORS)]
 
         def evaluate(x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             x_c[:] = list(x)

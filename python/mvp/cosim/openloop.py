@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mvp.contract import LEG_FORCE, PLATFORM_ACCEL, SENSOR_ACCEL, start_values, vector
+from mvp.contract import LEG_FORCE, MAX_SENSORS, PLATFORM_ACCEL, SENSOR_ACCEL, start_values, vector
 from mvp.cosim.instance import Instance
 from mvp.paths import built_fmu
 from mvp.records import Series
@@ -31,7 +31,7 @@ class PlantRun:
     """Outputs of an open-loop run, sampled at the end of every step."""
     time_s: np.ndarray            # (n,) end time of each step
     platform_accel: np.ndarray    # (n, 6) m/s^2, rad/s^2
-    sensor_accel: np.ndarray      # (n, 6) m/s^2
+    sensor_accel: np.ndarray      # (n, MAX_SENSORS) m/s^2 (0 beyond the plant's nSensors)
 
 
 class Plant:
@@ -48,11 +48,11 @@ class Plant:
         self.md, self.fmu = self.instance.md, self.instance.slave
         self.vrs = {v.name: v.valueReference for v in self.md.modelVariables}
         self.time_s = 0.0
-        self._outputs = vector(PLATFORM_ACCEL, 6) + vector(SENSOR_ACCEL, 6)
+        self._outputs = vector(PLATFORM_ACCEL, 6) + vector(SENSOR_ACCEL, MAX_SENSORS)
         self._forces = vector(LEG_FORCE, 6)
 
     def step(self, leg_force_N, dt_s: float) -> np.ndarray:
-        """Hold ``leg_force_N`` (6,) over one step; returns the 12 outputs at its end."""
+        """Hold ``leg_force_N`` (6,) over one step; returns the 6 + MAX_SENSORS outputs at its end."""
         self.instance.set_reals(dict(zip(self._forces, leg_force_N)), self.time_s)
         self.instance.step(self.time_s, dt_s)
         self.time_s += dt_s
@@ -131,23 +131,25 @@ def run_open_loop(plant_fmu: Path, start_values_: dict[str, float], leg_force_N:
     """Step the plant FMU alone with ``leg_force_N`` (n, 6), row k held over [t_k, t_k+1).
     Returns a :class:`~mvp.records.Series` of n rows (outputs at t_k, as in the closed loop);
     ``controller_input`` is the accelerometer signal after ``noise`` (an
-    :class:`~mvp.noise.AccelerometerNoise`, or the clean one)."""
+    :class:`~mvp.noise.AccelerometerNoise`, on its channels in use; or the clean one). The sensor
+    columns are ``sensorAccel[1..MAX_SENSORS]`` (0 beyond the plant's nSensors)."""
+    width = 6 + MAX_SENSORS
     with Instance("plant", plant_fmu, start_values_) as inst:
         n = leg_force_N.shape[0]
         force = np.ascontiguousarray(leg_force_N, dtype=float)
-        out = np.zeros((n + 1, 12))
+        out = np.zeros((n + 1, width))
         in_vr = inst.refs(vector(LEG_FORCE, 6), "input")
-        out_vr = inst.refs(vector(PLATFORM_ACCEL, 6) + vector(SENSOR_ACCEL, 6), "output")
+        out_vr = inst.refs(vector(PLATFORM_ACCEL, 6) + vector(SENSOR_ACCEL, MAX_SENSORS), "output")
         dbl = ctypes.POINTER(ctypes.c_double)
         base_out, base_in = out.ctypes.data, force.ctypes.data
-        comp, six, twelve = inst.c, ctypes.c_size_t(6), ctypes.c_size_t(12)
+        comp, six, n_out = inst.c, ctypes.c_size_t(6), ctypes.c_size_t(width)
         h_c, no_rollback = ctypes.c_double(step_s), ctypes.c_int(1)
-        inst.check(inst.get_real(comp, out_vr, twelve, ctypes.cast(base_out, dbl)), "fmi2GetReal", 0.0)
+        inst.check(inst.get_real(comp, out_vr, n_out, ctypes.cast(base_out, dbl)), "fmi2GetReal", 0.0)
         for k in range(n):
             t = k * step_s
             inst.check(inst.set_real(comp, in_vr, six, ctypes.cast(base_in + 48 * k, dbl)), "fmi2SetReal", t)
             inst.check(inst.do_step(comp, ctypes.c_double(t), h_c, no_rollback), "fmi2DoStep", t)
-            inst.check(inst.get_real(comp, out_vr, twelve, ctypes.cast(base_out + 96 * (k + 1), dbl)),
+            inst.check(inst.get_real(comp, out_vr, n_out, ctypes.cast(base_out + 8 * width * (k + 1), dbl)),
                        "fmi2GetReal", t + step_s)
     out = out[:n]
     sensor = out[:, 6:]
@@ -171,12 +173,14 @@ def measure_frf(p, settings=None, noise: bool = True):
     s = settings or frf.FRFSettings()
     h = p.step_s
     force, freqs, recorded = frf.multisine(s, h)
-    sensor_to_dof = np.linalg.inv(model.sensor_matrix(model.load_platform(p.physics_fmu, **{
-        k: v for k, v in p.scenario.plant.parameters.items() if k in model.parameter_defaults(p.physics_fmu)})))
+    known = model.parameter_defaults(p.physics_fmu)        # the plant's values (its [sensors] ones included)
+    sensor_to_dof = model.sensor_to_dof(model.load_platform(p.physics_fmu, **{
+        k: v for k, v in p.plant_values.items() if k.split("[")[0] in known}))   # 6 x the channels in use
+    used = sensor_to_dof.shape[1]
     with Campaign(p, "frf") as cp:
         series = run_open_loop(p.plant.fmu, cp.plant_values, force, h, cp.noise if noise else None)
     n_period, _ = s.samples(h)
-    measured = series.controller_input @ sensor_to_dof.T
+    measured = series.controller_input[:, :used] @ sensor_to_dof.T
     H, coh, cond = frf.h1(force, measured, recorded, h, freqs, n_period)
     H_true, _, _ = frf.h1(force, series.platform_accel, recorded, h, freqs, n_period)
     return frf.FRFResult(frequency_Hz=freqs, accel_per_force=H, coherence=coh, condition=cond,

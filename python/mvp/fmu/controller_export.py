@@ -68,8 +68,14 @@ Parameters of the law worth knowing (all documented in the modelDescription.xml)
   folds an if-expression whose condition is a parameter alone (``if identification == 1
   then A else B`` on arrays) with the parameter's default: write such a choice as a blend.
 - The controller's model of the plant extends ``MVP.PlatformData`` (the plant's
-  parameter names and defaults); ``sensorToDof`` left all zero (its default)
-  means "invert the sensor matrix of the layout ``sensorRadius``/``sensorHeight``".
+  parameter names and defaults), its accelerometer layout too (``nSensors``,
+  ``sensorPosition``, ``sensorDirection``: its calibration). The 6-DOF acceleration is the
+  least squares of the channels in use; with more than six, every window checks each
+  channel against the others and names (and by default excludes) one that disagrees
+  (outputs ``sensorStatus``, ``sensorErrPct``, ``sensorScore``, ``suspectChannel``; the FMU
+  logs the channel, its place and the numbers). The decisions this check feeds read only
+  pre() values or Reals computed from them, so a channel excluded at an evaluation tick
+  leaves that same window's fit through a Real-only chain (GALEC rule 1).
 """
 from __future__ import annotations
 

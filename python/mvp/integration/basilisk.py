@@ -642,14 +642,18 @@ class Profile:
 
 def _noise_floors(template, window_s: float) -> np.ndarray:
     """Per-DOF standard deviation of a line-amplitude estimate from the template's noisy
-    accelerometers over ``window_s``: density / sqrt(window) per sensor, through the inverse sensor map."""
+    accelerometers over ``window_s``: density / sqrt(window) per sensor, through the inverse sensor map
+    (of the accelerometers in use, the plant's nSensors: its least-squares inverse for more than six)."""
     if not template.noise.enabled or template.noise.density <= 0:
         return np.zeros(6)
     from mvp import model
     from mvp.cosim.campaign import resolve_plant
-    p = model.load_platform(resolve_plant(template.plant.fmu).fmu if template.plant.fmu != "rig" else None,
-                            **template.plant.parameters)
-    g = np.linalg.inv(model.sensor_matrix(p))
+    from mvp.scenario import plant_start_values
+    fmu = resolve_plant(template.plant.fmu).fmu if template.plant.fmu != "rig" else None
+    known = model.parameter_defaults(fmu)
+    p = model.load_platform(fmu, **{k: v for k, v in plant_start_values(template).items()
+                                    if k.split("[")[0] in known})     # [sensors] (nSensors, layout) included
+    g = model.sensor_to_dof(p)                        # 6 x the accelerometers in use
     return template.noise.density / math.sqrt(window_s) * np.sqrt(np.sum(g ** 2, axis=1))
 
 

@@ -39,7 +39,8 @@ goes on iterating (see ``modelica/MVP/Controller.mo``).
 
 Coupling inside the container: fixed step = the controller's sample period;
 every component steps from t_k, then the connections are applied in this
-order: plant ``sensorAccel`` -> controller, plant ``platformAccel`` -> loads,
+order: plant ``sensorAccel[1..12]`` -> controller (every channel; those beyond the
+plant's ``nSensors``, ``plant.nSensors`` here, read 0), plant ``platformAccel`` -> loads,
 controller ``legForce`` -> plant. That is the Jacobi scheme of
 :mod:`mvp.cosim.fmpy_master` (``coupling = "jacobi"``) and of libcosim. The plant's
 accelerations have direct feedthrough from the force, so reading them after
@@ -108,7 +109,7 @@ from fmpy.model_description import (Category, CoSimulation, DefaultExperiment, M
                                     Unknown, write_model_description)
 
 from mvp import paths
-from mvp.contract import vector
+from mvp.contract import MAX_SENSORS, vector
 from mvp.cosim.campaign import plan as make_plan
 from mvp.cosim.instance import Instance
 from mvp.scenario import Scenario
@@ -116,10 +117,11 @@ from mvp.scenario import Scenario
 LOADS_MODEL = "MountingLoads"
 #: controller parameters exposed under their own names (the scenario's targets)
 TARGET_PARAMETERS = ("nLines", "lineFreq", "targetAmp", "targetPhase")
-#: the connections, in the order the container applies them after every step (see the module doc)
-CONNECTIONS = (("plant", "sensorAccel", "controller", "sensorAccel"),
-               ("plant", "platformAccel", "loads", "platformAccel"),
-               ("controller", "legForce", "plant", "legForce"))
+#: the connections (source, output, destination, input, size), in the order the container applies them
+#: after every step (see the module doc); the sensor path carries every channel, sensorAccel[1..MAX_SENSORS]
+CONNECTIONS = (("plant", "sensorAccel", "controller", "sensorAccel", MAX_SENSORS),
+               ("plant", "platformAccel", "loads", "platformAccel", 6),
+               ("controller", "legForce", "plant", "legForce", 6))
 #: (composite output, component, component output, size)
 OUTPUTS = (("platformAccel", "loads", "interfaceAccel", 6), ("interfaceForce", "loads", "interfaceForce", 3),
            ("interfaceMoment", "loads", "interfaceMoment", 3), ("legForce", "controller", "legForce", 6))
@@ -225,8 +227,7 @@ def configuration(scenario: Scenario, mounting_height_m: float = 0.0) -> tuple[C
     md.initialUnknowns = [Unknown(index=u.index, variable=u.variable) for u in md.outputs]
 
     connections = []
-    for src, out, dst, inp in CONNECTIONS:
-        n = 6
+    for src, out, dst, inp, n in CONNECTIONS:
         connections.append(Connection(startElement=comps[src], startConnectors=[var[src][x] for x in vector(out, n)],
                                       endElement=comps[dst], endConnectors=[var[dst][x] for x in vector(inp, n)]))
     config = Configuration(parallelDoStep=False, modelDescription=md, components=list(comps.values()),

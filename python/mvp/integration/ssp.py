@@ -4,9 +4,10 @@
 
 - ``SystemStructure.ssd``: one system, two components (``controller``,
   ``plant``) whose sources are the FMUs in ``resources/``, their connectors,
-  the twelve connections of the closed loop (controller ``legForce[1..6]`` ->
-  plant ``legForce[1..6]``, plant ``sensorAccel[1..6]`` -> controller
-  ``sensorAccel[1..6]``), and, as inline parameter bindings, every value the
+  the 6 + MAX_SENSORS (18) connections of the closed loop (controller
+  ``legForce[1..6]`` -> plant ``legForce[1..6]``, plant ``sensorAccel[1..12]``
+  -> controller ``sensorAccel[1..12]``, every channel: those beyond the plant's
+  ``nSensors`` read 0), and, as inline parameter bindings, every value the
   masters set: the plant's parameters (``[plant.parameters]``) and the
   controller's lines, targets, timing, stopping rules and its own model of the
   plant (``[controller.model]``), exactly the start values of
@@ -40,7 +41,7 @@ from typing import Any
 import numpy as np
 from fmpy import read_model_description
 
-from mvp.contract import vector
+from mvp.contract import MAX_SENSORS, vector
 from mvp.cosim.campaign import Plan
 from mvp.cosim.campaign import plan as make_plan
 from mvp.scenario import Scenario
@@ -52,9 +53,9 @@ NS = {
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
 }
 FMU_MIME = "application/x-fmu-sharedlibrary"
-#: the closed loop: (source component, output vector, destination component, input vector)
-CONNECTIONS = (("controller", "legForce", "plant", "legForce"),
-               ("plant", "sensorAccel", "controller", "sensorAccel"))
+#: the closed loop: (source component, output vector, destination component, input vector, size)
+CONNECTIONS = (("controller", "legForce", "plant", "legForce", 6),
+               ("plant", "sensorAccel", "controller", "sensorAccel", MAX_SENSORS))
 #: outputs declared as connectors so that a tool can observe them without the FMU's description
 OBSERVABLE = {"plant": ("platformAccel",), "controller": ()}
 
@@ -87,11 +88,11 @@ def _component(elements: ET.Element, name: str, fmu_name: str, md, values: dict[
                          {"name": name, "type": FMU_MIME, "source": f"resources/{fmu_name}"})
     connectors = ET.SubElement(comp, _q("ssd", "Connectors"))
     declared = []
-    for src, out, dst, inp in CONNECTIONS:
+    for src, out, dst, inp, size in CONNECTIONS:
         if src == name:
-            declared += [(n, "output") for n in vector(out, 6)]
+            declared += [(n, "output") for n in vector(out, size)]
         if dst == name:
-            declared += [(n, "input") for n in vector(inp, 6)]
+            declared += [(n, "input") for n in vector(inp, size)]
     for vec in OBSERVABLE.get(name, ()):
         declared += [(n, "output") for n in vector(vec, 6)]
     declared += [(n, "parameter") for n in values]
@@ -131,8 +132,8 @@ def system_structure(p: Plan) -> ET.ElementTree:
                p.controller_values)
     _component(elements, "plant", plant_fmu.name, read_model_description(str(plant_fmu)), p.plant_values)
     connections = ET.SubElement(system, _q("ssd", "Connections"))
-    for src, out, dst, inp in CONNECTIONS:
-        for a, b in zip(vector(out, 6), vector(inp, 6)):
+    for src, out, dst, inp, size in CONNECTIONS:
+        for a, b in zip(vector(out, size), vector(inp, size)):
             ET.SubElement(connections, _q("ssd", "Connection"),
                           {"startElement": src, "startConnector": a, "endElement": dst, "endConnector": b})
     experiment = ET.SubElement(root, _q("ssd", "DefaultExperiment"),

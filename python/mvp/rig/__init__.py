@@ -30,7 +30,7 @@ Use from a master::
 
     with start_emulator("fmus/build/SimplifiedPlant.fmu", {"payloadMass": 10.0},
                         mode="lockstep", sample_period=1e-4) as rig:
-        start_values = rig.adapter_parameters()   # rigAddress, rigPort, mode, samplePeriod
+        start_values = rig.adapter_parameters()   # rigAddress, rigPort, mode, samplePeriod, nSensors
         ...  # instantiate fmus/build/HardwareAdapter.fmu with them, step it as the plant
         print(rig.stats())                        # the rig's counters (also after the block)
 

@@ -117,7 +117,8 @@ def _params_json(path: str) -> dict:
 
 def parser() -> argparse.ArgumentParser:
     from mvp.rig import protocol
-    most_samples = min(protocol.MAX_SAMPLES, protocol.MAX_VALUES // protocol.SENSOR_CHANNELS)
+    # a six-accelerometer plant's frames; a plant with more sends fewer samples a frame (4096 values at most)
+    most_samples = min(protocol.MAX_SAMPLES, protocol.MAX_VALUES // protocol.SENSOR_CHANNELS_RANGE.start)
     p = _Parser(prog="python -m mvp.rig", description=__doc__.splitlines()[0])
     p.add_argument("--plant", required=True, help="plant FMU (Co-Simulation, binary for this platform)")
     p.add_argument("--param", action="append", type=_param, default=[], metavar="NAME=VALUE",
@@ -138,7 +139,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--sensor-repeat-frames", type=_integer("an integer >= 0", 0), default=3,
                    help="real time: each SENSOR frame also repeats this many earlier frames' samples")
     p.add_argument("--max-samples-per-frame", type=_integer(f"an integer in [1, {most_samples}]", 1, most_samples),
-                   default=256)
+                   default=256, help="most samples in one SENSOR frame (fewer when the plant's nSensors + 6 channels "
+                                     "of that many samples exceed 4096 values)")
     p.add_argument("--watchdog", type=_positive, default=None,
                    help="s without a command before ramping down (default: 30 lockstep, where a master may "
                         "pause between steps; 2 real time)")
@@ -220,18 +222,19 @@ def main(argv: list[str] | None = None) -> int:
     host, port = sock.getsockname()
     if args.engine == "c":
         plant.close()
-        _exec_c_emulator(args, params, sock, host, port, settings)     # does not return
+        _exec_c_emulator(args, params, sock, host, port, settings, plant.n_sensors)     # does not return
     emulator = RigEmulator(plant, FaultyLink(sock, faults), settings)
     emulator.stats_path = args.stats_file
     emulator.parent_pid = args.parent_pid
     if args.drive_log:
         emulator.drive_log = []
     install_signal_handlers(emulator)
-    emulator.log(f"listening on {host}:{port} ({args.mode}, Ts = {args.sample_period:g} s, plant {args.plant})")
+    emulator.log(f"listening on {host}:{port} ({args.mode}, Ts = {args.sample_period:g} s, plant {args.plant}, "
+                 f"{plant.n_sensors} accelerometers)")
     if args.ready_file:
         tmp = args.ready_file + ".tmp"
         with open(tmp, "w") as f:
-            f.write(f"{port}\n")
+            f.write(f"{port} {plant.n_sensors}\n")      # the port, then the plant's accelerometers
         os.replace(tmp, args.ready_file)
     try:
         emulator.serve(args.sessions, args.idle_timeout, args.max_runtime)
@@ -251,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
 C_EMULATOR = "mvp-rig-emulator"
 
 
-def _exec_c_emulator(args, params: dict, sock, host: str, port: int, settings) -> None:
+def _exec_c_emulator(args, params: dict, sock, host: str, port: int, settings, n_sensors: int) -> None:
     """Replace this process with the C emulator (fmus/rig/rig_emulator.c; its options are the
     internal interface of fmus/rig/README.md), handing over the bound socket. The plant and the
     options were checked here already; the plant's binary is extracted to a temporary folder the
@@ -264,7 +267,7 @@ def _exec_c_emulator(args, params: dict, sock, host: str, port: int, settings) -
 
     from mvp.contract import start_values
     from mvp.paths import BUILD_DIR
-    from mvp.rig.plant import FORCE_NAMES, READING_NAMES
+    from mvp.rig.plant import FORCE_NAMES, reading_names
 
     md = read_model_description(args.plant)
     variables = {v.name: v for v in md.modelVariables}
@@ -300,7 +303,7 @@ def _exec_c_emulator(args, params: dict, sock, host: str, port: int, settings) -
         "duplicate": repr(args.duplicate), "reorder": repr(args.reorder), "corrupt": repr(args.corrupt),
         "seed": args.seed,
         "force-vr": ",".join(str(variables[n].valueReference) for n in FORCE_NAMES),
-        "reading-vr": ",".join(str(variables[n].valueReference) for n in READING_NAMES),
+        "reading-vr": ",".join(str(variables[n].valueReference) for n in reading_names(n_sensors)),
     }
     rt_priority = os.environ.get("MVP_RT_PRIORITY", "").strip()
     if rt_priority:        # as the master's stepping thread (mvp.cosim.fmpy_master): SCHED_FIFO, opt-in

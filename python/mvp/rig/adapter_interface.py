@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from mvp.contract import LEG_FORCE, LINK_COUNTERS, PLATFORM_ACCEL, SENSOR_ACCEL, vector
+from mvp.contract import LEG_FORCE, LINK_COUNTERS, MAX_SENSORS, PLATFORM_ACCEL, SENSOR_ACCEL, vector
 
 __all__ = ["ADAPTER_PARAMETERS", "DEFAULT_STEP_S", "VARIABLES", "Variable"]
 
@@ -62,6 +62,8 @@ _PARAMETERS = (
     ("commandRepeatSamples", "Integer", 8, None, "real time: each command frame repeats this many earlier samples"),
     ("maxSamplesPerFrame", "Integer", 256, None, "most samples in one command frame"),
     ("forceLimit", "Real", 200.0, "N", "every leg force is clamped to +-forceLimit before it is sent"),
+    ("nSensors", "Integer", 6, None, f"accelerometers of the rig, 6..{MAX_SENSORS}: sensorAccel[1..nSensors] are "
+                                     "measured, the rest read 0 (must be the rig's, checked in the handshake)"),
 )
 
 
@@ -74,9 +76,10 @@ def _variables() -> list[Variable]:
         v.append(Variable(name, "Real", "output", f"{PLATFORM_ACCEL}[{i}]", None, "m/s2" if i < 3 else "rad/s2",
                           f"6-DOF acceleration of the upper platform, {'x y z rx ry rz'.split()[i]}, "
                           "as the rig measured it at the end of the step"))
-    for i, name in enumerate(vector(SENSOR_ACCEL, 6)):
+    for i, name in enumerate(vector(SENSOR_ACCEL, MAX_SENSORS)):
         v.append(Variable(name, "Real", "output", f"{SENSOR_ACCEL}[{i}]", None, "m/s2",
-                          f"accelerometer {i + 1}, as the rig measured it at the end of the step"))
+                          f"accelerometer {i + 1}, as the rig measured it at the end of the step "
+                          f"(0 if {i + 1} > nSensors)"))
     for name in (*LINK_COUNTERS, "rigStatus"):
         v.append(Variable(name, "Integer", "output", name, None, None, _COUNTER_TEXT[name]))
     for name, vtype, start, unit, text in _PARAMETERS:

@@ -101,9 +101,14 @@ class RigEmulator:
         self.parent_pid: int | None = None
         self._stop_requested: str | None = None
         self._next_parent_check = 0.0
+        #: the rig's accelerometers (its plant's nSensors) and the channels of its sensor samples
+        self.n_sensors = int(getattr(plant, "n_sensors", protocol.MIN_SENSORS))
+        self.channels = protocol.sensor_channels(self.n_sensors)
+        #: most samples in one SENSOR frame: the setting, or fewer when so many channels do not fit
+        self.frame_samples = min(settings.max_samples_per_frame, protocol.MAX_VALUES // self.channels)
         ts_wall = settings.sample_period / settings.realtime_factor
         self.block = settings.sensor_frame_samples or max(1, round(1e-3 / ts_wall))
-        self.block = min(self.block, settings.max_samples_per_frame)
+        self.block = min(self.block, self.frame_samples)
 
     # ---- main loop -------------------------------------------------------
     def request_stop(self, signum: int | None = None, _frame=None) -> None:
@@ -253,14 +258,22 @@ class RigEmulator:
         st = self.settings
         C = protocol.Config
         if frame.session == 0 or config[C.MAX_SAMPLES_PER_FRAME] < 1:
-            return self._refuse(frame, addr, Refuse.CONFIG)
+            return self._refuse(frame, addr, Refuse.CONFIG, "no session id or no samples per frame")
         if abs(config[C.SAMPLE_PERIOD] - st.sample_period) > 1e-9 * st.sample_period:
-            return self._refuse(frame, addr, Refuse.SAMPLE_PERIOD)
-        if (config[C.COMMAND_CHANNELS] != protocol.COMMAND_CHANNELS
-                or config[C.SENSOR_CHANNELS] != protocol.SENSOR_CHANNELS):
-            return self._refuse(frame, addr, Refuse.CHANNELS)
+            return self._refuse(frame, addr, Refuse.SAMPLE_PERIOD, f"the adapter's sample period is "
+                                f"{config[C.SAMPLE_PERIOD]:.9g} s, the rig's {st.sample_period:.9g} s")
+        if config[C.COMMAND_CHANNELS] != protocol.COMMAND_CHANNELS:
+            return self._refuse(frame, addr, Refuse.CHANNELS, f"the adapter has {config[C.COMMAND_CHANNELS]:g} "
+                                f"command channels, the rig {protocol.COMMAND_CHANNELS}")
+        if config[C.SENSOR_CHANNELS] != self.channels:
+            asked = config[C.SENSOR_CHANNELS]
+            return self._refuse(frame, addr, Refuse.CHANNELS, (
+                f"the adapter asks for {asked:g} sensor channels (nSensors = {asked - protocol.PLATFORM_CHANNELS:g} "
+                f"accelerometers + {protocol.PLATFORM_CHANNELS}), the rig's plant has {self.n_sensors} "
+                f"accelerometers ({self.channels} sensor channels)"))
         if config[C.MODE] != st.mode:
-            return self._refuse(frame, addr, Refuse.MODE)
+            return self._refuse(frame, addr, Refuse.MODE, f"the adapter asks for mode {config[C.MODE]:g}, "
+                                f"the rig runs in mode {int(st.mode)} ({st.mode.name.lower()})")
         start_time = float(config[C.START_TIME])
         try:
             reading = self.plant.start(st.sample_period, start_time)
@@ -268,10 +281,7 @@ class RigEmulator:
             self.stats["plant_errors"] += 1
             self.log(f"session {frame.session:#010x}: the plant did not start: {e}")
             return self._refuse(frame, addr, Refuse.CONFIG)
-        values = np.concatenate([
-            protocol.config_vector(st.sample_period, st.mode, st.max_samples_per_frame, start_time,
-                                   st.watchdog_timeout, st.ramp_down_time),
-            reading])[None, :]
+        values = np.concatenate([self._config(start_time), reading])[None, :]
         welcome = protocol.encode(Frame(Kind.WELCOME, frame.session, 0, 0, values))
         self.session = _Session(frame.session, addr, start_time, welcome, time.monotonic())
         self.link.send(welcome, addr)
@@ -280,14 +290,23 @@ class RigEmulator:
         self.log(f"session {frame.session:#010x} from {addr[0]}:{addr[1]}: "
                  f"{st.mode.name.lower()}, Ts = {st.sample_period:g} s, t0 = {start_time:g} s")
 
-    def _refuse(self, frame: Frame, addr: tuple, reason: Refuse) -> None:
+    def _config(self, start_time: float) -> np.ndarray:
+        """The rig's configuration vector (WELCOME, REFUSE)."""
+        st = self.settings
+        return protocol.config_vector(st.sample_period, st.mode, self.frame_samples, start_time,
+                                      st.watchdog_timeout, st.ramp_down_time, self.n_sensors)
+
+    def _refuse(self, frame: Frame, addr: tuple, reason: Refuse, detail: str = "") -> None:
+        """REFUSE, with the rig's configuration (so that the adapter can say what differs)."""
         self.stats[f"hello_refused_{reason.name.lower()}"] += 1
-        self.log(f"refused session {frame.session:#010x}: {reason.name.lower()}")
-        self._send(None, Frame(Kind.REFUSE, frame.session, 0, 0, np.zeros((0, 0)), int(reason)), addr)
+        self.log(f"refused session {frame.session:#010x}: {reason.name.lower()}" + (f": {detail}" if detail else ""))
+        start_time = float(frame.values[0][protocol.Config.START_TIME]) if frame.values.size else 0.0
+        self._send(None, Frame(Kind.REFUSE, frame.session, 0, 0, self._config(start_time)[None, :], int(reason)),
+                   addr)
 
     # ---- the plant -------------------------------------------------------
     def _apply(self, s: _Session, force: np.ndarray, late: bool = False) -> np.ndarray:
-        """Hold ``force`` (N, (6,)) over the next sample; the reading at its end, (12,).
+        """Hold ``force`` (N, (6,)) over the next sample; the reading at its end, (channels,).
         ``late``: the sample's command had not arrived (the previous one is held)."""
         reading = self.plant.step(s.next_sample, force)
         if self.drive_log is not None:
@@ -302,8 +321,11 @@ class RigEmulator:
         key = (frame.first_sample, frame.sample_count)
         if s.ramp is not None:
             return
+        if frame.sample_count * self.channels > protocol.MAX_VALUES:
+            self.stats["frames_unexpected"] += 1      # its answer would not fit a frame: not applied
+            return
         if frame.first_sample == s.next_sample:
-            readings = np.empty((frame.sample_count, protocol.SENSOR_CHANNELS))
+            readings = np.empty((frame.sample_count, self.channels))
             for i, force in enumerate(frame.values):
                 s.drive = force
                 readings[i] = self._apply(s, force)
@@ -361,8 +383,7 @@ class RigEmulator:
         for j in [j for j in s.pending if j < s.next_sample]:
             del s.pending[j]
         new = s.next_sample - first
-        total = min(new * (1 + self.settings.sensor_repeat_frames), self.settings.max_samples_per_frame,
-                    len(s.history))
+        total = min(new * (1 + self.settings.sensor_repeat_frames), self.frame_samples, len(s.history))
         recent = list(s.history)[-total:]
         readings = np.array([r for _, r, _ in recent])
         if any(late for _, _, late in recent):

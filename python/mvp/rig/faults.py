@@ -49,7 +49,7 @@ def _recrc(data: bytearray) -> bytes:
     return bytes(data)
 
 
-#: a kind whose shape differs from the key's (COMMAND 6 channels, SENSOR 12, ...)
+#: a kind whose shape differs from the key's (COMMAND 6 channels, SENSOR 12..18, HELLO and REFUSE 8, ...)
 _WRONG_SHAPE_KIND = {
     protocol.Kind.HELLO: protocol.Kind.SENSOR, protocol.Kind.WELCOME: protocol.Kind.COMMAND,
     protocol.Kind.REFUSE: protocol.Kind.SENSOR, protocol.Kind.COMMAND: protocol.Kind.SENSOR,

@@ -58,6 +58,8 @@ class RigProcess:
         self.engine = engine
         self.host = host
         self.port = port
+        #: the accelerometers of the emulated plant (its nSensors), as the emulator reported them
+        self.n_sensors = 6
         self.mode = mode
         self.sample_period = sample_period
         self.workdir = workdir
@@ -68,9 +70,10 @@ class RigProcess:
         self._final_log: str | None = None
 
     def adapter_parameters(self) -> dict[str, object]:
-        """Start values that point a HardwareAdapter FMU at this emulator."""
+        """Start values that point a HardwareAdapter FMU at this emulator (and give it the rig's
+        accelerometers, ``nSensors``)."""
         return {"rigAddress": self.host, "rigPort": self.port, "mode": 0 if self.mode == "lockstep" else 1,
-                "samplePeriod": self.sample_period}
+                "samplePeriod": self.sample_period, "nSensors": self.n_sensors}
 
     def stats(self) -> dict:
         """The emulator's counters as last written (after each session and at exit; kept after
@@ -212,7 +215,9 @@ def start_emulator(plant_fmu: str | Path, params: Mapping[str, float | Sequence[
             if time.monotonic() > deadline:
                 raise TimeoutError(f"rig emulator not listening after {ready_timeout:g} s:\n{rig.log()}")
             time.sleep(0.02)
-        rig.port = int(ready.read_text())
+        fields = ready.read_text().split()          # "port nSensors" (the emulator's ready file)
+        rig.port = int(fields[0])
+        rig.n_sensors = int(fields[1]) if len(fields) > 1 else 6
         _RUNNING[rig.port] = rig
         yield rig
     finally:
@@ -279,19 +284,31 @@ def _summary(stats: dict, returncode: int | None) -> str:
             f"command, {rig.get('watchdog_trips', 0)} watchdog trips{engine}; injected: {injected or 'nothing'}")
 
 
+def _plant_values(scenario) -> dict:
+    """The physics' start values of a scenario (:func:`mvp.scenario.plant_start_values`, scalarised);
+    its ``[plant.parameters]`` for an object that is not a :class:`mvp.scenario.Scenario`."""
+    if not hasattr(scenario, "sensors"):
+        return dict(scenario.plant.parameters)
+    from mvp.scenario import plant_start_values
+    return plant_start_values(scenario)
+
+
 @contextmanager
 def emulator_for(scenario, workdir: str | Path | None = None, report=None) -> Iterator[dict[str, object]]:
     """The master's hook for ``PLANT=rig``: run the emulator for ``scenario`` and yield the
     HardwareAdapter start values that point at it.
 
     The emulator runs the scenario's plant (``[plant].fmu``, unless that is the rig
-    itself, then ``rig.plant``) with ``[plant.parameters]``, at the scenario's
-    communication step as its sample period; in real-time mode the C emulator
-    (:func:`default_engine`). When the block ends, ``report`` (default: print
-    to stderr) gets a one-line summary of the rig's counters.
+    itself, then ``rig.plant``) with the plant's start values of the scenario
+    (``[plant.parameters]`` and the accelerometers of ``[sensors]``: its nSensors,
+    which the emulator reports and the adapter's start values carry), at the
+    scenario's communication step as its sample period; in real-time mode the C
+    emulator (:func:`default_engine`). When the block ends, ``report`` (default:
+    print to stderr) gets a one-line summary of the rig's counters.
     """
     from mvp.paths import built_fmu
     cfg = rig_settings(scenario)
+    params = _plant_values(scenario)
     plant = str(scenario.plant.fmu)
     if plant in ("rig", "HardwareAdapter") or plant.endswith("HardwareAdapter.fmu"):
         plant = cfg["plant"]
@@ -299,7 +316,7 @@ def emulator_for(scenario, workdir: str | Path | None = None, report=None) -> It
     plant_fmu = Path(plant) if plant.endswith(".fmu") else built_fmu(aliases.get(plant, plant))
     sample_period = float(scenario.simulation.step_s)
     faults = Faults(**{k: cfg[k] for k in ("latency", "jitter", "loss", "duplicate", "reorder", "corrupt", "seed")})
-    with start_emulator(plant_fmu, dict(scenario.plant.parameters), mode=cfg["mode"], sample_period=sample_period,
+    with start_emulator(plant_fmu, params, mode=cfg["mode"], sample_period=sample_period,
                         faults=faults, watchdog_timeout=cfg["watchdog_timeout"],
                         ramp_down_time=cfg["ramp_down_time"], realtime_factor=cfg["realtime_factor"],
                         workdir=workdir, engine=default_engine(cfg["mode"])) as rig:

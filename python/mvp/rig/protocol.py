@@ -6,6 +6,12 @@ half (the rig emulator uses it, the tests compare it with the C codec).
 A frame carries ``values``, a float64 array of shape ``(n, c)``: ``n`` samples
 of ``c`` channels starting at sample index ``first_sample``. On the wire
 everything is little-endian; a frame is ``32 + 8*n*c`` bytes.
+
+Version 2: a rig has ``nSensors`` accelerometers (6..:data:`MAX_SENSORS`), so a
+sensor sample is ``c = nSensors + 6`` channels (:func:`sensor_channels`): the
+accelerometers, then the six ``platformAccel``. A session's ``c`` is agreed in
+the handshake (the configuration vector's ``SENSOR_CHANNELS``); the decoder
+accepts any ``c`` of that range, the session layer only the session's.
 """
 from __future__ import annotations
 
@@ -16,8 +22,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mvp.contract import MAX_SENSORS
+
 MAGIC = b"MVP6"
-VERSION = 1
+VERSION = 2
 HEADER = struct.Struct("<4sBBHIIqHH")   # magic version kind status session sequence first_sample n c
 HEADER_BYTES = HEADER.size               # 28
 OVERHEAD_BYTES = HEADER_BYTES + 4        # header + CRC-32
@@ -27,8 +35,19 @@ MAX_VALUES = 4096
 MAX_FRAME_BYTES = OVERHEAD_BYTES + 8 * MAX_VALUES
 
 COMMAND_CHANNELS = 6    # leg forces (N)
-SENSOR_CHANNELS = 12    # sensorAccel[1..6] (m/s²) then platformAccel[1..6] (m/s², rad/s²)
+PLATFORM_CHANNELS = 6   # platformAccel[1..6] (m/s², rad/s²), after the accelerometers in a sensor sample
+MIN_SENSORS = 6         # accelerometers a rig has at least (as many as the DOFs); at most MAX_SENSORS
 CONFIG_VALUES = 8
+
+
+def sensor_channels(n_sensors: int) -> int:
+    """Channels of a sensor sample of a rig with ``n_sensors`` accelerometers: sensorAccel[1..n_sensors]
+    (m/s²) then platformAccel[1..6]."""
+    return int(n_sensors) + PLATFORM_CHANNELS
+
+
+#: the channel counts a SENSOR frame may have (12..18 for 6..12 accelerometers)
+SENSOR_CHANNELS_RANGE = range(sensor_channels(MIN_SENSORS), sensor_channels(MAX_SENSORS) + 1)
 
 
 class Kind(enum.IntEnum):
@@ -76,15 +95,16 @@ class Farewell(enum.IntEnum):
 SENSOR_STATUS_RAMPING = 0x0001
 SENSOR_STATUS_COMMAND_LATE = 0x0002
 
-#: (n, c) each kind must have; ``None`` for n means "any n >= 1".
-SHAPES: dict[Kind, tuple[int | None, int]] = {
-    Kind.HELLO: (1, CONFIG_VALUES),
-    Kind.WELCOME: (1, CONFIG_VALUES + SENSOR_CHANNELS),
-    Kind.REFUSE: (0, 0),
-    Kind.COMMAND: (None, COMMAND_CHANNELS),
-    Kind.SENSOR: (None, SENSOR_CHANNELS),
-    Kind.BYE: (0, 0),
-    Kind.FAREWELL: (0, 0),
+#: (n, the channel counts c may be) of each kind; ``None`` for n means "any n >= 1". The session
+#: layer then takes only its own c (SENSOR: the session's sensor channels, WELCOME: 8 + those).
+SHAPES: dict[Kind, tuple[int | None, range]] = {
+    Kind.HELLO: (1, range(CONFIG_VALUES, CONFIG_VALUES + 1)),
+    Kind.WELCOME: (1, range(CONFIG_VALUES + SENSOR_CHANNELS_RANGE.start, CONFIG_VALUES + SENSOR_CHANNELS_RANGE.stop)),
+    Kind.REFUSE: (1, range(CONFIG_VALUES, CONFIG_VALUES + 1)),
+    Kind.COMMAND: (None, range(COMMAND_CHANNELS, COMMAND_CHANNELS + 1)),
+    Kind.SENSOR: (None, SENSOR_CHANNELS_RANGE),
+    Kind.BYE: (0, range(0, 1)),
+    Kind.FAREWELL: (0, range(0, 1)),
 }
 
 
@@ -154,7 +174,7 @@ def decode(data: bytes) -> Frame:
         raise FrameError("bad_checksum")
     kind = Kind(kind)
     want_n, want_c = SHAPES[kind]
-    if c != want_c or (n < 1 if want_n is None else n != want_n):
+    if c not in want_c or (n < 1 if want_n is None else n != want_n):
         raise FrameError("bad_shape")
     values = np.frombuffer(data, dtype="<f8", count=n * c, offset=HEADER_BYTES).reshape(n, c)
     if not np.all(np.isfinite(values)):
@@ -163,12 +183,14 @@ def decode(data: bytes) -> Frame:
 
 
 def config_vector(sample_period: float, mode: Mode, max_samples_per_frame: int, start_time: float,
-                  watchdog_timeout: float = 0.0, ramp_down_time: float = 0.0) -> np.ndarray:
-    """The configuration vector of HELLO/WELCOME (PROTOCOL.md), shape (8,)."""
+                  watchdog_timeout: float = 0.0, ramp_down_time: float = 0.0,
+                  n_sensors: int = MIN_SENSORS) -> np.ndarray:
+    """The configuration vector of HELLO, WELCOME and REFUSE (PROTOCOL.md), shape (8,), of a side
+    with ``n_sensors`` accelerometers."""
     v = np.zeros(CONFIG_VALUES)
     v[Config.SAMPLE_PERIOD] = sample_period
     v[Config.COMMAND_CHANNELS] = COMMAND_CHANNELS
-    v[Config.SENSOR_CHANNELS] = SENSOR_CHANNELS
+    v[Config.SENSOR_CHANNELS] = sensor_channels(n_sensors)
     v[Config.MODE] = int(mode)
     v[Config.MAX_SAMPLES_PER_FRAME] = max_samples_per_frame
     v[Config.START_TIME] = start_time

@@ -278,7 +278,8 @@ def _normal_cdf(z: float) -> float:
 
 
 def _fmu_parameters(model_description) -> tuple[dict[str, float], dict[str, list[float]], set[str]]:
-    """(scalars, 1-D arrays, other array names) among the FMU's settable parameters, with starts."""
+    """(scalars, 1-D arrays, other array names) among the FMU's settable parameters, with starts;
+    the elements of a matrix are scalars by their scalarised names (``sensorPosition[1,3]``)."""
     scalars: dict[str, float] = {}
     arrays: dict[str, dict[int, float]] = {}
     other: set[str] = set()
@@ -290,6 +291,7 @@ def _fmu_parameters(model_description) -> tuple[dict[str, float], dict[str, list
             base, index = v.name[:-1].split("[", 1)
             if "," in index or not index.isdigit():
                 other.add(base)
+                scalars[v.name] = start      # a matrix's element is drawn as a scalar: "sensorPosition[1,3]"
             else:
                 arrays.setdefault(base, {})[int(index)] = start
         else:
@@ -310,7 +312,8 @@ def _parameters(t: _StudyTable, base: Scenario, model_description, path: Path, m
                              f"delay of their own, so a study cannot draw one)", key)
         if key in other:
             raise StudyError(path, field_name, f"a scalar or one-dimensional array parameter of {model} "
-                             f"({key} is a matrix, which a study cannot draw)", key)
+                             f"({key} is a matrix, which a study cannot draw whole; draw its elements, "
+                             f"e.g. \"{key}[1,3]\")", key)
         if key not in scalars and key not in arrays:
             raise StudyError(path, field_name, f"a parameter of {model} (one of: {', '.join(known)})", key)
         size = len(arrays[key]) if key in arrays else None
