@@ -31,7 +31,8 @@ def with_sensors(s, n: int):
 def test_trial2_through_the_rig_is_bit_identical_to_the_plant(simplified_fmu, identified_quick, which):
     # "identified": the controller's noise check and identification run through the rig too;
     # "twelve sensors": nSensors = 12, 18-channel sensor frames, the noise on twelve channels
-    base = scen.load("trial2").with_overrides(max_iterations=1) if which != "identified" else identified_quick
+    # ("twelve sensors" on the short identified campaign: what matters is the 18-channel frames)
+    base = scen.load("trial2").with_overrides(max_iterations=1) if which == "trial2" else identified_quick
     if which == "twelve sensors":
         base = with_sensors(base, 12)
     direct = run_closed_loop(base, resolve_plant("simplified"))

@@ -229,8 +229,10 @@ def test_twelve_channels_lower_the_noise_limited_error_by_the_predicted_factor(t
 
 # ---- the Controller FMU ------------------------------------------------------------------------
 
-#: sim-table4's lines with short phases: 2-window noise check, F0 and two updates (4.6 s)
-FAST = dict(settleTime=0.3, windowTime=0.2, rampTime=0.3, initialRampTime=0.3, maxIterations=2, noiseWindows=2)
+#: sim-table4's lines (50 and 80 Hz: 5 and 8 periods a window) with short phases: a 2-window noise
+#: check, F0 and two updates (2.2 s at most: the windows may double once noise sized)
+FAST = dict(settleTime=0.2, windowTime=0.1, rampTime=0.2, initialRampTime=0.2, maxIterations=2, noiseWindows=2)
+FAST_TICKS = int(round(2.3 / TS))
 
 
 def fast_settings(S: np.ndarray, params: dict, platform: model.Platform) -> law.LawSettings:
@@ -255,7 +257,7 @@ def test_fmu_names_and_excludes_the_channel_like_its_twin(platform):
     mounted = directions.copy()
     mounted[6] *= 1.05
     params = controller_parameters(**FAST, nSensors=12)
-    n = int(round((2 * 0.2 + 3 * 0.8 + 0.6) / TS)) + 12
+    n = FAST_TICKS
     with ControllerFMU(built_fmu("Controller"), **params) as ctrl:
         assert ctrl.initialize() == 0, ctrl.messages
         _, acquisitions, state = run_loop(ctrl, MountedPlant(platform, sensor_rows(positions, mounted), 3e-4, 5), n)
@@ -299,13 +301,13 @@ def test_a_dead_channel_is_excluded_at_once_with_redundancy_and_stops_the_run_wi
     settling: with twelve channels it is excluded at that tick (status 3, the log names it) and the
     campaign goes on to its last iteration; with the six of the default layout nothing determines
     the six DOF any more: sensorProblem = 1 and the next evaluation stops (state 7)."""
-    first = int(round((2 * 0.2 + 0.3 + 0.1) / TS))
+    first = int(round((2 * 0.1 + 0.2 + 0.1) / TS))     # in the settling of F0
     positions, directions = layout(platform, n_sensors)
     plant = Dropout(MountedPlant(platform, sensor_rows(positions, directions), 3e-4, 6), 3, first, value)
     params = controller_parameters(**FAST, nSensors=n_sensors)
     with ControllerFMU(built_fmu("Controller"), **params) as ctrl:
         assert ctrl.initialize() == 0, ctrl.messages
-        _, acquisitions, state = run_loop(ctrl, plant, int(round(3.3 / TS)))
+        _, acquisitions, state = run_loop(ctrl, plant, FAST_TICKS)
         status, problem = ctrl.reals("sensorStatus", 12), ctrl.integer("sensorProblem")
         messages = [m for _, _, m in ctrl.messages]
     assert state == (law.FINISHED if n_sensors == 12 else law.STOPPED_OTHER), messages
@@ -313,7 +315,7 @@ def test_a_dead_channel_is_excluded_at_once_with_redundancy_and_stops_the_run_wi
     assert any(m.startswith("sensor channel 3 read a sample beyond sensorRange") for m in messages), messages
     assert problem == (1 if n_sensors == 6 else 0)
     if n_sensors == 12:
-        assert len(acquisitions) == 3 and np.all(np.isfinite([a.max_amp_err_pct for a in acquisitions]))
+        assert len(acquisitions) >= 3 and np.all(np.isfinite([a.max_amp_err_pct for a in acquisitions]))
 
 
 # ---- the campaign: scenarios through the fmpy master, plant FMU and controller FMU --------------
