@@ -58,8 +58,11 @@ double model_sample_period(const ModelData *data) { return (double)data->block.s
 static void log_sensor_warning(const ControllerState *b, const Runtime *rt) {
     int32_t k = b->suspectChannel >= 1 && b->suspectChannel <= 12 ? b->suspectChannel - 1 : 0;
     const char *action = b->sensorStatus[k] > 1.5f ? "excluded from this window's evaluation on"
-                         : b->sensorAction == 1 ? "kept: the channels left would not determine the six DOF"
-                                                : "kept (sensorAction = 0)";
+                         : b->sensorAction != 1 ? "kept (sensorAction = 0)"
+                         : b->identPattern != 0 ? "kept: identification windows only report"
+                                                : "kept: the other channels disagree among themselves too (calibrate "
+                                                  "the sensors, or raise sensorTolPct to their class), or too few "
+                                                  "would be left";
     runtime_log(rt, fmi2Warning, "logStatusWarning",
                 "sensor channel %d (at %.4g, %.4g, %.4g m, axis %.4g, %.4g, %.4g) disagrees with the others: "
                 "apparent error %.4g pct (sensorTolPct %.4g), residual %.4g x its noise power (limit %.4g); %s",

@@ -602,6 +602,22 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     end if;
   end suspectChannel;
 
+  function consistent "1.0 if no checked channel is inconsistent (apparent error beyond tolPct and, where a floor is known, score beyond limit^2), else 0.0"
+    input Real score[12];
+    input Real apparentPct[12];
+    input Real q[12];
+    input Real limit;
+    input Real tolPct;
+    output Real ok;
+  algorithm
+    ok := 1.0;
+    for j in 1:12 loop
+      if q[j] > 0.0 and apparentPct[j] > tolPct and (score[j] <= 0.0 or score[j] > limit*limit) then
+        ok := 0.0;
+      end if;
+    end for;
+  end consistent;
+
   function dropChannel "inUse with channel k (a Real 1..12; 0: none) set to 0"
     input Real inUse[12];
     input Real k;

@@ -126,9 +126,12 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   // degrees of freedom exceeds 16 x its mean with probability below 1e-7 for one line, far
   // less for more). Then sensorWarnings counts up,
   // suspectChannel names it, the FMU logs it, and with sensorAction = 1 (the default), at a
-  // drive level's window, it is excluded from that window's evaluation on (when more than six
-  // channels remain and they determine the six DOF; else it is only reported). One channel
-  // per window: the next window checks the rest again. A sample beyond sensorRange or not
+  // drive level's window, it is excluded from that window's evaluation on, when more than six
+  // channels remain, they determine the six DOF and they agree among themselves once it is
+  // left out (no other channel inconsistent by the same two tests: one faulty channel, not a
+  // set of sensors that disagree by their calibration, which excluding one by one would only
+  // make worse); else it is only reported (status 1). One channel per window: the next window
+  // checks the rest again. A sample beyond sensorRange or not
   // finite (saturated, a drop-out) excludes its channel at once; when the channels left do
   // not determine the six DOF (sensorProblem = 1), the next evaluation stops (state 7).
   // sensorStatus reports each channel: 0 in use, 1 inconsistent but kept, 2 excluded as
@@ -410,6 +413,12 @@ protected
   Real newScore[12];
   Real newApparent[12];
   Real blamed "the channel blamed at this evaluation (0: none)";
+  Real withoutMap[6, 12] "the fit without the blamed channel";
+  Real withoutRe[96] "the residuals of that fit";
+  Real withoutIm[96];
+  Real withoutRedundancy[12];
+  Real withoutPower[12];
+  Real consistentWithout "1.0 if the other channels agree once the blamed one is left out";
   Real excluding "1.0 if the blamed channel is excluded at this evaluation";
 
   // ---- measurement (compensated sums over the window, per line and channel) -------------
@@ -815,13 +824,25 @@ equation
     newApparent = ControlFunctions.apparentErrorsPct(residualPower, signalPower, redundancy);
     blamed = if pre(windowDone) and pre(state) <> noiseCheck then ControlFunctions.suspectChannel(newScore,
       newApparent, residualPower, redundancy, sensorWeight, residualLimit, sensorTolPct) else 0.0;
+    // One faulty channel, or channels that disagree among themselves (a calibration problem)?
+    // The blamed channel is excluded only if the others agree once it is left out.
+    withoutMap = ControlFunctions.leastSquaresMap(modelSensors,
+      ControlFunctions.dropChannel(pre(inUse), blamed) .* sensorWeight);
+    withoutRe = ControlFunctions.residuals(modelSensors, withoutMap, chanRe);
+    withoutIm = ControlFunctions.residuals(modelSensors, withoutMap, chanIm);
+    withoutRedundancy = ControlFunctions.redundancy(modelSensors, withoutMap,
+      ControlFunctions.dropChannel(pre(inUse), blamed));
+    withoutPower = ControlFunctions.channelPower(withoutRe, withoutIm, nLines);
+    consistentWithout = ControlFunctions.consistent(ControlFunctions.sensorScores(withoutPower,
+      pre(residualNoise)/(max(1, pre(checkWindows))*pre(windowFactor)), withoutRedundancy),
+      ControlFunctions.apparentErrorsPct(withoutPower, signalPower, withoutRedundancy), withoutRedundancy,
+      residualLimit, sensorTolPct);
     // (sensorAction as a factor, not in the condition: see the blend rule at currentRe)
     excluding = sensorAction*(if pre(windowDone) and pre(identPattern) == 0 and pre(state) <> noiseCheck
-      and blamed > 0.5 and ControlFunctions.sumOf12(pre(inUse)) > 6.5
+      and blamed > 0.5 and ControlFunctions.sumOf12(pre(inUse)) > 6.5 and consistentWithout > 0.5
       and ControlFunctions.normalCondition(modelSensors, ControlFunctions.dropChannel(pre(inUse), blamed) .* sensorWeight)
         < 1.0e7 then 1.0 else 0.0);
-    evalMap = if excluding > 0.5 then ControlFunctions.leastSquaresMap(modelSensors,
-      ControlFunctions.dropChannel(pre(inUse), blamed) .* sensorWeight) else pre(sensorMap);
+    evalMap = if excluding > 0.5 then withoutMap else pre(sensorMap);
     inUse = if not pre(isConfigured) then initialUse
       else ControlFunctions.dropChannel(pre(inUse) .* (ones(12) - hardNow), excluding*blamed);
     sensorsDetermined = if not pre(isConfigured) then 1.0

@@ -242,6 +242,15 @@ class SensorCheck:
     score: np.ndarray              # (n,) |r_k|^2 over the noise's  (sensorScore)
     blamed: int                    # 1-based channel, 0: none  (suspectChannel)
 
+    def inconsistent(self, s: "LawSettings") -> np.ndarray:
+        """(n,) bool: the checked channels beyond both thresholds (a score of 0: no floor known)."""
+        return ((self.redundancy > 0) & (self.apparent_pct > s.sensor_tol_pct)
+                & ((self.score <= 0) | (self.score > s.residual_limit ** 2)))
+
+    def consistent(self, s: "LawSettings") -> bool:
+        """No checked channel inconsistent (the FMU's ControlFunctions.consistent)."""
+        return not self.inconsistent(s).any()
+
 
 def sensor_check(chan: np.ndarray, S: np.ndarray, R: np.ndarray, in_use: np.ndarray,
                  residual_noise: np.ndarray | None, s: "LawSettings") -> SensorCheck:
@@ -264,11 +273,10 @@ def sensor_check(chan: np.ndarray, S: np.ndarray, R: np.ndarray, in_use: np.ndar
     # the largest normalised residual is blamed first, then the thresholds judge it alone (a
     # neighbour with a small signal may show the larger apparent error); a score of 0: no floor
     # known for the channel, the apparent error alone decides
+    check = SensorCheck(power, q, apparent, score, 0)
     worst = int(np.argmax(np.where(q > 0, metric, -1.0)))
-    inconsistent = (q[worst] > 0 and apparent[worst] > s.sensor_tol_pct
-                    and (score[worst] <= 0 or score[worst] > s.residual_limit ** 2))
-    blamed = worst + 1 if inconsistent else 0
-    return SensorCheck(power, q, apparent, score, blamed)
+    check.blamed = worst + 1 if check.inconsistent(s)[worst] else 0
+    return check
 
 
 def amplitude_errors_pct(meas_amp: np.ndarray, target_amp: np.ndarray) -> np.ndarray:
@@ -614,8 +622,8 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
             break
         chan = phasors(signals, line_phases(ticks, cycles, N))
         window = guard.window_factor if state != NOISE_CHECK and pattern == 0 else 1
-        check = sensor_check(chan, layout, dof_map, in_use, residual_noise_sum / (max(1, s.check_windows) * window)
-                             if s.check_windows else None, s)
+        residual_noise = residual_noise_sum / (max(1, s.check_windows) * window) if s.check_windows else None
+        check = sensor_check(chan, layout, dof_map, in_use, residual_noise, s)
         if state == NOISE_CHECK:
             residual_noise_sum += check.residual_power
         else:
@@ -628,7 +636,12 @@ def simulate(s: LawSettings, plant: LinearPlant, n_ticks: int) -> LawRun:
                 weights = np.where(without, s.sensor_weight, 0.0)
                 if (s.sensor_action == 1 and pattern == 0 and in_use.sum() > 6
                         and determined(layout, weights)):
-                    in_use, dof_map, excluded = without, least_squares_map(layout, weights), True
+                    # one faulty channel: the others agree once it is left out (else a calibration
+                    # problem, which excluding channel after channel would only make worse)
+                    candidate = least_squares_map(layout, weights)
+                    rest = sensor_check(chan, layout, candidate, without, residual_noise, s)
+                    if rest.consistent(s):
+                        in_use, dof_map, excluded = without, candidate, True
             run.sensor_checks.append((k, check, excluded))
         clock = chan @ dof_map.T
         measured = relative_phase(clock, s.target_phase_deg)
