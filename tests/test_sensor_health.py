@@ -343,3 +343,51 @@ def test_trial2_sensor_fault_campaign_names_the_channel_and_reaches_3pct_1deg_tr
     assert first.iteration == 0 and 7 not in first.sensors_in_use and len(first.sensors_in_use) == 11
     amp, phase = (np.abs(e).max() for e in _true_max_errors(result.records[-1], s))
     assert amp < 3.0 and phase < 1.0, (amp, phase)
+
+
+# ---- the scenario's [sensors] table --------------------------------------------------------
+
+def _with_sensors(tmp_path, table: str, extra: str = ""):
+    from mvp import scenario as sc
+    from mvp.paths import SCENARIOS_DIR
+    text = (SCENARIOS_DIR / "trial2.toml").read_text().replace('name = "trial2"', 'name = "mine"')
+    text = text.replace("[plant.parameters]\n", "[plant.parameters]\n" + extra) + "\n" + table
+    path = tmp_path / "mine.toml"
+    path.write_text(text)
+    return lambda: sc.load(path)
+
+
+@pytest.mark.parametrize("table, field", [
+    ("[sensors]\nchannels = 13\n", "sensors.channels"),
+    ("[sensors]\nchannels = 12\nexcluded = [1, 2, 3, 4, 5, 6, 7]\n", "sensors.excluded"),
+    ("[sensors]\nchannels = 6\ndirection = [[0, 1, 0]]\n", "sensors.direction"),
+    ("[sensors]\nchannels = 12\n[[sensors.fault]]\nchannel = 13\ngain = 1.05\n", "sensors.fault[1].channel"),
+    ("[sensors]\nchannels = 12\n[[sensors.fault]]\nchannel = 7\ngain = -1\n", "sensors.fault[1].gain"),
+    ("[sensors]\nchannels = 12\naction = \"ignore\"\n", "sensors.action"),
+])
+def test_a_bad_sensors_table_is_refused_naming_the_field(tmp_path, table, field):
+    from mvp.scenario import ScenarioError
+    load = _with_sensors(tmp_path, table)
+    with pytest.raises(ScenarioError) as err:
+        load()
+    assert err.value.field == field and "mine.toml" in str(err.value)
+
+
+def test_the_sensors_table_sets_both_fmus_and_the_faults_only_the_plant(tmp_path, platform):
+    """channels -> nSensors of plant and controller; a fault's gain and tilt (about the channel's
+    radial line) change the plant's direction only; excluded -> the controller's sensorEnabled."""
+    from mvp import scenario as sc
+    s = _with_sensors(tmp_path, "[sensors]\nchannels = 12\nexcluded = [3]\naction = \"warn\"\n"
+                                "[[sensors.fault]]\nchannel = 8\ngain = 1.02\ntilt_deg = 1.0\n")()
+    plant, ctrl = sc.plant_start_values(s), sc.controller_start_values(s)
+    assert plant["nSensors"] == ctrl["nSensors"] == 12
+    positions, directions = layout(platform, 12)
+    mounted = 1.02 * tilted(directions[7], positions[7], 1.0)
+    np.testing.assert_allclose([plant[f"sensorDirection[8,{j}]"] for j in (1, 2, 3)], mounted, rtol=0, atol=1e-15)
+    assert not any(k.startswith("sensorDirection") for k in ctrl)
+    assert ctrl["sensorEnabled[3]"] == 0.0 and ctrl["sensorEnabled[4]"] == 1.0 and ctrl["sensorAction"] == 0
+    # the accelerometer parameters belong to the table when there is one
+    clash = _with_sensors(tmp_path, "[sensors]\nchannels = 12\n", extra="nSensors = 12\n")
+    with pytest.raises(sc.ScenarioError) as err:
+        clash()
+    assert err.value.field == "plant.parameters.nSensors"
