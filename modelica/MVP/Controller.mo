@@ -581,8 +581,10 @@ equation
     // fitted to the 6-DOF phasors with the map in use, or without the channel excluded now.
     chanRe = (2.0/(pre(windowSamples)*pre(windowFactor)))*pre(sumSin);
     chanIm = (2.0/(pre(windowSamples)*pre(windowFactor)))*pre(sumCos);
-    clockRe = ControlFunctions.dofPhasors(evalMap, chanRe);
-    clockIm = ControlFunctions.dofPhasors(evalMap, chanIm);
+    // (the fits, the residuals and the check below run at evaluation ticks only: an if-expression's
+    // branch is evaluated only when taken, and nothing reads them at the other ticks)
+    clockRe = if pre(windowDone) then ControlFunctions.dofPhasors(evalMap, chanRe) else zeros(48);
+    clockIm = if pre(windowDone) then ControlFunctions.dofPhasors(evalMap, chanIm) else zeros(48);
     referenceAngle = atan2(clockIm[1], clockRe[1]) - targetPhase[1]*pi/180;
     relRe = clockRe*cos(referenceAngle) + clockIm*sin(referenceAngle);
     relIm = clockIm*cos(referenceAngle) - clockRe*sin(referenceAngle);
@@ -812,9 +814,12 @@ equation
     hardNow = if not pre(isConfigured) then zeros(12)
       else pre(inUse) .* (ones(12) - ControlFunctions.inRange(sensorAccel, sensorRange));
     hardFault = if not pre(isConfigured) then zeros(12) else pre(hardFault) + hardNow;
-    residualRe = ControlFunctions.residuals(modelSensors, pre(sensorMap), chanRe);
-    residualIm = ControlFunctions.residuals(modelSensors, pre(sensorMap), chanIm);
-    redundancy = ControlFunctions.redundancy(modelSensors, pre(sensorMap), pre(inUse));
+    residualRe = if pre(windowDone) then ControlFunctions.residuals(modelSensors, pre(sensorMap), chanRe)
+      else zeros(96);
+    residualIm = if pre(windowDone) then ControlFunctions.residuals(modelSensors, pre(sensorMap), chanIm)
+      else zeros(96);
+    redundancy = if pre(windowDone) then ControlFunctions.redundancy(modelSensors, pre(sensorMap), pre(inUse))
+      else zeros(12);
     residualPower = ControlFunctions.channelPower(residualRe, residualIm, nLines);
     signalPower = ControlFunctions.channelPower(chanRe, chanIm, nLines);
     residualNoise = if not pre(isConfigured) then zeros(12) elseif pre(windowDone) and pre(state) == noiseCheck
@@ -826,12 +831,12 @@ equation
       newApparent, residualPower, redundancy, sensorWeight, residualLimit, sensorTolPct) else 0.0;
     // One faulty channel, or channels that disagree among themselves (a calibration problem)?
     // The blamed channel is excluded only if the others agree once it is left out.
-    withoutMap = ControlFunctions.leastSquaresMap(modelSensors,
-      ControlFunctions.dropChannel(pre(inUse), blamed) .* sensorWeight);
-    withoutRe = ControlFunctions.residuals(modelSensors, withoutMap, chanRe);
-    withoutIm = ControlFunctions.residuals(modelSensors, withoutMap, chanIm);
-    withoutRedundancy = ControlFunctions.redundancy(modelSensors, withoutMap,
-      ControlFunctions.dropChannel(pre(inUse), blamed));
+    withoutMap = if blamed > 0.5 then ControlFunctions.leastSquaresMap(modelSensors,
+      ControlFunctions.dropChannel(pre(inUse), blamed) .* sensorWeight) else pre(sensorMap);
+    withoutRe = if blamed > 0.5 then ControlFunctions.residuals(modelSensors, withoutMap, chanRe) else zeros(96);
+    withoutIm = if blamed > 0.5 then ControlFunctions.residuals(modelSensors, withoutMap, chanIm) else zeros(96);
+    withoutRedundancy = if blamed > 0.5 then ControlFunctions.redundancy(modelSensors, withoutMap,
+      ControlFunctions.dropChannel(pre(inUse), blamed)) else zeros(12);
     withoutPower = ControlFunctions.channelPower(withoutRe, withoutIm, nLines);
     consistentWithout = ControlFunctions.consistent(ControlFunctions.sensorScores(withoutPower,
       pre(residualNoise)/(max(1, pre(checkWindows))*pre(windowFactor)), withoutRedundancy),
