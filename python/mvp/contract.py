@@ -23,6 +23,7 @@ from mvp.paths import MODELICA_DIR
 
 __all__ = ["DOF_NAMES", "DOF_UNITS", "MAX_LINES", "LEG_FORCE", "PLATFORM_ACCEL", "SENSOR_ACCEL", "MAX_SENSORS",
            "MIN_SENSORS", "SENSOR_IN_USE", "SENSOR_REPORT_REALS", "SENSOR_STATUS",
+           "SENSOR_NOT_IN_USE",
            "CONTROLLER_STATUS", "ControllerState", "STATES", "TERMINAL_STATES", "state_name",
            "LINK_COUNTERS", "vector", "start_values"]
 
@@ -59,9 +60,6 @@ CONTROLLER_REPORT_INTEGERS = ("identProblem", "identLine", "warnings", "abortRea
 SENSOR_IN_USE = "sensorInUse"
 #: ... and per accelerometer channel (MAX_SENSORS each): status code, apparent error (%), score
 SENSOR_REPORT_REALS = ("sensorStatus", "sensorErrPct", "sensorScore")
-#: sensorStatus codes (MVP.ControlFunctions.sensorStatus)
-SENSOR_STATUS = {0: "in use", 1: "inconsistent, kept", 2: "excluded: inconsistent",
-                 3: "excluded: saturated or not finite", 4: "not in use"}
 
 #: Integer outputs of the hardware adapter that count what happened on the wire
 LINK_COUNTERS = ("framesSent", "framesReceived", "framesLost", "framesLate", "framesDuplicated",
@@ -100,6 +98,11 @@ def _read_states(source: str) -> dict[int, ControllerState]:
 
 _CONTROLLER_SOURCE = (MODELICA_DIR / "MVP" / "Controller.mo").read_text()
 STATES: dict[int, ControllerState] = _read_states(_CONTROLLER_SOURCE)
+#: sensorStatus codes -> their meaning, read from the output's description in Controller.mo
+#: ("per channel: 0 in use, 1 inconsistent but kept, ..."), the one table of them
+SENSOR_STATUS: dict[int, str] = {int(code): text.strip() for code, text in re.findall(r"(\d+) ([^,]+)", re.search(
+    r'output\s+Real\s+sensorStatus\[\d+\][^"]*"per channel: ([^"]+)"', _CONTROLLER_SOURCE).group(1))}
+SENSOR_NOT_IN_USE = next(code for code, text in SENSOR_STATUS.items() if text == "not in use")
 #: the controller's default windowMaxFactor: the longest window of the noise-aware finishing, in
 #: windowTime (what a campaign with a noise check may need, mvp.scenario.Scenario.campaign_time_s)
 #: noise-check windows the identification measures at least (ControlFunctions.identificationNoiseWindows)

@@ -509,7 +509,7 @@ def _sensor_report(reals: np.ndarray, ints: dict) -> dict:
     status, apparent, score = reals[:m], reals[m:2 * m], reals[2 * m:3 * m]
     channels = [{"channel": k + 1, "status": contract.SENSOR_STATUS.get(int(round(status[k])), "unknown"),
                  "apparent_error_pct": float(apparent[k]), "score": float(score[k])}
-                for k in range(m) if int(round(status[k])) != 4]
+                for k in range(m) if int(round(status[k])) != contract.SENSOR_NOT_IN_USE]
     return {"channels": channels, "warnings": ints["sensorWarnings"], "suspect_channel": ints["suspectChannel"],
             "undetermined": bool(ints["sensorProblem"]),
             "excluded": [c["channel"] for c in channels if c["status"].startswith("excluded")]}
