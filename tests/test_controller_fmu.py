@@ -35,7 +35,8 @@ CONTRACT = {  # name: (causality, FMI type); arrays: the first element
     "sensorWarnings": ("output", "Integer"), "suspectChannel": ("output", "Integer"),
     "sensorProblem": ("output", "Integer"),
     "modelUpdate": ("parameter", "Integer"), "secantMinStep": ("parameter", "Real"),
-    "ioDelay": ("parameter", "Real"),
+    "ioDelay": ("parameter", "Real"), "acquisitionDelaySamples": ("parameter", "Real"),
+    "acquisitionCutoff": ("parameter", "Real"), "acquisitionFilterOrder": ("parameter", "Integer"),
     "secantUpdates[8]": ("output", "Real"),
     "sensorAccel[12]": ("input", "Real"), "enable": ("input", "Real"), "legForce[6]": ("output", "Real"),
     "iteration": ("output", "Integer"), "state": ("output", "Integer"), "acquisitions": ("output", "Integer"),
@@ -151,6 +152,9 @@ BAD_PARAMETERS = [
     (dict(residualLimit=-1.0), "residualLimit"),
     (dict(sensorTolPct=math.nan), "sensorTolPct"),
     (dict(sensorAction=2), "sensorAction"),
+    (dict(acquisitionCutoff=80.0, acquisitionFilterOrder=2), "acquisitionDelaySamples, acquisitionCutoff, acquisitionFilterOrder"),   # a filter below a line (80 Hz)
+    (dict(acquisitionDelaySamples=-1.0), "acquisitionDelaySamples, acquisitionCutoff, acquisitionFilterOrder"),
+    (dict(acquisitionCutoff=4000.0, acquisitionFilterOrder=9), "acquisitionDelaySamples, acquisitionCutoff, acquisitionFilterOrder"),
     (dict(nLines=9), "nLines"),
     (dict(gain=0.0), "gain"),
     (dict(forceLimit=0.05), "forceLimit"),           # below the peak force of F_0 = H A

@@ -336,7 +336,11 @@ def test_long_time_limits_and_the_shipped_scenarios_give_no_warning():
     assert scen.warnings(s.with_overrides(stop_time_s=1e6)) == []                    # 1e5 times the campaign
     assert scen.warnings(s.with_overrides(stop_time_s=s.campaign_time_s())) == []
     for sc in scen.load_all()[0]:
-        assert scen.warnings(sc) == [], sc.name
+        # the paper's scenarios on the rig as built measure through its acquisition on purpose (as the
+        # paper's Table 3 did); check says so for them, and for nothing else
+        chain = [w for w in scen.warnings(sc) if "states no [acquisition] chain" in w]
+        assert bool(chain) == (sc.acquisition is None and sc.plant.fmu in ("prototype", "rig")), sc.name
+        assert [w for w in scen.warnings(sc) if w not in chain] == [], sc.name
 
 
 def test_a_tolerance_that_cannot_stop_the_campaign_is_a_warning(tmp_path):

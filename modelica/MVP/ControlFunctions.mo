@@ -59,6 +59,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
   constant Integer problemResidualLimit = 41 "residualLimit: must be finite and >= 0";
   constant Integer problemSensorTolPct = 42 "sensorTolPct: must be finite and >= 0 %";
   constant Integer problemSensorAction = 43 "sensorAction: must be 0 (warn) or 1 (warn and exclude the channel)";
+  constant Integer problemAcquisition = 44 "acquisitionDelaySamples, acquisitionCutoff, acquisitionFilterOrder: the delay must be 0..1000 samples, the cutoff 0 (no filter) or above every active line, the order 0..8";
 
   function parameterProblem "First invalid controller parameter: 0 if none, else one of the problem* codes"
     input Real samplePeriod;
@@ -815,6 +816,83 @@ package ControlFunctions "Functions of the iterative frequency-response controll
       end for;
     end for;
   end applyIm;
+
+  // ---- the acquisition chain: what lies between the platform and the measured samples ----
+
+  function acquisitionProblem "0, or problemAcquisition when the stated acquisition chain is not one the compensation can undo"
+    input Real delaySamples;
+    input Real cutoff(unit = "Hz");
+    input Integer order;
+    input Real lineFreq[8](each unit = "Hz");
+    input Integer nLines;
+    output Integer code;
+  algorithm
+    code := 0;
+    if not (delaySamples >= 0.0 and delaySamples <= 1000.0) or order < 0 or order > 8
+        or not (cutoff >= 0.0 and cutoff < 1.0e9) then
+      code := ControlFunctions.problemAcquisition;
+    elseif cutoff > 0.0 and order > 0 then
+      for i in 1:8 loop
+        if i <= nLines and lineFreq[i] >= cutoff then
+          code := ControlFunctions.problemAcquisition;
+        end if;
+      end for;
+    end if;
+  end acquisitionProblem;
+
+  function firstProblem "a if it is a problem (not 0), else b"
+    input Integer a;
+    input Integer b;
+    output Integer code;
+  algorithm
+    code := if a <> 0 then a else b;
+  end firstProblem;
+
+  function chainInverse "Per line, part (1: Re, 2: Im) of 1/C(j w_i) on every element of the line (48): C the converter delay times the Butterworth anti-alias filter"
+    // A measured phasor is C(j w) times the platform's; multiplying it by 1/C gives the
+    // platform's back. C(s) = e^(-s N T) B(s/wc), the order-n Butterworth B(z) = 1/prod_k (z - p_k)
+    // with p_k = e^(j pi (2k + n - 1)/(2n)) (unit gain at DC, -3 dB at wc), so
+    // 1/C(j w) = e^(+j w N T) prod_k (j w/wc - p_k). No filter (order or cutoff 0) and no
+    // delay give exactly 1 + 0j: the measurement is then bit for bit the uncompensated one.
+    // (The filter's factors are blended in with on = 0 or 1: GALEC rejected an if-statement
+    // around them.)
+    input Real lineFreq[8](each unit = "Hz");
+    input Real samplePeriod(unit = "s");
+    input Real delaySamples;
+    input Real cutoff(unit = "Hz");
+    input Integer order;
+    input Integer part "1: the real part, 2: the imaginary part";
+    output Real y[48];
+  protected
+    Real re;
+    Real im;
+    Real sr;
+    Real si;
+    Real t;
+    Real a;
+    Real kk;
+    Real on;
+  algorithm
+    for i in 1:8 loop
+      a := 2.0*3.14159265358979323846*lineFreq[i]*delaySamples*samplePeriod;
+      re := cos(a);
+      im := sin(a);
+      kk := 0.0;
+      for k in 1:8 loop
+        kk := kk + 1.0;
+        a := 3.14159265358979323846*(2.0*kk + order - 1.0)/(2.0*max(order, 1));
+        sr := -cos(a);
+        si := lineFreq[i]/max(cutoff, 1.0) - sin(a);
+        on := if kk <= order and cutoff > 0.0 then 1.0 else 0.0;
+        t := re*sr - im*si;
+        im := on*(re*si + im*sr) + (1.0 - on)*im;
+        re := on*t + (1.0 - on)*re;
+      end for;
+      for c in 1:6 loop
+        y[(i - 1)*6 + c] := if part == 1 then re else im;
+      end for;
+    end for;
+  end chainInverse;
 
   function perLine "The 48-vector holding v[i] for every component of line i"
     input Real v[8];

@@ -142,6 +142,19 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
   // becomes the best, growths and stalls count from there): errors measured with and without
   // a channel are not compared.
   //
+  // The acquisition chain (acquisitionDelaySamples, acquisitionCutoff, acquisitionFilterOrder;
+  // default none). Between the platform and the samples the controller reads lie the
+  // acquisition's anti-alias filter and the converter's delay: a measured phasor is
+  // C(j w) times the platform's, C(s) = e^(-s N samplePeriod) B(s/wc) with B the order-n
+  // Butterworth low-pass at the cutoff (what a DAQ datasheet states). Left alone, the
+  // controller would align the delayed measurement to the targets and the platform would lead
+  // by the chain's phase (5.5 deg at 100 Hz relative to 40 Hz for a 4 kHz 2-pole filter and two
+  // samples). So every window's 6-DOF phasors are multiplied by 1/C(j w_i) of their line
+  // (ControlFunctions.chainInverse, at the configuration tick) before anything reads them: the
+  // errors, the noise check, the identification and the update all see the platform's motion.
+  // Unlike ioDelay (the command's latency, which rotates the model), the chain acts on the
+  // measurement alone. With no chain stated the factor is exactly 1 + 0j.
+  //
   // Parameter checks. At the configuration tick ControlFunctions.parameterProblem
   // returns 0 or the code of the first invalid parameter, one of the problem*
   // constants of ControlFunctions: that list is the one table of codes and
@@ -247,6 +260,11 @@ block Controller "Iterative frequency-response controller of the 6-MVP (paper Se
     "update line i's model only if |A_j - A_(j-1)| >= secantMinStep*|A_target| of the line (norms over the 6 DOF)";
   parameter Real ioDelay(unit = "s") = 0.0
     "known transport delay of the loop from drive to measurement (a rig's I/O latency), 0 <= ioDelay < settleTime: each line's model is rotated to H_i e^(+j w_i ioDelay)";
+
+  parameter Real acquisitionDelaySamples = 0
+    "the acquisition's converter delay in samples of samplePeriod (a datasheet's group delay; 0: none): measured phasors are rotated by e^(+j w N samplePeriod)";
+  parameter Real acquisitionCutoff(unit = "Hz") = 0 "-3 dB frequency of the acquisition's Butterworth anti-alias filter (0: none), above every line";
+  parameter Integer acquisitionFilterOrder = 0 "order of that filter, 0..8 (0: none)";
 
   // ---- noise check, identification, guards, finishing (see the header) -------------
   parameter Integer noiseWindows = 0
@@ -403,6 +421,10 @@ protected
   Real hardNow[12] "1.0 for a channel in use whose sample is saturated or not finite at this tick";
   Real signals[12] "sensorAccel of the channels in use, 0 for the others";
   Real evalMap[6, 12] "the map the evaluated window's phasors are fitted with (without a channel excluded now)";
+  discrete Real chainRe[48](each start = 1) "Re 1/C(j w_i) of the acquisition chain, on every element of line i";
+  discrete Real chainIm[48](each start = 0) "Im 1/C(j w_i)";
+  Real fitRe[48] "6-DOF phasors of the evaluated window as the sensors read them (before the chain's compensation)";
+  Real fitIm[48];
   Real chanRe[96] "channel phasors of the evaluated window, against the phase clock";
   Real chanIm[96];
   Real residualRe[96] "channel residuals of the evaluated window";
@@ -526,7 +548,7 @@ equation
       else pre(modelSensors);
     initialUse = if not pre(isConfigured) then ControlFunctions.initialChannels(nSensors, sensorEnabled)
       else pre(initialUse);
-    parameterProblem = if not pre(isConfigured) then ControlFunctions.parameterProblem(samplePeriod, nLines,
+    parameterProblem = if not pre(isConfigured) then ControlFunctions.firstProblem(ControlFunctions.parameterProblem(samplePeriod, nLines,
       lineFreq, windowTime, targetAmp, targetPhase, ControlFunctions.normalCondition(
         Functions.sensorMatrix(sensorPosition, sensorDirection),
         ControlFunctions.initialChannels(nSensors, sensorEnabled) .* sensorWeight), gain, lineGain, settleTime, rampTime,
@@ -537,8 +559,15 @@ equation
       ControlFunctions.identificationPeakForce(modelJacobian, modelMass, legStiffness, legDamping, lineFreq, nLines,
         targetAmp, targetPhase, identLevel),
       identMinSnr, identMaxCond, warnErrPct, abortErrPct, growthTolPct, stallIterations, windowMaxFactor,
-      nSensors, sensorEnabled, sensorWeight, sensorRange, residualLimit, sensorTolPct, sensorAction)
+      nSensors, sensorEnabled, sensorWeight, sensorRange, residualLimit, sensorTolPct, sensorAction),
+      ControlFunctions.acquisitionProblem(acquisitionDelaySamples, acquisitionCutoff, acquisitionFilterOrder, lineFreq,
+        nLines))
       else pre(parameterProblem);
+    // the acquisition chain's inverse response at every line (exactly 1 + 0j without a chain)
+    chainRe = if configuring then ControlFunctions.chainInverse(lineFreq, samplePeriod, acquisitionDelaySamples,
+      acquisitionCutoff, acquisitionFilterOrder, 1) else pre(chainRe);
+    chainIm = if configuring then ControlFunctions.chainInverse(lineFreq, samplePeriod, acquisitionDelaySamples,
+      acquisitionCutoff, acquisitionFilterOrder, 2) else pre(chainIm);
     // eq. (11), rotated by the loop's known transport delay: H_i e^(+j w_i ioDelay)
     Hre = if configuring then ControlFunctions.delayedRe(ControlFunctions.forcePerAccelRe(modelJacobian, modelMass,
       legStiffness, lineFreq, nLines), ControlFunctions.forcePerAccelIm(modelJacobian, legDamping, lineFreq, nLines),
@@ -583,8 +612,11 @@ equation
     chanIm = (2.0/(pre(windowSamples)*pre(windowFactor)))*pre(sumCos);
     // (the fits, the residuals and the check below run at evaluation ticks only: an if-expression's
     // branch is evaluated only when taken, and nothing reads them at the other ticks)
-    clockRe = if pre(windowDone) then ControlFunctions.dofPhasors(evalMap, chanRe) else zeros(48);
-    clockIm = if pre(windowDone) then ControlFunctions.dofPhasors(evalMap, chanIm) else zeros(48);
+    fitRe = if pre(windowDone) then ControlFunctions.dofPhasors(evalMap, chanRe) else zeros(48);
+    fitIm = if pre(windowDone) then ControlFunctions.dofPhasors(evalMap, chanIm) else zeros(48);
+    // the platform's phasors: the sensors' times 1/C(j w_i) of the acquisition chain
+    clockRe = pre(chainRe) .* fitRe - pre(chainIm) .* fitIm;
+    clockIm = pre(chainRe) .* fitIm + pre(chainIm) .* fitRe;
     referenceAngle = atan2(clockIm[1], clockRe[1]) - targetPhase[1]*pi/180;
     relRe = clockRe*cos(referenceAngle) + clockIm*sin(referenceAngle);
     relIm = clockIm*cos(referenceAngle) - clockRe*sin(referenceAngle);

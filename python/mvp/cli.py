@@ -98,6 +98,16 @@ def _parser() -> argparse.ArgumentParser:
     f.add_argument("--seed", type=int, default=0, help="phases' seed (default 0)")
     f.add_argument("--out", type=Path, default=RESULTS_DIR, help=f"results directory (default {RESULTS_DIR})")
     f.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    k = sub.add_parser("calibrate", help="calibrate the accelerometers in situ and write a calibration file",
+                       description="Run only the in-situ calibration of a scenario (its drives on its plant or "
+                                   "rig, the channels' axes refined by least squares on the rigid-body "
+                                   "constraint with the [sensors] class as the prior) and write the calibration "
+                                   "file a later scenario names ([sensors] calibration = \"<file>\").")
+    k.add_argument("scenario", help="scenario name or path (its plant, [sensors] class, lines, timing and noise)")
+    k.add_argument("--plant", help="plant instead of the scenario's (as for simulate; rig: through the adapter)")
+    k.add_argument("--no-noise", action="store_true", help="no accelerometer noise and no ADC")
+    k.add_argument("--out", type=Path, help="the calibration file to write (default "
+                                            f"{RESULTS_DIR}/<scenario>/calibration.toml)")
     for verb, (_, text) in TOOLS.items():
         sub.add_parser(verb, help=text, add_help=False)
     return p
@@ -120,8 +130,8 @@ def _sensor_to_dof(p):
     calibration the scenario gives the controller), for the spectrum figure; None if it cannot be
     built."""
     try:
-        from mvp import model, scenario as scen_mod
-        values = scen_mod.controller_start_values(p.scenario)
+        from mvp import model
+        values = p.controller_values
         layout = {k: v for k, v in values.items() if k == "nSensors" or k.startswith(("sensorPosition[",
                                                                                         "sensorDirection["))}
         return model.sensor_to_dof(model.load_platform(p.physics_fmu, **layout))
@@ -183,6 +193,10 @@ def simulate(args: argparse.Namespace) -> int:
         print(f"{sc.name}: plant {p.plant.fmu.name} ({p.plant.label}), master {args.master}, "
               f"{sc.simulation.coupling}, step {p.step_s:g} s, noise "
               + (f"seed {sc.noise.seed}" if sc.noise.enabled else "off") + f"; writing {writer.dir}")
+        _print_capability(p)
+        if sc.sensors.calibration == "self":
+            print(f"{sc.name}: calibrating the accelerometers in situ (six patterns at every line) before the "
+                  f"campaign", flush=True)
 
         def on_record(rec):
             writer.add(rec)
@@ -211,6 +225,8 @@ def simulate(args: argparse.Namespace) -> int:
     print()
     print(report.format_table(sc, writer.records))
     print(report.format_milestones(sc, writer.records))
+    if result.run.get("verdict"):
+        print(report.format_verdict(sc, result.run["verdict"]))
     if result.run.get("adc_clipped_samples"):
         print(f"mvp: warning: the ADC clipped {result.run['adc_clipped_samples']} sensor samples", file=sys.stderr)
     print(f"{sc.name}: {o.status} ({o.message}); {o.simulated_time_s:.3f} s simulated in {o.wall_time_s:.2f} s "
@@ -221,6 +237,17 @@ def simulate(args: argparse.Namespace) -> int:
     if o.status not in GOOD_ENDINGS:
         print(f"mvp: {sc.name} ended {o.status}: {o.message}", file=sys.stderr)
     return 0 if o.status in GOOD_ENDINGS else 1
+
+
+def _print_capability(p) -> None:
+    """The measurement capability per DOF (95 %) the layout, the calibration and the chain allow,
+    and the DOFs that cannot be verified at the paper's tolerance (nothing without a budget)."""
+    from mvp.cosim import campaign
+    from mvp.uncertainty import format_capability
+    if p.calibration is None:           # no sensors' class stated: nothing to say beyond the noise
+        return
+    for line in format_capability(p.scenario, campaign.expected_budget(p)):
+        print(line)
 
 
 def check(args: argparse.Namespace) -> int:
@@ -234,6 +261,7 @@ def check(args: argparse.Namespace) -> int:
                   f"{sc.campaign_time_s():g} s)")
             for w in scen.warnings(sc):
                 print(f"{sc.path}: warning: {w}")
+            _print_capability(p)
         except scen.ScenarioError as exc:
             print(f"mvp: {exc}", file=sys.stderr)
             bad += 1
@@ -293,6 +321,43 @@ def measure_frf(args: argparse.Namespace) -> int:
     return 0
 
 
+def calibrate(args: argparse.Namespace) -> int:
+    from mvp import calibration
+    from mvp.cosim import campaign
+    from mvp.uncertainty import budget, format_capability
+    interrupts = Interrupts().install()
+    try:
+        p = _prepare(args.scenario, args.plant, {"noise": False} if args.no_noise else {})
+        sc = p.scenario
+        if p.calibration is None:
+            raise scen.ScenarioError(sc.path, "sensors.sensitivity_tolerance", "the sensors' class "
+                                     "(sensitivity_tolerance, transverse_tolerance, misalignment_deg: the "
+                                     "calibration's prior)")
+        out = args.out or RESULTS_DIR / sc.name / "calibration.toml"
+        if out.exists() and out.is_dir():
+            raise ValueError(f"--out {out} is a directory; it must be a file")
+        print(f"{sc.name}: calibrating {len(p.calibration.direction)} accelerometer channels in situ on "
+              f"{p.plant.fmu.name} ({p.plant.label})", flush=True)
+        with campaign.Campaign(p, "calibrate") as cp:
+            if sc.sensors.calibration != "self":
+                cp.calibrate()
+        c = cp.calibration
+        out.parent.mkdir(parents=True, exist_ok=True)
+        calibration.write_calibration(c, out)
+    except (scen.ScenarioError, ValueError) as exc:
+        return _fail(str(exc))
+    except KeyboardInterrupt:
+        return _fail(interrupts.describe(), interrupts.exit_code())
+    except (RuntimeError, OSError) as exc:
+        return _fail(str(exc).splitlines()[0], 1)
+    for line in format_capability(sc, budget(sc, c)):
+        print(line)
+    if c.excluded:
+        print(f"{sc.name}: implausible after calibration (left out): channel(s) {', '.join(map(str, c.excluded))}")
+    print(f"{sc.name}: calibration written to {out} (name it in a scenario: [sensors] calibration = \"{out}\")")
+    return 0
+
+
 def list_scenarios() -> int:
     good, broken = scen.load_all()
     for sc in good:
@@ -314,6 +379,8 @@ def main(argv: list[str] | None = None) -> int:
         return check(args)
     if args.command == "frf":
         return measure_frf(args)
+    if args.command == "calibrate":
+        return calibrate(args)
     return list_scenarios()
 
 

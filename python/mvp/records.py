@@ -39,6 +39,10 @@ class IterationRecord:
     amplitude_ci_pct: np.ndarray | None = None    # 95 % half-width of each amplitude error (from the
     phase_ci_deg: np.ndarray | None = None        #   controller's noise check; None without one)
     sensors_in_use: tuple[int, ...] | None = None  # accelerometer channels the controller used (1-based)
+    # with an uncertainty budget (mvp.uncertainty): the noise's own part of the intervals above,
+    # which then also hold the calibration's and the acquisition chain's
+    noise_amplitude_ci_pct: np.ndarray | None = None
+    noise_phase_ci_deg: np.ndarray | None = None
 
 
 @dataclass

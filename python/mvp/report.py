@@ -122,6 +122,25 @@ def first_iteration_within(records: list[IterationRecord], scenario: Scenario, a
     return None
 
 
+def interval_coverage(record: IterationRecord, target_amp: np.ndarray, target_phase: np.ndarray) -> dict | None:
+    """How many of the record's reported 95 % intervals contain the true error: a line-DOF's
+    amplitude (phase) interval covers when |true error - measured error| <= its half-width. Counted
+    over the line-DOF values with a target (amplitudes) and over the relative phases but line 1's
+    Ax (the reference, 0 by definition). None without intervals or without the true motion."""
+    if record.amplitude_ci_pct is None or record.true_amplitude is None:
+        return None
+    ea, ep = record_errors(record, target_amp, target_phase, "measured")
+    ta, tp = record_errors(record, target_amp, target_phase, "true")
+    amp_ok = np.abs(ta - ea) <= record.amplitude_ci_pct
+    ph_ok = np.abs(wrap_deg(tp - ep)) <= record.phase_ci_deg
+    amp_valid = np.isfinite(ea) & np.isfinite(ta)
+    ph_valid = np.isfinite(ep) & np.isfinite(tp)
+    ph_valid[0, 0] = False
+    covered = int(amp_ok[amp_valid].sum() + ph_ok[ph_valid].sum())
+    total = int(amp_valid.sum() + ph_valid.sum())
+    return {"covered": covered, "total": total, "fraction": covered / total if total else None}
+
+
 MILESTONES = ((1.0, 0.2), (0.1, 0.02), (3.0, 1.0))   # (amplitude %, phase deg): the paper's and a tighter one
 
 
@@ -157,6 +176,9 @@ def iteration_entry(record: IterationRecord, scenario: Scenario) -> dict[str, An
             if record.amplitude_ci_pct is not None:
                 row["amplitude_error_ci95_pct"] = _num(record.amplitude_ci_pct[i, d])
                 row["phase_error_ci95_deg"] = _num(record.phase_ci_deg[i, d])
+            if record.noise_amplitude_ci_pct is not None:
+                row["amplitude_error_noise_ci95_pct"] = _num(record.noise_amplitude_ci_pct[i, d])
+                row["phase_error_noise_ci95_deg"] = _num(record.noise_phase_ci_deg[i, d])
             if has_true:
                 row.update({
                     "true_amplitude": float(record.true_amplitude[i, d]),
@@ -182,6 +204,9 @@ def iteration_entry(record: IterationRecord, scenario: Scenario) -> dict[str, An
         entry["peak_leg_force_N"] = _num(record.peak_leg_force_N)
     if record.sensors_in_use is not None:
         entry["sensor_channels_in_use"] = list(record.sensors_in_use)
+    coverage = interval_coverage(record, ta, tp)
+    if coverage is not None:
+        entry["interval_coverage"] = coverage
     entry["table"] = rows
     return entry
 
@@ -289,3 +314,17 @@ def format_milestones(scenario: Scenario, records: list[IterationRecord]) -> str
     return "\n".join(out) + "\n"
 
 
+def format_verdict(scenario: Scenario, verdicts: list[dict]) -> str:
+    """The verdict of the last acquisition in words: per tolerance met, not met or not verifiable,
+    the DOFs that cannot be verified and the worst line-DOF with its 95 % interval."""
+    out = []
+    for v in verdicts:
+        w = v["worst"]
+        f = scenario.lines[w["line"] - 1].frequency_Hz
+        text = (f"{scenario.name}: {v['amplitude_tolerance_pct']:g} % / {v['phase_tolerance_deg']:g} deg: "
+                f"{v['overall'].upper()}; worst {w['dof']} at {f:g} Hz {w['amplitude_error_pct']:.3g} % "
+                f"(95 % +-{w['amplitude_ci95_pct']:.3g} %)")
+        if v["not_verifiable"]:
+            text += f"; not verifiable with this layout and calibration: {' '.join(v['not_verifiable'])}"
+        out.append(text)
+    return "\n".join(out)

@@ -70,12 +70,27 @@ The format, with units (every key is required unless marked optional)::
     residual_limit = 4.0                # optional: inconsistent beyond this x the noise (residualLimit)
     tolerance_pct = 1.0                 # optional: ... and an apparent error beyond (sensorTolPct)
     action = "exclude"                  # optional: "exclude" (the FMU's default) or "warn"
+    sensitivity_tolerance = 0.01        # optional: the sensors' class, half-widths of uniform errors as a
+    transverse_tolerance = 0.01         #   certificate states them: sensitivity (relative), transverse
+    misalignment_deg = 0.5              #   sensitivity and mounting tilt (per across-axis component)
+    calibration = "none"                # optional: "none" (the nominal axes), "self" (refined in situ
+                                        #   from drives before the campaign, the class as the prior;
+                                        #   needs the class) or the path of a calibration file
+                                        #   (`python -m mvp calibrate`), relative to the scenario's folder
     [[sensors.fault]]                   # optional: what a mounted sensor does that nobody was told
     channel = 7                         #   1..channels
     gain = 1.05                         #   optional (1): sensitivity factor (0: a dead channel)
     tilt_deg = 0.0                      #   optional (0): its axis tilted about the channel's radial
                                         #   line (a horizontal axis towards the vertical, a vertical
                                         #   one towards the tangential)
+
+    [acquisition]                       # optional: the acquisition chain between platform and samples, as
+    delay_samples = 2                   #   a DAQ datasheet states it: converter delay (samples of step_s),
+    anti_alias_hz = 4000.0              #   the Butterworth anti-alias filter's -3 dB frequency (0: none)
+    anti_alias_order = 2                #   and order (0: none); the controller undoes its response at
+                                        #   every line (absent: nothing is compensated)
+    delay_tolerance_samples = 0.0       # optional: how well the delay is known (uniform +-)
+    anti_alias_tolerance_pct = 0.0      # optional: how well the cutoff is known (uniform +-)
 
     [rig]                               # optional; used only with the rig as the plant
     mode = "lockstep"                   #   (keys and defaults: mvp.rig.settings.RIG_SETTINGS_DEFAULTS)
@@ -232,6 +247,8 @@ class SensorFault:
 
 
 SENSOR_ACTIONS = {"warn": 0, "exclude": 1}   # -> the controller FMU's sensorAction
+#: [sensors] calibration values that are not a file
+CALIBRATION_METHODS = ("none", "self")
 
 
 @dataclass(frozen=True)
@@ -248,6 +265,25 @@ class SensorSpec:
     tolerance_pct: float | None = None
     action: str | None = None
     fault: tuple[SensorFault, ...] = ()
+    # the sensors' class (None: not stated) and where the controller's axes come from
+    sensitivity_tolerance: float | None = None
+    transverse_tolerance: float | None = None
+    misalignment_deg: float | None = None
+    calibration: str = "none"             # "none" | "self" | a calibration file (absolute path)
+
+    @property
+    def class_stated(self) -> bool:
+        return self.sensitivity_tolerance is not None
+
+
+@dataclass(frozen=True)
+class AcquisitionSpec:
+    """The acquisition chain as a datasheet states it (the controller compensates it)."""
+    delay_samples: float = 0.0
+    anti_alias_hz: float = 0.0
+    anti_alias_order: int = 0
+    delay_tolerance_samples: float = 0.0
+    anti_alias_tolerance_pct: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -294,6 +330,7 @@ class Scenario:
     noise: NoiseSpec
     rig: dict[str, Any] = field(default_factory=dict)   # settings of the rig emulator (PLANT=rig)
     sensors: SensorSpec = field(default_factory=SensorSpec)
+    acquisition: AcquisitionSpec | None = None    # None: no chain stated, nothing compensated
 
     @property
     def n_lines(self) -> int:
@@ -418,6 +455,11 @@ def warnings(scenario: Scenario) -> list[str]:
         out.append(f"simulation.stop_time_s = {s.stop_time_s:g} s is shorter than the campaign needs "
                    f"({needed:g} s for {n} iteration{'' if n == 1 else 's'}): the run will end at the time limit"
                    + (" unless it converges earlier" if early else ""))
+    if scenario.acquisition is None and scenario.plant.fmu in ("prototype", "VirtualPrototype", "rig",
+                                                                  "HardwareAdapter"):
+        out.append(f"plant {scenario.plant.fmu!r} is the rig as built, but the scenario states no [acquisition] "
+                   f"chain: the measured phases carry the anti-alias filter's and the converter's lag, and the "
+                   f"platform will lead the targets by it")
     if (c.amplitude_tolerance_pct > 0) != (c.phase_tolerance_deg > 0):
         zero = "phase_tolerance_deg" if c.amplitude_tolerance_pct > 0 else "amplitude_tolerance_pct"
         other = "amplitude_tolerance_pct" if zero == "phase_tolerance_deg" else "phase_tolerance_deg"
@@ -736,6 +778,7 @@ def parse(data: dict[str, Any], path: Path | str) -> Scenario:
     noise = _noise(top.table("noise")) if top.has("noise") else NoiseSpec()
     rig = _rig_settings(top.table("rig", optional=True))
     sensors = _sensors(top.table("sensors", optional=True))
+    acquisition = _acquisition(top.table("acquisition")) if top.has("acquisition") else None
     top.finish()
 
     _check_consistency(path, plant, controller, lines, simulation, rig)
@@ -746,7 +789,27 @@ def parse(data: dict[str, Any], path: Path | str) -> Scenario:
                                 "table (the table sets nSensors, sensorPosition and sensorDirection of both FMUs)")
     return Scenario(name=name, path=path, title=title, source=source,
                     assumptions=tuple(a.strip() for a in assumptions), plant=plant, controller=controller,
-                    lines=tuple(lines), simulation=simulation, noise=noise, rig=rig, sensors=sensors)
+                    lines=tuple(lines), simulation=simulation, noise=noise, rig=rig, sensors=sensors,
+                    acquisition=acquisition)
+
+
+def _acquisition(t: _Table) -> AcquisitionSpec:
+    """The ``[acquisition]`` table: the chain between the platform and the samples."""
+    spec = AcquisitionSpec(
+        delay_samples=t.number("delay_samples", minimum=0.0, maximum=1000.0, what="a delay in samples"),
+        anti_alias_hz=t.number("anti_alias_hz", minimum=0.0, maximum=1.0e9, strict_maximum=True,
+                               what="a frequency in Hz (0: no filter)"),
+        anti_alias_order=t.integer("anti_alias_order", minimum=0, maximum=8),
+        delay_tolerance_samples=t.number("delay_tolerance_samples", minimum=0.0, maximum=1000.0, default=0.0,
+                                         what="a tolerance in samples"),
+        anti_alias_tolerance_pct=t.number("anti_alias_tolerance_pct", minimum=0.0, maximum=50.0, default=0.0,
+                                          what="a tolerance in %"),
+    )
+    if (spec.anti_alias_hz > 0) != (spec.anti_alias_order > 0):
+        raise t.error("anti_alias_order", "an order > 0 with anti_alias_hz > 0, and 0 with anti_alias_hz = 0",
+                      spec.anti_alias_order)
+    t.finish()
+    return spec
 
 
 #: the FMU parameters the [sensors] table sets
@@ -802,9 +865,41 @@ def _sensors(t: _Table) -> SensorSpec:
         tolerance_pct=t.number("tolerance_pct", minimum=0.0, **big) if t.has("tolerance_pct") else None,
         action=t.string("action", tuple(SENSOR_ACTIONS)) if t.has("action") else None,
         fault=_sensor_faults(t, n),
+        **_sensor_class(t),
     )
     t.finish()
     return spec
+
+
+def _sensor_class(t: _Table) -> dict[str, Any]:
+    """The sensors' tolerance class and the calibration of ``[sensors]``."""
+    keys = ("sensitivity_tolerance", "transverse_tolerance", "misalignment_deg")
+    given = [k for k in keys if t.has(k)]
+    out: dict[str, Any] = {}
+    if given and len(given) != len(keys):
+        missing = next(k for k in keys if k not in given)
+        raise t.error(missing, f"the whole class ({', '.join(keys)}) when {given[0]} is given")
+    if given:
+        out["sensitivity_tolerance"] = t.number("sensitivity_tolerance", minimum=0.0, maximum=0.5,
+                                                what="a relative half-width (0.01 = +-1 %)")
+        out["transverse_tolerance"] = t.number("transverse_tolerance", minimum=0.0, maximum=0.5,
+                                               what="a relative half-width per across-axis component")
+        out["misalignment_deg"] = t.number("misalignment_deg", minimum=0.0, maximum=20.0, what="an angle in deg")
+    if t.has("calibration"):
+        value = t.raw("calibration")
+        if not isinstance(value, str) or not value.strip():
+            raise t.error("calibration", '"none", "self" or the path of a calibration file', value)
+        if value not in CALIBRATION_METHODS:
+            path = (t.path.parent / value).resolve()
+            if not path.is_file():
+                raise t.error("calibration", '"none", "self" or a calibration file that exists (relative to the '
+                              f"scenario's folder: {path})", value)
+            value = str(path)
+        elif value == "self" and not given:
+            raise t.error("calibration", 'the sensors\' class beside "self" (sensitivity_tolerance, '
+                          "transverse_tolerance, misalignment_deg: the prior of the refinement)", value)
+        out["calibration"] = value
+    return out
 
 
 def _sensor_faults(t: _Table, n: int) -> tuple[SensorFault, ...]:
@@ -977,6 +1072,10 @@ def controller_start_values(scenario: Scenario, capacity: int = MAX_LINES) -> di
                 values[name] = getattr(sn, key)
         if sn.action is not None:
             values["sensorAction"] = SENSOR_ACTIONS[sn.action]
+    a = scenario.acquisition
+    if a is not None:
+        values.update({"acquisitionDelaySamples": a.delay_samples, "acquisitionCutoff": a.anti_alias_hz,
+                       "acquisitionFilterOrder": a.anti_alias_order})
     return values
 
 

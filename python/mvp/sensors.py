@@ -23,19 +23,30 @@ triaxial alternatives on the same ring (:data:`LAYOUTS`):
   every rotation about z leaves unchanged, and the second half is the first
   rotated by 60 deg), so every DOF's noise amplification falls by sqrt(2).
 
-``python -m mvp sensors`` prints the study (README, "Accelerometers").
+What a layout can *verify* depends on its calibration as well: :func:`capability` gives, per
+DOF, the 95 % half-width of the amplitude (%) and relative-phase (deg) errors that the sensors'
+tolerance class (:class:`mvp.calibration.SensorClass`) leaves in the reconstructed targets, with
+the nominal axes (``calibration="none"``: the class's prior) or after the in-situ
+self-calibration from the controller's identification (``"self"``:
+:func:`mvp.calibration.posterior_covariance`). :func:`capability_study` compares the candidate
+layouts of :data:`CANDIDATES` (at most twelve channels each), :func:`format_capability` prints it
+and marks the DOF a tolerance cannot verify.
+
+``python -m mvp sensors`` prints both studies (README, "Accelerometers").
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from typing import Callable
 
 import numpy as np
 
+from mvp import calibration as _calibration
 from mvp.contract import DOF_NAMES
 
 __all__ = ["sensor_matrix", "noise_amplification", "triaxial_layout", "ring", "LAYOUTS", "layout_study",
-           "format_study"]
+           "format_study", "CANDIDATES", "capability", "capability_study", "format_capability"]
 
 
 def sensor_matrix(positions_m: np.ndarray, directions: np.ndarray) -> np.ndarray:
@@ -117,10 +128,192 @@ def format_study(rows: list[dict], upper_radius_m: float | None = None) -> str:
     return "\n".join(lines)
 
 
+#: the 95 % half-width of a normal error, in sigmas
+HALF_WIDTH_95 = 1.96
+
+
+def _max_over_lines(values: np.ndarray) -> list[float]:
+    """Per DOF the largest of the lines' values (NaN where every line's is NaN: a DOF never driven)."""
+    out = []
+    for column in np.asarray(values, float).T:
+        finite = column[np.isfinite(column)]
+        out.append(float(finite.max()) if len(finite) else float("nan"))
+    return out
+
+
+def identification_patterns(target_phasors: np.ndarray, ident_level: float = 0.5) -> np.ndarray:
+    """The controller's identification as excitation records (6 L x 6): per line j, pattern p drives
+    DOF p alone with ``ident_level`` times the Euclidean norm of the line's target."""
+    x = np.asarray(target_phasors, complex).reshape(-1, 6)
+    return np.concatenate([ident_level * np.linalg.norm(row) * np.eye(6) for row in x])
+
+
+def capability(positions: np.ndarray, directions: np.ndarray, cls: "_calibration.SensorClass",
+               target_phasors: np.ndarray, *, calibration: str = "none", noise_sigma=1e-5,
+               ident_level: float = 0.5) -> dict:
+    """What a layout of sensors of class ``cls`` can verify: per DOF the 95 % half-width (1.96 sigma)
+    of the amplitude (%) and relative-phase (deg) errors its calibration leaves, max over the lines.
+
+    Parameters
+    ----------
+    positions, directions : ndarray (n, 3)
+        The layout (m, in {P}) and its nominal axes.
+    cls : SensorClass
+        The sensors' tolerance class.
+    target_phasors : ndarray (L, 6) complex
+        The lines' targets ``A e^{j phi}`` (m/s2, rad/s2).
+    calibration : {"none", "self"}
+        ``"none"``: the nominal axes with the class's prior; ``"self"``: the posterior of the in-situ
+        self-calibration from the identification (:func:`identification_patterns`), predicted by
+        :func:`mvp.calibration.posterior_covariance`.
+    noise_sigma : float or ndarray (n,)
+        Standard deviation of each phasor component of a channel (m/s2), for ``"self"``.
+    ident_level : float
+        Identification amplitude per target norm (``"self"``).
+
+    Returns
+    -------
+    dict
+        ``calibration``, ``channels``, ``amplitude_pct`` and ``phase_deg`` (DOF name -> half-width,
+        max over the lines; NaN for a DOF no line drives), ``per_line`` (the same, (L, 6) lists).
+    """
+    x = np.asarray(target_phasors, complex).reshape(-1, 6)
+    d = np.asarray(directions, float)
+    if calibration == "none":
+        covariance = cls.prior_covariance(d)
+    elif calibration == "self":
+        covariance = _calibration.posterior_covariance(positions, d, cls, identification_patterns(x, ident_level),
+                                                       noise_sigma)
+    else:
+        raise ValueError(f"calibration: 'none' or 'self', got {calibration!r}")
+    cal = _calibration.Calibration(positions, d, covariance, cls, calibration)
+    amplitude, phase = _calibration.dof_uncertainty(cal, x)
+    amplitude, phase = HALF_WIDTH_95 * amplitude, HALF_WIDTH_95 * phase
+    return {"calibration": calibration, "channels": len(d),
+            "amplitude_pct": dict(zip(DOF_NAMES, _max_over_lines(amplitude))),
+            "phase_deg": dict(zip(DOF_NAMES, _max_over_lines(phase))),
+            "per_line": {"amplitude_pct": amplitude.tolist(), "phase_deg": phase.tolist()}}
+
+
+def _triaxial_at(n: int, radius_m: float):
+    def make(platform):
+        h = ring(platform)[1]
+        return (f"{n} triaxial on a {radius_m:.2f} m circle", *triaxial_layout(n, radius_m, h))
+    return make
+
+
+def _three_and_one_above(radius_m: float = 0.25, above_m: float = 0.18):
+    def make(platform):
+        h = ring(platform)[1]
+        p3, d3 = triaxial_layout(3, radius_m, h)
+        p1, d1 = triaxial_layout(1, 0.0, h + above_m)
+        return (f"3 triaxial on a {radius_m:.2f} m circle + 1 triaxial {above_m:.2f} m above the centre",
+                np.vstack([p3, p1]), np.vstack([d3, d1]))
+    return make
+
+
+#: layouts compared by :func:`capability_study` (at most 12 channels each): key -> f(platform) ->
+#: (description, positions, directions). The circles are at the ring's height; 0.20 and 0.30 m lie
+#: beyond the upper joint circle (on a payload plate or outriggers)
+CANDIDATES: dict[str, Callable] = {
+    "default": LAYOUTS["default"],
+    "recommended": LAYOUTS["recommended"],
+    "4 triaxial": _triaxial(4),
+    "4 triaxial, 0.20 m": _triaxial_at(4, 0.20),
+    "4 triaxial, 0.30 m": _triaxial_at(4, 0.30),
+    "3 triaxial + 1 above": _three_and_one_above(),
+}
+
+
+def capability_study(platform, cls: "_calibration.SensorClass", target_phasors: np.ndarray,
+                     candidates: dict[str, Callable] | None = None, *, noise_sigma=1e-5,
+                     ident_level: float = 0.5) -> list[dict]:
+    """:func:`capability` of each candidate layout, without and with self-calibration.
+
+    Returns one dict per layout: ``layout``, ``description``, ``channels``, ``radius_m``,
+    ``sensor_class`` (its fields), ``none`` and ``self`` (:func:`capability`'s dicts).
+    """
+    rows = []
+    for key, make in (CANDIDATES if candidates is None else candidates).items():
+        description, positions, directions = make(platform)
+        if len(positions) > 12:
+            raise ValueError(f"layout {key!r}: {len(positions)} channels, at most 12")
+        row = {"layout": key, "description": description, "channels": len(positions),
+               "radius_m": float(np.max(np.hypot(positions[:, 0], positions[:, 1]))),
+               "sensor_class": dataclasses.asdict(cls)}
+        for method in ("none", "self"):
+            row[method] = capability(positions, directions, cls, target_phasors, calibration=method,
+                                     noise_sigma=noise_sigma, ident_level=ident_level)
+        rows.append(row)
+    return rows
+
+
+def format_capability(rows: list[dict], tolerance: tuple[float, float] = (1.0, 1.0)) -> str:
+    """The capability study as a table: per layout and calibration, per DOF ``amplitude/phase``
+    (95 % half-widths, % and deg), ``*`` where either exceeds ``tolerance`` = (amplitude %, phase
+    deg): a DOF the calibration alone does not let that tolerance verify."""
+    amp_tol, phase_tol = tolerance
+    width = max(len(r["description"]) for r in rows) + 2
+    cell = 13
+    head = f"{'layout':<{width}s}{'N':>4s}  {'calib':<6s}" + "".join(f"{d:>{cell}s}" for d in DOF_NAMES)
+    lines = []
+    if rows:
+        c = rows[0]["sensor_class"]
+        lines.append(f"sensor class: sensitivity +-{100 * c['sensitivity_tolerance']:g} %, transverse "
+                     f"+-{100 * c['transverse_tolerance']:g} %, misalignment +-{c['misalignment_deg']:g} deg")
+    lines += [head, "-" * len(head)]
+    for r in rows:
+        for i, method in enumerate(("none", "self")):
+            cap = r[method]
+            cells = []
+            for dof in DOF_NAMES:
+                a, p = cap["amplitude_pct"][dof], cap["phase_deg"][dof]
+                if not np.isfinite(a):
+                    cells.append(f"{'-':>{cell}s}")
+                    continue
+                bad = a > amp_tol or (np.isfinite(p) and p > phase_tol)
+                cells.append(f"{f'{a:.2f}/{p:.2f}' + ('*' if bad else ' '):>{cell}s}")
+            label = (f"{r['description']:<{width}s}{r['channels']:>4d}" if i == 0 else " " * (width + 4))
+            lines.append(f"{label}  {method:<6s}" + "".join(cells))
+    lines.append(f"95 % half-widths of the amplitude (%) / relative phase (deg) errors the sensors' calibration "
+                 f"leaves, max over the lines; none: nominal axes, self: after the in-situ self-calibration")
+    lines.append(f"*: not verifiable at +-{amp_tol:g} % / +-{phase_tol:g} deg (the calibration alone leaves more)")
+    return "\n".join(lines)
+
+
+def _scenario_targets(name: str) -> tuple[np.ndarray, tuple[float, float] | None]:
+    from mvp import scenario
+    s = scenario.load(name)
+    x = np.array([np.asarray(line.amplitude) * np.exp(1j * np.radians(line.phase_deg)) for line in s.lines])
+    c = s.controller
+    tol = ((c.amplitude_tolerance_pct, c.phase_tolerance_deg)
+           if c.amplitude_tolerance_pct > 0 and c.phase_tolerance_deg > 0 else None)
+    return x, tol
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mvp sensors", description=__doc__.splitlines()[0])
-    parser.parse_args(argv)
+    parser.add_argument("--class", dest="sensor_class", nargs=3, type=float, metavar=("SENS", "TRANS", "MIS_DEG"),
+                        default=(0.01, 0.01, 0.5),
+                        help="the sensors' tolerance class: sensitivity and transverse (relative) and misalignment "
+                             "(deg) half-widths (default 0.01 0.01 0.5)")
+    parser.add_argument("--scenario", default="trial2", help="the scenario whose targets the capability study "
+                                                             "takes (default trial2)")
+    parser.add_argument("--tolerance", nargs=2, type=float, metavar=("AMP_PCT", "PHASE_DEG"), default=None,
+                        help="the tolerance to verify (default the scenario's, else 1 %% and 1 deg)")
+    parser.add_argument("--noise", type=float, default=1e-5,
+                        help="std of each phasor component of a channel, m/s2 (default 1e-5)")
+    args = parser.parse_args(argv)
     from mvp import model
     platform = model.load_platform()
     print(format_study(layout_study(platform), platform.upperRadius))
+    try:
+        cls = _calibration.SensorClass(*args.sensor_class)
+        targets, scenario_tolerance = _scenario_targets(args.scenario)
+    except (ValueError, OSError) as exc:
+        parser.error(str(exc))
+    tolerance = tuple(args.tolerance) if args.tolerance else (scenario_tolerance or (1.0, 1.0))
+    print()
+    print(f"capability with the targets of {args.scenario}:")
+    print(format_capability(capability_study(platform, cls, targets, noise_sigma=args.noise), tolerance))
     return 0

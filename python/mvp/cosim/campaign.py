@@ -44,6 +44,8 @@ from mvp.noise import AccelerometerNoise
 from mvp.records import IterationRecord, Outcome, Series
 from mvp.report import line_phasors, max_abs, record_errors, relative_phase_deg, targets
 from mvp.scenario import Scenario, ScenarioError, check_parameter_names, controller_start_values, plant_start_values
+from mvp.uncertainty import Budget, budget, verdict
+from mvp.cosim import sensor_calibration
 
 __all__ = ["PlantChoice", "resolve_plant", "Plan", "plan", "preflight", "Campaign", "StatusWatch", "RunResult",
            "Log", "GOOD_ENDINGS"]
@@ -125,6 +127,9 @@ class Plan:
     window_samples: int
     #: accelerometer channels in use (the physics' nSensors: the scenario's, else the FMU's default)
     n_sensors: int = 6
+    #: the controller's sensor calibration before the campaign (a file's, or the nominal axes with the
+    #: stated class; None without a class); ``calibration = "self"`` refines it in the campaign
+    calibration: Any = None
 
     @property
     def n_lines(self) -> int:
@@ -170,12 +175,40 @@ def plan(scenario: Scenario, plant: PlantChoice | None = None) -> Plan:
             n_sensors = sensors_in_use(md, plant_values)
     h = scenario.simulation.step_s
     freq, amp, phase = targets(scenario)
-    return Plan(scenario=scenario, plant=plant, controller_fmu=ctrl, physics_fmu=physics, step_s=h,
-                n_steps=int(round(scenario.simulation.stop_time_s / h)),
-                jacobi=scenario.simulation.coupling == "jacobi",
-                controller_values=controller_start_values(scenario), plant_values=plant_values,
-                frequency_Hz=freq, target_amplitude=amp, target_phase_deg=phase,
-                window_samples=int(round(scenario.controller.window_s / h)), n_sensors=n_sensors)
+    p = Plan(scenario=scenario, plant=plant, controller_fmu=ctrl, physics_fmu=physics, step_s=h,
+             n_steps=int(round(scenario.simulation.stop_time_s / h)),
+             jacobi=scenario.simulation.coupling == "jacobi",
+             controller_values=controller_start_values(scenario), plant_values=plant_values,
+             frequency_Hz=freq, target_amplitude=amp, target_phase_deg=phase,
+             window_samples=int(round(scenario.controller.window_s / h)), n_sensors=n_sensors)
+    try:
+        p.calibration = sensor_calibration.calibration_for(p)
+    except ValueError as exc:
+        raise ScenarioError(scenario.path, "sensors.calibration", "a calibration file of this layout",
+                            str(exc)) from None
+    if scenario.sensors.calibration not in ("none", "self"):     # a calibration file: the controller starts with its axes
+        p.controller_values.update(sensor_calibration.controller_values(p.calibration))
+    return p
+
+
+def calibrated(p: Plan) -> Plan:
+    """``p`` with its in-situ calibration done (``calibration = "self"``; other plans as they are):
+    the refined axes in its controller values, for the tools that hand the FMUs to another host
+    (the composite FMU, the SSP), which run no calibration drives of their own."""
+    if p.scenario.sensors.calibration != "self":
+        return p
+    with Campaign(p, "calibrate") as cp:
+        pass
+    return dataclasses.replace(p, controller_values=cp.controller_values, calibration=cp.calibration)
+
+
+def expected_budget(p: Plan) -> Budget | None:
+    """The uncertainty budget before anything runs (``check``, the run's start): with
+    ``calibration = "self"`` the posterior the calibration drives are expected to give."""
+    c = p.calibration
+    if c is not None and p.scenario.sensors.calibration == "self":
+        c = sensor_calibration.expected_self_calibration(p)
+    return budget(p.scenario, c)
 
 
 def sensors_in_use(md, values: dict[str, Any] | None = None) -> int:
@@ -332,9 +365,10 @@ class Campaign:
     are initialised and stepping begins (:meth:`started`)."""
 
     def __init__(self, p: Plan, master: str, *, on_record: Callable[[IterationRecord], None] | None = None,
-                 on_start: Callable[[], None] | None = None, context=None):
+                 on_start: Callable[[], None] | None = None, context=None,
+                 on_phase: Callable[[str], None] | None = None):
         self.plan, self.master = p, master
-        self.on_record, self.on_start = on_record, on_start
+        self.on_record, self.on_start, self.on_phase = on_record, on_start, on_phase
         self.records: list[IterationRecord] = []
         self.events: list[tuple[float, int, int]] = []
         self.noise = p.noise()
@@ -345,6 +379,8 @@ class Campaign:
         self.link_counters: dict[str, int] = {}
         self.controller_values: dict[str, Any] = dict(p.controller_values)
         self.plant_values: dict[str, Any] = dict(p.plant_values)
+        self.calibration = p.calibration
+        self.budget: Budget | None = budget(p.scenario, p.calibration)
 
     def __enter__(self) -> "Campaign":
         p = self.plan
@@ -362,7 +398,20 @@ class Campaign:
                     self.controller_values["ioDelay"] = int(extra["commandLeadSamples"]) * p.step_s
             else:
                 self.plant_values.update(extra)
+        if p.calibration is not None and p.scenario.sensors.calibration == "self":
+            self.calibrate()
         return self
+
+    def calibrate(self) -> None:
+        """The in-situ calibration (``calibration = "self"``): its drives on the plan's plant (the rig
+        through the adapter), then the controller starts with the refined axes."""
+        p = self.plan
+        if self.on_phase is not None:
+            self.on_phase("calibration: driving six patterns at every line to refine the accelerometers' axes")
+        c = sensor_calibration.self_calibration(p, p.plant.fmu, self.plant_values)
+        self.calibration = c
+        self.controller_values.update(sensor_calibration.controller_values(c))
+        self.budget = budget(p.scenario, c)
 
     def __exit__(self, *exc) -> None:
         self._stack.close()
@@ -394,6 +443,9 @@ class Campaign:
         channels = tuple(int(k + 1) for k in np.flatnonzero(in_use > 0.5)) if len(in_use) else None
         if not (self.controller_values.get("noiseWindows") or self.controller_values.get("identification")):
             ci = None             # no noise check: the controller reports no interval
+        noise_ci = ci
+        if self.budget is not None:         # the noise's interval with the calibration's and the chain's
+            ci = np.stack(self.budget.combine(None if ci is None else ci[0], None if ci is None else ci[1]))
         last_tick = n_report - 1
         ticks = np.arange(max(1, last_tick - p.window_samples + 1), last_tick + 1)
         rows = window_rows(ticks - sample_lag)
@@ -409,6 +461,8 @@ class Campaign:
             peak_leg_force_N=float(np.abs(force).max()) if len(force) else None,
             amplitude_ci_pct=None if ci is None else ci[0], phase_ci_deg=None if ci is None else ci[1],
             sensors_in_use=channels,
+            noise_amplitude_ci_pct=None if noise_ci is None or self.budget is None else noise_ci[0],
+            noise_phase_ci_deg=None if noise_ci is None or self.budget is None else noise_ci[1],
         )
         self.records.append(rec)
         if self.on_record is not None:
@@ -469,7 +523,32 @@ class Campaign:
             run["controller_report"] = report
         if timing:
             run["timing"] = timing
+        if self.calibration is not None:
+            run["calibration"] = calibration_summary(self.calibration)
+        if self.budget is not None:
+            run["uncertainty_budget"] = self.budget.table()
+        if self.records:
+            run["verdict"] = record_verdict(self.records[-1], p)
         return RunResult(records=self.records, series=series, outcome=judged, plant=p.plant, run=run)
+
+
+def calibration_summary(c) -> dict:
+    """The calibration as summary.json states it (the file format holds the covariance too)."""
+    sd = np.sqrt(np.clip(np.diag(c.covariance), 0, None)).reshape(-1, 3)
+    return {"method": c.method, "class": dataclasses.asdict(c.sensor_class), "excluded": list(c.excluded),
+            "direction": c.direction.tolist(), "axis_sigma": sd.tolist(), "diagnostics": c.diagnostics}
+
+
+def record_verdict(record: IterationRecord, p: Plan) -> list[dict]:
+    """The verdict of an acquisition (:func:`mvp.uncertainty.verdict`) at the scenario's own
+    tolerance (if it states one) and the paper's 3 % / 1 deg, from the measured errors and the
+    reported 95 % intervals."""
+    c = p.scenario.controller
+    tolerances = [(3.0, 1.0)]
+    if c.amplitude_tolerance_pct > 0 and c.phase_tolerance_deg > 0:
+        tolerances.insert(0, (c.amplitude_tolerance_pct, c.phase_tolerance_deg))
+    ea, ep = record_errors(record, p.target_amplitude, p.target_phase_deg, "measured")
+    return verdict(ea, ep, record.amplitude_ci_pct, record.phase_ci_deg, tuple(dict.fromkeys(tolerances)))
 
 
 #: campaign statuses whose controller logged why (identification, guards)

@@ -110,7 +110,7 @@ from fmpy.model_description import (Category, CoSimulation, DefaultExperiment, M
 
 from mvp import paths
 from mvp.contract import MAX_SENSORS, vector
-from mvp.cosim.campaign import plan as make_plan
+from mvp.cosim.campaign import calibrated, plan as make_plan
 from mvp.cosim.instance import Instance
 from mvp.scenario import Scenario
 
@@ -160,7 +160,8 @@ def _variable(name: str, vr: int, like: ModelVariable, causality: str, start: An
 
 def configuration(scenario: Scenario, mounting_height_m: float = 0.0) -> tuple[Configuration, list[Path]]:
     """The container's configuration for ``scenario`` and the component FMU files."""
-    p = make_plan(scenario)           # the campaign core's FMUs and start values
+    p = calibrated(make_plan(scenario))   # the campaign core's FMUs and start values (a "self"
+                                          # calibration done here: the host runs no drives of its own)
     plant = p.plant
     if plant.rig:
         raise ValueError("the rig cannot be packed into a composite FMU")

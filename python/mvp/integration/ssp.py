@@ -43,7 +43,7 @@ from fmpy import read_model_description
 
 from mvp.contract import MAX_SENSORS, vector
 from mvp.cosim.campaign import Plan
-from mvp.cosim.campaign import plan as make_plan
+from mvp.cosim.campaign import calibrated, plan as make_plan
 from mvp.scenario import Scenario
 
 NS = {
@@ -150,7 +150,7 @@ def system_structure(p: Plan) -> ET.ElementTree:
 def export(scenario: Scenario, path: Path | str) -> Path:
     """Write ``scenario`` as the SSP package ``path`` (``.ssp``), atomically; returns the path."""
     path = Path(path)
-    p = make_plan(scenario)         # the FMUs and start values of the campaign core (checked)
+    p = calibrated(make_plan(scenario))   # the FMUs and start values of the campaign core (checked)
     if p.plant.rig:
         raise ValueError("a scenario whose plant is the rig cannot be packaged: the rig is not an FMU")
     tree = system_structure(p)

@@ -81,7 +81,11 @@ def sample_plan(study: Study, scenario: Scenario) -> campaign.Plan:
         full = campaign.plan(scenario)
         for f in dataclasses.fields(campaign.Plan):
             a, b = getattr(p, f.name), getattr(full, f.name)
-            same = np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b
+            if f.name == "calibration":     # arrays inside: compare what the controller is given
+                same = (a is None) == (b is None) and (a is None or (
+                    np.array_equal(a.direction, b.direction) and np.array_equal(a.covariance, b.covariance)))
+            else:
+                same = np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b
             if not same:
                 raise RuntimeError(f"mvp.study: the plan derived from the base differs from campaign.plan() in "
                                    f"{f.name!r}; mvp.study.worker.sample_plan must follow the campaign core")
