@@ -24,7 +24,7 @@ triaxial alternatives on the same ring (:data:`LAYOUTS`):
   rotated by 60 deg), so every DOF's noise amplification falls by sqrt(2).
 
 What a layout can *verify* depends on its calibration as well: :func:`capability` gives, per
-DOF, the 95 % half-width of the amplitude (%) and relative-phase (deg) errors that the sensors'
+DOF, the half-width (as a campaign reports it: K_SYSTEMATIC = 2.58 sigma) of the amplitude (%) and relative-phase (deg) errors that the sensors'
 tolerance class (:class:`mvp.calibration.SensorClass`) leaves in the reconstructed targets, with
 the nominal axes (``calibration="none"``: the class's prior) or after the in-situ
 self-calibration from the controller's identification (``"self"``:
@@ -44,6 +44,7 @@ import numpy as np
 
 from mvp import calibration as _calibration
 from mvp.contract import DOF_NAMES
+from mvp.uncertainty import K_SYSTEMATIC
 
 __all__ = ["sensor_matrix", "noise_amplification", "triaxial_layout", "ring", "LAYOUTS", "layout_study",
            "format_study", "CANDIDATES", "capability", "capability_study", "format_capability"]
@@ -128,8 +129,6 @@ def format_study(rows: list[dict], upper_radius_m: float | None = None) -> str:
     return "\n".join(lines)
 
 
-#: the 95 % half-width of a normal error, in sigmas
-HALF_WIDTH_95 = 1.96
 
 
 def _max_over_lines(values: np.ndarray) -> list[float]:
@@ -151,7 +150,8 @@ def identification_patterns(target_phasors: np.ndarray, ident_level: float = 0.5
 def capability(positions: np.ndarray, directions: np.ndarray, cls: "_calibration.SensorClass",
                target_phasors: np.ndarray, *, calibration: str = "none", noise_sigma=1e-5,
                ident_level: float = 0.5) -> dict:
-    """What a layout of sensors of class ``cls`` can verify: per DOF the 95 % half-width (1.96 sigma)
+    """What a layout of sensors of class ``cls`` can verify: per DOF the reported half-width (the
+    campaign's coverage factor on a systematic term, :data:`mvp.uncertainty.K_SYSTEMATIC` sigma)
     of the amplitude (%) and relative-phase (deg) errors its calibration leaves, max over the lines.
 
     Parameters
@@ -188,7 +188,7 @@ def capability(positions: np.ndarray, directions: np.ndarray, cls: "_calibration
         raise ValueError(f"calibration: 'none' or 'self', got {calibration!r}")
     cal = _calibration.Calibration(positions, d, covariance, cls, calibration)
     amplitude, phase = _calibration.dof_uncertainty(cal, x)
-    amplitude, phase = HALF_WIDTH_95 * amplitude, HALF_WIDTH_95 * phase
+    amplitude, phase = K_SYSTEMATIC * amplitude, K_SYSTEMATIC * phase
     return {"calibration": calibration, "channels": len(d),
             "amplitude_pct": dict(zip(DOF_NAMES, _max_over_lines(amplitude))),
             "phase_deg": dict(zip(DOF_NAMES, _max_over_lines(phase))),
@@ -250,7 +250,7 @@ def capability_study(platform, cls: "_calibration.SensorClass", target_phasors: 
 
 def format_capability(rows: list[dict], tolerance: tuple[float, float] = (1.0, 1.0)) -> str:
     """The capability study as a table: per layout and calibration, per DOF ``amplitude/phase``
-    (95 % half-widths, % and deg), ``*`` where either exceeds ``tolerance`` = (amplitude %, phase
+    (half-widths at K_SYSTEMATIC sigma, % and deg), ``*`` where either exceeds ``tolerance`` = (amplitude %, phase
     deg): a DOF the calibration alone does not let that tolerance verify."""
     amp_tol, phase_tol = tolerance
     width = max(len(r["description"]) for r in rows) + 2
@@ -275,7 +275,7 @@ def format_capability(rows: list[dict], tolerance: tuple[float, float] = (1.0, 1
                 cells.append(f"{f'{a:.2f}/{p:.2f}' + ('*' if bad else ' '):>{cell}s}")
             label = (f"{r['description']:<{width}s}{r['channels']:>4d}" if i == 0 else " " * (width + 4))
             lines.append(f"{label}  {method:<6s}" + "".join(cells))
-    lines.append(f"95 % half-widths of the amplitude (%) / relative phase (deg) errors the sensors' calibration "
+    lines.append(f"half-widths (2.58 sigma, as a campaign reports the calibration's term) of the amplitude (%) / relative phase (deg) errors the sensors' calibration "
                  f"leaves, max over the lines; none: nominal axes, self: after the in-situ self-calibration")
     lines.append(f"*: not verifiable at +-{amp_tol:g} % / +-{phase_tol:g} deg (the calibration alone leaves more)")
     return "\n".join(lines)

@@ -14,10 +14,16 @@ platform's motion from its accelerometers, and it differs from the platform's tr
   filter, and a delay or cut-off known only within its tolerance leaves an amplitude and a
   relative-phase error per line (:func:`mvp.calibration.chain_uncertainty`).
 
-The three are independent and add in quadrature: the 95 % half-width is
-``sqrt(ci_noise^2 + (1.96 sigma_cal)^2 + (1.96 sigma_chain)^2)``. Units: amplitude errors in
-percent of the DOF's target, phases in degrees (the paper's relative phase, so line 1's Ax has
-no phase term).
+The three are independent and add in quadrature: the reported half-width is
+``sqrt(ci_noise^2 + (k sigma_cal)^2 + (k sigma_chain)^2)`` with the noise's own 95 % interval and
+the coverage factor ``k = K_SYSTEMATIC = 2.576`` on the systematic terms. Why not 1.96: the
+noise is drawn anew in every window, but a campaign's calibration error is one draw that every
+line and DOF of the campaign shares (a DOF's errors at the three lines of trial2 move together),
+so 95 % per value would leave a whole DOF uncovered in one campaign of twenty; at 2.576 (99 %
+per value) the twelve DOF groups of a campaign (amplitude and phase of six DOF) are covered
+together in about nine campaigns of ten, so at least 90 % of one campaign's values hold the
+truth in nearly every campaign. Units: amplitude errors in percent of the DOF's target, phases
+in degrees (the paper's relative phase, so line 1's Ax has no phase term).
 
 Decisions (:func:`verdict`) follow the usual rule of conformity with a measurement uncertainty
 U (95 %): a tolerance T is **met** on a DOF when ``|error| + U <= T`` at every line; it is **not
@@ -38,10 +44,13 @@ from mvp.contract import DOF_NAMES
 from mvp.scenario import Scenario
 
 __all__ = ["Budget", "budget", "sensor_class", "target_phasors", "noise_sigma_dof", "verdict", "Z95",
-           "TOLERANCES", "format_capability"]
+           "K_SYSTEMATIC", "TOLERANCES", "format_capability"]
 
 #: the normal distribution's two-sided 95 % factor
 Z95 = 1.959963984540054
+#: the coverage factor of the systematic terms (calibration, chain): two-sided 99 % per value, since
+#: one campaign's values share one calibration error (see the module docstring)
+K_SYSTEMATIC = 2.5758293035489004
 #: tolerances every verdict states (amplitude %, phase deg): the paper's precision spec
 TOLERANCES = ((3.0, 1.0),)
 
@@ -72,15 +81,15 @@ class Budget:
     predicted_noise_amplitude_pct: np.ndarray | None = None   # 95 % of one window, from the noise model
     predicted_noise_phase_deg: np.ndarray | None = None
 
-    def systematic95(self) -> tuple[np.ndarray, np.ndarray]:
-        """95 % half-widths of calibration and chain together (amplitude %, phase deg)."""
-        amp = Z95 * np.hypot(self.calibration_amplitude_pct, self.chain_amplitude_pct)
-        ph = Z95 * np.hypot(self.calibration_phase_deg, self.chain_phase_deg)
+    def systematic(self) -> tuple[np.ndarray, np.ndarray]:
+        """Half-widths of calibration and chain together, K_SYSTEMATIC sigma (amplitude %, phase deg)."""
+        amp = K_SYSTEMATIC * np.hypot(self.calibration_amplitude_pct, self.chain_amplitude_pct)
+        ph = K_SYSTEMATIC * np.hypot(self.calibration_phase_deg, self.chain_phase_deg)
         return amp, ph
 
     def combine(self, noise_amp_ci: np.ndarray | None, noise_phase_ci: np.ndarray | None):
         """The reported 95 % half-widths: the noise's interval and the systematic terms in quadrature."""
-        amp, ph = self.systematic95()
+        amp, ph = self.systematic()
         na = np.zeros_like(amp) if noise_amp_ci is None else np.asarray(noise_amp_ci, float)
         nph = np.zeros_like(ph) if noise_phase_ci is None else np.asarray(noise_phase_ci, float)
         return np.hypot(na, amp), np.hypot(nph, ph)
@@ -88,33 +97,33 @@ class Budget:
     def capability(self) -> tuple[np.ndarray, np.ndarray]:
         """95 % half-widths before the first drive: the systematic terms and the noise of one window
         as the scenario's noise model predicts it (what the layout and calibration can verify)."""
-        amp, ph = self.systematic95()
+        amp, ph = self.systematic()
         if self.predicted_noise_amplitude_pct is not None:
             amp = np.hypot(amp, self.predicted_noise_amplitude_pct)
             ph = np.hypot(ph, self.predicted_noise_phase_deg)
         return amp, ph
 
     def table(self) -> list[dict]:
-        """The budget as rows (source, size as the largest 95 % half-width over lines and DOF,
-        distribution, how it enters), for summary.json and the documentation."""
+        """The budget as rows (source, size as the largest half-width over lines and DOF at its
+        coverage factor, distribution, how it enters), for summary.json and the documentation."""
         def largest(x):
             x = np.asarray(x, float)
             x = x[np.isfinite(x)]
-            return float(Z95 * x.max()) if x.size else 0.0
+            return float(K_SYSTEMATIC * x.max()) if x.size else 0.0
         rows = [
-            {"source": f"calibration ({self.method})", "amplitude_pct_95": largest(self.calibration_amplitude_pct),
-             "phase_deg_95": largest(self.calibration_phase_deg),
+            {"source": f"calibration ({self.method})", "amplitude_pct": largest(self.calibration_amplitude_pct),
+             "phase_deg": largest(self.calibration_phase_deg), "coverage_factor": K_SYSTEMATIC,
              "distribution": "the class's uniform errors (prior) or the refinement's posterior, Gaussian",
              "enters": "each channel's axis error through the least-squares map to the line-DOF phasor"},
-            {"source": "acquisition chain tolerance", "amplitude_pct_95": largest(self.chain_amplitude_pct),
-             "phase_deg_95": largest(self.chain_phase_deg),
+            {"source": "acquisition chain tolerance", "amplitude_pct": largest(self.chain_amplitude_pct),
+             "phase_deg": largest(self.chain_phase_deg), "coverage_factor": K_SYSTEMATIC,
              "distribution": "uniform within the stated delay and cut-off tolerances",
              "enters": "the compensation's error, common to the channels of a line"},
         ]
         if self.predicted_noise_amplitude_pct is not None:
             rows.append({"source": "noise, one window (predicted; the run measures it)",
-                         "amplitude_pct_95": float(np.nanmax(self.predicted_noise_amplitude_pct)),
-                         "phase_deg_95": float(np.nanmax(self.predicted_noise_phase_deg)),
+                         "amplitude_pct": float(np.nanmax(self.predicted_noise_amplitude_pct)),
+                         "phase_deg": float(np.nanmax(self.predicted_noise_phase_deg)), "coverage_factor": Z95,
                          "distribution": "Gaussian (white noise over whole periods); Student's t once measured",
                          "enters": "each channel's phasor through the least-squares map"})
         return rows
@@ -211,7 +220,8 @@ def format_capability(scenario: Scenario, b: Budget, tolerances=TOLERANCES) -> l
     """Lines for ``check`` and the run's start: per DOF the 95 % half-width the layout, the
     calibration and the chain allow (largest over lines), and the DOFs that cannot be verified."""
     amp, ph = b.capability()
-    lines = [f"{scenario.name}: measurement capability (95 %, calibration {b.method}; largest over lines): "
+    lines = [f"{scenario.name}: measurement capability (the reported half-widths: noise 95 %, calibration "
+             f"and chain {K_SYSTEMATIC:.2f} sigma; calibration {b.method}; largest over lines): "
              + ", ".join(f"{dof} +-{np.nanmax(amp[:, d]):.2g} % / +-{np.nanmax(ph[:, d]):.2g} deg"
                          for d, dof in enumerate(DOF_NAMES) if np.isfinite(amp[:, d]).any())]
     for tol_a, tol_p in tolerances:

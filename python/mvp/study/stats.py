@@ -23,7 +23,8 @@ from mvp import report
 from mvp.study.spec import STUDIES_DIR, Study
 from mvp.study.worker import milestone_column
 
-__all__ = ["wilson", "milestone_table", "worst_samples", "summary", "headline", "INTERVAL", "milestone_key"]
+__all__ = ["wilson", "milestone_table", "worst_samples", "summary", "headline", "interval_coverage",
+           "coverage_headline", "INTERVAL", "milestone_key"]
 
 Z95 = 1.959963984540054
 INTERVAL = "Wilson score interval, 95 % (z = 1.96)"
@@ -125,6 +126,35 @@ def headline(study: Study, table: dict[str, Any], n: int, which: str = "true") -
     return lines
 
 
+def coverage_headline(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """``coverage of the 95 % intervals = x [lo, hi] (k/n line-DOF values, m samples)``, if any."""
+    c = interval_coverage(rows)
+    if c is None:
+        return []
+    lo, hi = c["ci95"]
+    return [f"coverage of the reported 95 % intervals = {c['fraction']:.3f} [{lo:.3f}, {hi:.3f}] "
+            f"({c['covering']}/{c['values']} line-DOF values of {c['samples']} samples; lowest sample "
+            f"{c['per_sample']['min']:.3f})"]
+
+
+def interval_coverage(rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
+    """The reported 95 % intervals' coverage of the true error over every line-DOF value of every
+    sample's final acquisition (``intervals_covering`` of ``intervals_total``), with the Wilson
+    interval of that proportion, and the per-sample fractions. The values of one campaign share
+    its calibration, so they are not independent: the Wilson interval counts them as if they were
+    (narrower than the truth); the per-sample fractions show the spread between campaigns. None
+    when no sample reported intervals."""
+    pairs = [(r.get("intervals_covering"), r.get("intervals_total")) for r in rows]
+    pairs = [(int(k), int(n)) for k, n in pairs if k is not None and n]
+    if not pairs:
+        return None
+    k, n = sum(p[0] for p in pairs), sum(p[1] for p in pairs)
+    lo, hi = wilson(k, n)
+    fractions = [a / b for a, b in pairs]
+    return {"covering": k, "values": n, "fraction": k / n, "ci95": [lo, hi], "samples": len(pairs),
+            "per_sample": _quantiles(fractions) | {"min": float(min(fractions))}}
+
+
 def summary(study: Study, rows: Sequence[dict[str, Any]], run: dict[str, Any]) -> dict[str, Any]:
     """The content of a study's summary.json. ``rows``: the completed samples (sorted by id);
     ``run``: the run's identity and state (run_id, status, command, timing, ...), copied as is."""
@@ -141,11 +171,13 @@ def summary(study: Study, rows: Sequence[dict[str, Any]], run: dict[str, Any]) -
         "base_scenario": d["base_scenario"], "plant_fmu": d["plant_fmu"], "update_law": d["update_law"],
         "max_iterations": d["max_iterations"], "noise_seed": d["noise_seed"],
         "interval": INTERVAL,
-        "headline": headline(study, table, n, "true") + headline(study, table, n, "measured") if n else [],
+        "headline": (headline(study, table, n, "true") + headline(study, table, n, "measured")
+                     + coverage_headline(rows)) if n else [],
         "outcomes": dict(sorted(Counter(r["status"] for r in rows).items())),
         "milestones": table,
         "final_errors": finals,
         "peak_leg_force_N": _quantiles([r["peak_leg_force_N"] for r in rows]),
+        "interval_coverage": interval_coverage(rows),
         "worst": worst_samples(study, rows),
         "draws": d["draws"],
         "assumptions": d["assumptions"],

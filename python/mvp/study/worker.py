@@ -62,6 +62,8 @@ def columns(study: Study) -> dict[str, str]:
         for which in ("measured", "true"):
             cols[f"amplitude_error_pct_{which}_it{j}"] = "float"
             cols[f"phase_error_deg_{which}_it{j}"] = "float"
+    # how many of the final acquisition's reported 95 % intervals contain the true error (mvp.report.interval_coverage)
+    cols.update({"intervals_covering": "int?", "intervals_total": "int?"})
     cols.update({"peak_leg_force_N": "float", "simulated_time_s": "float", "steps": "int",
                  "campaign_wall_s": "float", "campaign_cpu_s": "float", "setup_s": "float", "sample_wall_s": "float",
                  "worker": "str"})
@@ -152,6 +154,9 @@ def run_sample(study: Study, sample_id: int) -> dict[str, Any]:
             ea, ep = report.record_errors(records[-1], ta, tp, which)
             final = (_max(ea), _max(ep))
         row[f"final_amplitude_error_pct_{which}"], row[f"final_phase_error_deg_{which}"] = final
+    coverage = report.interval_coverage(records[-1], ta, tp) if records else None
+    row["intervals_covering"] = coverage["covered"] if coverage else None
+    row["intervals_total"] = coverage["total"] if coverage else None
     row["worker"] = _worker_name()
     row["sample_wall_s"] = time.perf_counter() - t0
     cols = columns(study)
