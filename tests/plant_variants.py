@@ -18,7 +18,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
-from mvp import control_law, model
+from mvp import model
+from oracles import control_law
 
 TS = 1e-4
 

@@ -114,3 +114,12 @@ def test_bad_calibration_settings_name_the_field(tmp_path):
         scenario.load(bad2)
     r = _mvp("calibrate", "trial2")
     assert r.returncode == 2 and "sensitivity_tolerance" in r.stderr
+
+
+def test_the_calibration_drives_go_through_the_rig_as_a_session_of_their_own(tmp_path):
+    r = _mvp("simulate", _scenario(tmp_path, name="cal-rig"), "--plant", "rig", "--out", tmp_path / "out", "--no-plots")
+    assert r.returncode == 0, r.stderr
+    s = json.loads((tmp_path / "out" / "cal-rig" / "latest" / "summary.json").read_text())
+    assert s["calibration"]["method"] == "self" and s["calibration"]["diagnostics"]["records"] == 18
+    assert s["rig"]["sessions"] == 2                     # the calibration's, then the campaign's
+    assert s["iterations"][-1]["interval_coverage"]["fraction"] >= 0.9

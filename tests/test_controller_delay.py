@@ -13,7 +13,8 @@ Run with ``pytest -s`` to see the per-iteration tables.
 import numpy as np
 import pytest
 
-from mvp import control_law, model
+from mvp import model
+from oracles import control_law
 from mvp.paths import built_fmu
 from plant_variants import Delayed
 from test_controller_support import (TS, ControllerFMU, ExactPlant, controller_parameters, law_settings,

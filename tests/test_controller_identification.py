@@ -12,7 +12,7 @@ FMU run near 10 s. Run with ``pytest -s`` to see the tables.
 import numpy as np
 import pytest
 
-from mvp import control_law as law
+from oracles import control_law as law
 from mvp import model
 from mvp.paths import built_fmu
 from plant_variants import Noisy, rig, variants

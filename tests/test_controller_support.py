@@ -23,7 +23,8 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \
     fmi2CallbackFreeMemoryTYPE, calloc, free, fmi2OK
 
-from mvp import control_law, model
+from mvp import model
+from oracles import control_law
 from mvp.contract import MAX_SENSORS
 from mvp.paths import built_fmu
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from mvp import frf, model
-from mvp.control_law import LinearPlant
+from oracles.control_law import LinearPlant
 from mvp.cosim import campaign
 from mvp.cosim.openloop import measure_frf
 from mvp.paths import REPO

@@ -28,7 +28,7 @@ import os
 import numpy as np
 import pytest
 
-from mvp import control_law as law
+from oracles import control_law as law
 from mvp import model
 from mvp.paths import built_fmu
 from plant_variants import TS, _zoh

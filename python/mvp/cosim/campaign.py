@@ -381,6 +381,8 @@ class Campaign:
         self.plant_values: dict[str, Any] = dict(p.plant_values)
         self.calibration = p.calibration
         self.budget: Budget | None = budget(p.scenario, p.calibration)
+        #: sessions the rig serves this campaign: the calibration drives are one of their own
+        self.rig_sessions = 1
 
     def __enter__(self) -> "Campaign":
         p = self.plan
@@ -409,6 +411,8 @@ class Campaign:
         if self.on_phase is not None:
             self.on_phase("calibration: driving six patterns at every line to refine the accelerometers' axes")
         c = sensor_calibration.self_calibration(p, p.plant.fmu, self.plant_values)
+        if p.plant.rig:
+            self.rig_sessions += 1
         self.calibration = c
         self.controller_values.update(sensor_calibration.controller_values(c))
         self.budget = budget(p.scenario, c)

@@ -269,18 +269,18 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
             for inst in instances.values():
                 inst.close()           # the adapter says BYE: the rig ramps down and ends the session
         if p.plant.rig:
-            _add_rig_stats(result, cp.plant_values)
+            _add_rig_stats(result, cp.plant_values, cp.rig_sessions)
         return result
 
 
-def _add_rig_stats(result: RunResult, adapter_values: dict) -> None:
+def _add_rig_stats(result: RunResult, adapter_values: dict, sessions: int = 1) -> None:
     """The rig emulator's own counters (and, from the C emulator, its clock's lateness histogram)
     as the run's ``rig`` entry, once the session has ended (an emulator this process started)."""
     from mvp.rig.process import rig_for_port
     rig = rig_for_port(adapter_values.get("rigPort", 0))
     if rig is None:
         return
-    stats = rig.stats_after_sessions(1)
+    stats = rig.stats_after_sessions(sessions)
     if stats:
         result.run["rig"] = {"engine": stats.get("engine", "python"), **stats}
 

@@ -31,7 +31,7 @@ Parameters of the law worth knowing (all documented in the modelDescription.xml)
   ``H_i <- H_i + (dF - H_i dA) dA^H / (dA^H dA)``. ``secantMinStep`` (default
   0.01) skips a line whose step ``|dA|`` is below that fraction of its target
   norm (noise-sized corrections); output ``secantUpdates[i]`` counts the
-  updates of line i. ``mvp.control_law`` is the float64 mirror of both laws.
+  updates of line i. ``tests/oracles/control_law.py`` is the float64 mirror of both laws (a test oracle).
 - ``ioDelay`` (Real, s, default 0): the loop's known transport delay from drive to
   measurement (a rig's I/O latency; the master sets it to commandLeadSamples x
   samplePeriod for the hardware adapter in real-time mode). At the configuration

@@ -1,4 +1,4 @@
-"""The controller's law in float64: the reference for ``modelica/MVP/Controller.mo``.
+"""Test oracle: the controller's law in float64, the reference for ``modelica/MVP/Controller.mo``.
 
 This module evaluates, in double precision, exactly what the Controller FMU
 computes in single precision (Rumoca's GALEC C), tick for tick:
