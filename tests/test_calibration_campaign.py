@@ -123,3 +123,16 @@ def test_the_calibration_drives_go_through_the_rig_as_a_session_of_their_own(tmp
     assert s["calibration"]["method"] == "self" and s["calibration"]["diagnostics"]["records"] == 18
     assert s["rig"]["sessions"] == 2                     # the calibration's, then the campaign's
     assert s["iterations"][-1]["interval_coverage"]["fraction"] >= 0.9
+
+
+def test_tools_that_hand_the_fmus_to_another_host_get_the_refined_axes(tmp_path):
+    """The composite FMU and the SSP take their start values from ``campaign.calibrated(plan)``:
+    with ``calibration = "self"`` the drives run there, and the controller's axes are the refined ones."""
+    p = campaign.plan(scenario.load(_scenario(tmp_path, name="cal-tools")))
+    nominal = [p.controller_values.get(f"sensorDirection[1,{j}]") for j in (1, 2, 3)]
+    q = campaign.calibrated(p)
+    refined = np.array([q.controller_values[f"sensorDirection[1,{j}]"] for j in (1, 2, 3)])
+    assert q.calibration.method == "self" and nominal == [None, None, None]
+    assert refined == pytest.approx(q.calibration.direction[0]) and abs(np.linalg.norm(refined) - 1.0) > 1e-4
+    assert campaign.calibrated(campaign.plan(scenario.load("trial2"))).controller_values == \
+        campaign.plan(scenario.load("trial2")).controller_values
