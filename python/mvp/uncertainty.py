@@ -129,7 +129,8 @@ class Budget:
         return rows
 
 
-def noise_sigma_dof(scenario: Scenario, calibration: cal.Calibration) -> tuple[np.ndarray, np.ndarray] | None:
+def noise_sigma_dof(scenario: Scenario, calibration: cal.Calibration,
+                    in_use: tuple[int, ...] | None = None) -> tuple[np.ndarray, np.ndarray] | None:
     """95 % half-widths (amplitude %, relative phase deg) of one window's noise as the scenario's
     noise model predicts it: white noise of density D over the Nyquist band, sigma = D sqrt(0.5/step)
     per sample, a phasor component sigma sqrt(2/N) over N samples, through the map ``T``. None
@@ -140,7 +141,7 @@ def noise_sigma_dof(scenario: Scenario, calibration: cal.Calibration) -> tuple[n
     h = scenario.simulation.step_s
     samples = max(1, int(round(scenario.controller.window_s / h)))
     sigma = n.density * math.sqrt(0.5 / h) * math.sqrt(2.0 / samples)
-    use = [k - 1 for k in calibration.in_use]
+    use = [k - 1 for k in (in_use or calibration.in_use)]
     S = np.hstack([calibration.direction, np.cross(calibration.position_m, calibration.direction)])[use]
     T = np.linalg.pinv(S)
     dof_sigma = sigma * np.sqrt(np.sum(T ** 2, axis=1))            # (6,) per component
@@ -153,16 +154,19 @@ def noise_sigma_dof(scenario: Scenario, calibration: cal.Calibration) -> tuple[n
     return amp, ph
 
 
-def budget(scenario: Scenario, calibration: cal.Calibration | None) -> Budget | None:
+def budget(scenario: Scenario, calibration: cal.Calibration | None,
+           in_use: tuple[int, ...] | None = None) -> Budget | None:
     """The budget of ``scenario`` with the controller's ``calibration`` (None when the scenario
-    states neither a sensor class nor an acquisition chain: its intervals are the noise's, as before)."""
+    states neither a sensor class nor an acquisition chain: its intervals are the noise's, as before).
+    ``in_use``: the channels (1-based) the controller fits with, if not all those the calibration
+    kept (the sensor check may exclude one during the campaign)."""
     a = scenario.acquisition
     if calibration is None and a is None:
         return None
     shape = (scenario.n_lines, 6)
     x = target_phasors(scenario)
     if calibration is not None:
-        ca, cp = cal.dof_uncertainty(calibration, x)
+        ca, cp = cal.dof_uncertainty(calibration, x, in_use=in_use)
         ca, cp = np.nan_to_num(ca), np.nan_to_num(cp)
     else:
         ca, cp = np.zeros(shape), np.zeros(shape)
@@ -178,7 +182,7 @@ def budget(scenario: Scenario, calibration: cal.Calibration | None) -> Budget | 
     zero = np.abs(x) == 0
     for arr in (ca, cp, chain_a, chain_p):
         arr[zero] = np.nan
-    predicted = noise_sigma_dof(scenario, calibration) if calibration is not None else None
+    predicted = noise_sigma_dof(scenario, calibration, in_use) if calibration is not None else None
     return Budget(ca, cp, chain_a, chain_p, calibration.method if calibration is not None else "none",
                   *(predicted if predicted is not None else (None, None)))
 

@@ -448,8 +448,11 @@ class Campaign:
         if not (self.controller_values.get("noiseWindows") or self.controller_values.get("identification")):
             ci = None             # no noise check: the controller reports no interval
         noise_ci = ci
-        if self.budget is not None:         # the noise's interval with the calibration's and the chain's
-            ci = np.stack(self.budget.combine(None if ci is None else ci[0], None if ci is None else ci[1]))
+        b = self.budget
+        if b is not None and self.calibration is not None and channels and channels != self.calibration.in_use:
+            b = budget(p.scenario, self.calibration, channels)     # the sensor check left a channel out
+        if b is not None:                   # the noise's interval with the calibration's and the chain's
+            ci = np.stack(b.combine(None if ci is None else ci[0], None if ci is None else ci[1]))
         last_tick = n_report - 1
         ticks = np.arange(max(1, last_tick - p.window_samples + 1), last_tick + 1)
         rows = window_rows(ticks - sample_lag)
