@@ -130,7 +130,7 @@ def test_state_space_frequency_response_is_the_inverse_frf(platform):
 
 
 def test_modal_frequencies_are_where_the_readme_lists_them(platform):
-    # README (modal frequencies): about 6.9, 6.9, 10.0, 23.2, 23.8, 23.8 Hz with this
+    # modelica/README.md (modal frequencies): about 6.9, 6.9, 10.0, 23.2, 23.8, 23.8 Hz with this
     # geometry convention; all below the 40-100 Hz lines.
     np.testing.assert_allclose(model.modal_frequencies_hz(platform), [6.9, 6.9, 10.0, 23.2, 23.8, 23.8], atol=0.05)
 

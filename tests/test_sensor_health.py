@@ -205,7 +205,7 @@ def test_twelve_channels_lower_the_noise_limited_error_by_the_predicted_factor(t
     errors left are the noise's) and four iterations: the RMS of the true complex errors over the
     line-DOFs, the iterations after F0 and 8 seeds, with the recommended twelve channels against
     the default six. The layouts' noise amplification predicts 1/sqrt(2) = 0.707 on every DOF
-    (python -m mvp sensors). Over 24 seeds (MVP_SENSOR_SEEDS=24) the ratio is 0.73 (README);
+    (python -m mvp sensors). Over 24 seeds (MVP_SENSOR_SEEDS=24) the ratio is 0.73 (modelica/README.md);
     resampling those 24 runs, 8 seeds give it with a standard deviation of about 0.06, so
     0.707 +- 0.18 (3 sigma)."""
     seeds = range(500, 500 + int(os.environ.get("MVP_SENSOR_SEEDS", "8")))

@@ -1,4 +1,4 @@
-"""Accelerometer layouts (mvp.sensors): the numbers the README's layout study quotes."""
+"""Accelerometer layouts (mvp.sensors): the numbers python/mvp/SENSORS_AND_FRF.md's layout study quotes."""
 import numpy as np
 import pytest
 
@@ -13,7 +13,7 @@ def study(platform):
 def test_the_default_layout_is_the_plants(platform):
     S = sensors.sensor_matrix(platform.sensor_positions, platform.sensor_directions)
     np.testing.assert_allclose(S, model.sensor_matrix(platform), rtol=0, atol=1e-15)   # unit axes
-    assert 13.5 < np.linalg.cond(S) < 14.5          # README: condition number about 14
+    assert 13.5 < np.linalg.cond(S) < 14.5          # SENSORS_AND_FRF.md: condition number about 14
     # six channels: least squares is the inverse, so the amplification is the rows' norms of S^-1
     np.testing.assert_allclose(sensors.noise_amplification(S), np.linalg.norm(np.linalg.inv(S), axis=1))
 

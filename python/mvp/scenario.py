@@ -150,7 +150,7 @@ PLAIN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
 #: largest target amplitude accepted (m/s2 for Ax Ay Az, rad/s2 for Arx Ary Arz). A sanity bound,
 #: not the platform's envelope (the force limit guards that, from F0 = H A, when the campaign is
 #: planned): micro-vibration targets are 1e-3 to 1e-1 (the paper's 0.01-0.06), the virtual
-#: prototype is characterised up to 3000 times those (180 m/s2, README), and 1e3 m/s2 (about
+#: prototype is characterised up to 3000 times those (180 m/s2, modelica/README.md), and 1e3 m/s2 (about
 #: 100 g) is already 16 mm of stroke at 40 Hz and 1 m at the platform's 5 Hz first mode.
 MAX_TARGET_AMPLITUDE = 1.0e3
 #: largest |target phase| accepted (deg): one turn either way (the controller FMU refuses >= 1e6)

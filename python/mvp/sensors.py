@@ -32,7 +32,7 @@ self-calibration from the controller's identification (``"self"``:
 layouts of :data:`CANDIDATES` (at most twelve channels each), :func:`format_capability` prints it
 and marks the DOF a tolerance cannot verify.
 
-``python -m mvp sensors`` prints both studies (README, "Accelerometers").
+``python -m mvp sensors`` prints both studies (python/mvp/SENSORS_AND_FRF.md, "Accelerometers").
 """
 from __future__ import annotations
 

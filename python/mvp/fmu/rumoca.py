@@ -3,7 +3,7 @@
 The ``rumoca`` wheel on PyPI parses, checks and simulates Modelica, but its
 ``fmi2`` target needs the compiler's ``fmu-packaging`` feature, which only a
 build from source has. This module follows the recipe measured in
-the measurements in README.md ("Notes for developers"):
+the measurements in fmus/README.md ("Notes for developers"):
 
 1. ``pip download --no-binary :all: rumoca==VERSION`` (pip stops at the
    metadata step because the sdist lacks ``vendor/diffsol`` but leaves the
