@@ -1,7 +1,8 @@
 """Files of a run: ``results/<scenario>/<run-id>/``, each written atomically.
 
 :class:`RunWriter` rewrites ``summary.json`` after every iteration (a run stopped
-early keeps its finished iterations) and writes ``table.txt``, ``series.npz`` and,
+early keeps its finished iterations) and writes ``table.txt``, ``table.csv`` and
+``series.npz`` / ``series.mat`` (:mod:`mvp.lab_files`: what a spreadsheet or MATLAB opens) and,
 through :mod:`mvp.plots`, the figures at the end. Every file is written to a
 temporary name in the same folder and renamed, so a reader never sees half a
 file, and the temporary is removed if writing fails or is interrupted.
@@ -19,12 +20,14 @@ from typing import Any
 
 import numpy as np
 
+from mvp import lab_files
 from mvp.paths import RESULTS_DIR
 from mvp.records import IterationRecord, Outcome, Series
 from mvp.report import format_milestones, format_table, summary
 from mvp.scenario import Scenario
 
-__all__ = ["RunWriter", "write_json", "write_text", "write_series", "read_series", "new_run_id", "link_latest"]
+__all__ = ["RunWriter", "write_json", "write_text", "write_series", "write_mat", "read_series", "new_run_id",
+           "link_latest"]
 
 
 
@@ -90,6 +93,16 @@ def write_series(path: Path, series: Series) -> None:
                 controller_input=series.controller_input.astype(np.float32),
                 leg_force_N=series.leg_force_N.astype(np.float32),
                 events=np.array(series.events, dtype=float).reshape(-1, 3))
+    _atomic(Path(path), write)
+
+
+def write_mat(path: Path, content: dict) -> None:
+    """``content`` as a MATLAB/Octave .mat file (scipy.io.savemat, version 5), atomically."""
+    from scipy.io import savemat
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as fh:
+            savemat(fh, content, do_compression=True, oned_as="column")
     _atomic(Path(path), write)
 
 
@@ -163,6 +176,10 @@ class RunWriter:
         self.records.append(record)
         self._write_summary(outcome or Outcome(status="running", simulated_time_s=record.time_s))
 
+    def _channels(self) -> int:
+        """Accelerometer channels in use (the controller's map's width, else the scenario's count)."""
+        return self.sensor_to_dof.shape[1] if self.sensor_to_dof is not None else self.scenario.sensors.channels
+
     def finish(self, outcome: Outcome, series: Series | None, plots: bool = True) -> Path:
         """Write everything that is left; returns the run directory. The final summary comes
         first; an interruption while writing the table, the series or the figures is recorded
@@ -172,8 +189,11 @@ class RunWriter:
         try:
             write_text(self.dir / "table.txt", format_table(self.scenario, self.records)
                        + "\n" + format_milestones(self.scenario, self.records))
+            write_text(self.dir / "table.csv", lab_files.table_csv(self.scenario, self.records))
             if series is not None and len(series):
                 write_series(self.dir / "series.npz", series.decimated(self.log_decimation))
+                write_mat(self.dir / "series.mat", lab_files.series_content(
+                    self.scenario, series.decimated(self.log_decimation), self._channels()))
                 if plots:
                     from mvp import plots as _plots
                     _plots.write_all(self.dir, self.scenario, self.records, series, self.sensor_to_dof)
