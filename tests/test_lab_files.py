@@ -1,5 +1,6 @@
-"""table.csv and series.mat of a run, read as a lab would (pandas, scipy.io.loadmat) and checked
-against summary.json: the same numbers, the units said, only the channels in use."""
+"""table.csv, series.mat and report.html of a run, read as a lab would (pandas, scipy.io.loadmat,
+the page's text) and checked against summary.json: the same numbers, the units said, only the
+channels in use, the verdict first, the figures inside the page."""
 import json
 import subprocess
 import sys
@@ -16,7 +17,7 @@ from mvp.paths import SCENARIOS_DIR
 def run_dir(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("lab")
     r = subprocess.run([sys.executable, "-m", "mvp", "simulate", SCENARIOS_DIR / "studies" / "bases" / "quick-trial2.toml",
-                        "--out", tmp, "--no-plots", "--quiet"], capture_output=True, text=True, timeout=300)
+                        "--out", tmp, "--quiet"], capture_output=True, text=True, timeout=300)
     assert r.returncode in (0, 1), r.stderr        # quick-trial2's short windows may end "diverged": files all the same
     return tmp / "quick-trial2" / "latest"
 
@@ -50,3 +51,16 @@ def test_series_mat_opens_with_the_channels_in_use_and_named_events(run_dir):
     assert names[0] and any(name.startswith("acquiring") for name in names)
     with np.load(run_dir / "series.npz") as z:              # the same samples as the npz
         np.testing.assert_allclose(m["leg_force_N"], z["leg_force_N"], rtol=1e-6)
+
+
+def test_report_html_opens_with_the_verdict_and_needs_no_network(run_dir):
+    summary = json.loads((run_dir / "summary.json").read_text())
+    page = (run_dir / "report.html").read_text()
+    body = page[page.index("<body>"):]
+    (v,) = summary["verdict"]
+    first = body.index('class="verdict')
+    assert body.index(f"{v['amplitude_tolerance_pct']:g} % / 1&deg;: {v['overall'].upper()}") > first
+    assert first < body.index("<h2>")                      # the verdict comes before every table
+    assert page.count('src="data:image/png;base64,') == 5   # every figure embedded
+    assert "http://" not in page and "https://" not in page and "<script" not in page
+    assert f"Final acquisition (iteration {summary['iterations'][-1]['iteration']})" in page

@@ -204,7 +204,7 @@ def write_all(directory: Path, scenario: Scenario, records: list[IterationRecord
     if not records or len(series) < 2:
         return written
     figures = {
-        "time_response.png": lambda: time_response(scenario, series, records, iteration=min(1, records[-1].iteration)),
+        "time_response.png": lambda: time_response(scenario, series, records, iteration=records[-1].iteration),
         "amplitude_vs_iteration.png": lambda: amplitude_vs_iteration(scenario, records),
         "phase_vs_iteration.png": lambda: phase_vs_iteration(scenario, records),
         "errors_vs_iteration.png": lambda: errors_vs_iteration(scenario, records),

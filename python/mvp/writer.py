@@ -2,8 +2,8 @@
 
 :class:`RunWriter` rewrites ``summary.json`` after every iteration (a run stopped
 early keeps its finished iterations) and writes ``table.txt``, ``table.csv`` and
-``series.npz`` / ``series.mat`` (:mod:`mvp.lab_files`: what a spreadsheet or MATLAB opens) and,
-through :mod:`mvp.plots`, the figures at the end. Every file is written to a
+``series.npz`` / ``series.mat`` (:mod:`mvp.lab_files`: what a spreadsheet or MATLAB opens),
+through :mod:`mvp.plots` the figures, and ``report.html`` (:mod:`mvp.report_html`) at the end. Every file is written to a
 temporary name in the same folder and renamed, so a reader never sees half a
 file, and the temporary is removed if writing fails or is interrupted.
 summary.json is standard JSON: NaN and infinities are written as null.
@@ -24,6 +24,7 @@ from mvp import lab_files
 from mvp.paths import RESULTS_DIR
 from mvp.records import IterationRecord, Outcome, Series
 from mvp.report import format_milestones, format_table, summary
+from mvp.report_html import report_html
 from mvp.scenario import Scenario
 
 __all__ = ["RunWriter", "write_json", "write_text", "write_series", "write_mat", "read_series", "new_run_id",
@@ -126,6 +127,31 @@ def link_latest(run_dir: Path) -> None:
         raise
 
 
+def check_results_folder(folder: Path, option: str = "--out", latest: bool = True) -> None:
+    """Make ``folder`` (a scenario's results folder, ``<out>/<scenario>``) if it does not exist and
+    check that a file can be written in it and (``latest``) that its ``latest`` link can be
+    replaced: ValueError naming the path and what was expected, before anything runs
+    (``option`` names where the path came from)."""
+    folder = Path(folder)
+    for p in (folder, *folder.parents):        # the first that exists must be a folder
+        if p.exists():
+            if not p.is_dir():
+                raise ValueError(f"{option}: {p} is a file; expected a directory there (or nothing)")
+            break
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-test.", suffix=".tmp", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ValueError(f"{option}: cannot write in {folder} ({exc.strerror or exc}); expected a writable "
+                         f"directory") from None
+    link = folder / "latest"
+    if latest and link.is_dir() and not link.is_symlink():
+        raise ValueError(f"{option}: {link} is a directory; expected the link to the newest run there (or "
+                         f"nothing): move it away")
+
+
 def new_run_id(plant_label: str, seed: int) -> str:
     """``20250101T120000Z-simplified-s1`` (UTC)."""
     stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
@@ -197,6 +223,8 @@ class RunWriter:
                 if plots:
                     from mvp import plots as _plots
                     _plots.write_all(self.dir, self.scenario, self.records, series, self.sensor_to_dof)
+            write_text(self.dir / "report.html", report_html(summary(self.scenario, self.records, outcome, self.run),
+                                                             self.dir, series.events if series is not None else None))
         except KeyboardInterrupt as exc:
             self._write_summary(Outcome(
                 status="interrupted", message=f"interrupted while writing the results ({exc or 'SIGINT'}); "
