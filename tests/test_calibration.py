@@ -13,6 +13,7 @@ from scipy import signal
 
 from mvp import calibration as C
 from mvp import model, scenario, sensors
+from mvp.uncertainty import K_SYSTEMATIC
 
 ONE_PCT = C.SensorClass(0.01, 0.01, 0.5)
 SIGMA = 1e-5            # each phasor component of a channel, m/s2 (as the capability study assumes)
@@ -358,11 +359,11 @@ def test_the_capability_study(targets):
     by = {r["layout"]: r for r in rows_}
     # no redundancy, nothing to self-calibrate
     assert by["default"]["self"]["amplitude_pct"] == pytest.approx(by["default"]["none"]["amplitude_pct"], rel=1e-9)
-    # 1.96 sigma, the max over the lines of dof_uncertainty
+    # K_SYSTEMATIC sigma (a campaign's coverage factor of a systematic term), the max over the lines
     r12 = by["recommended"]
     p12 = model.load_platform(nSensors=12)
     amp, _ = C.dof_uncertainty(C.Calibration.nominal(p12.sensor_positions, p12.sensor_directions, ONE_PCT), targets)
-    assert r12["none"]["amplitude_pct"]["Ax"] == pytest.approx(1.96 * amp[:, 0].max(), rel=1e-12)
+    assert r12["none"]["amplitude_pct"]["Ax"] == pytest.approx(K_SYSTEMATIC * amp[:, 0].max(), rel=1e-12)
     # a wider circle verifies the rotations better; self-calibration the horizontal translations
     wide, narrow = by["4 triaxial, 0.30 m"]["none"], by["4 triaxial"]["none"]
     assert wide["amplitude_pct"]["Arx"] < narrow["amplitude_pct"]["Arx"] / 2
@@ -370,7 +371,7 @@ def test_the_capability_study(targets):
         assert r["self"]["amplitude_pct"]["Ax"] < r["none"]["amplitude_pct"]["Ax"]
     text = sensors.format_capability(rows_, tolerance=(1.0, 1.0))
     assert "recommended (nSensors = 12)" in text and "*: not verifiable at +-1 % / +-1 deg" in text
-    # the default layout cannot verify any DOF to 1 % / 1 deg with 1 % sensors (Ax: 1.96 %, the
+    # the default layout cannot verify any DOF to 1 % / 1 deg with 1 % sensors (Ax: 2.6 %, the
     # rotations tens of percent); with 0.2 % sensors its translations it can, its rotations not
     default_line = next(line for line in text.splitlines() if line.startswith("default"))
     assert default_line.count("*") == 6
