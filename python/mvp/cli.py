@@ -168,7 +168,7 @@ def _check_options(args) -> None:
 def simulate(args: argparse.Namespace) -> int:
     from mvp.cosim.campaign import GOOD_ENDINGS
     from mvp.records import Outcome
-    from mvp.writer import RunWriter, new_run_id
+    from mvp.writer import RunWriter, check_results_folder, new_run_id
     interrupts = Interrupts().install()
     writer = None
     try:
@@ -185,6 +185,7 @@ def simulate(args: argparse.Namespace) -> int:
             p = make_plan(with_coupling(sc, "jacobi"), p.plant)
             sc = p.scenario
         master = _load_master(args.master)
+        check_results_folder(Path(args.out) / sc.name, f"--out {args.out}")
         run = {"run_id": new_run_id(p.plant.label, sc.noise.seed), "master": args.master,
                "command": " ".join(["python -m mvp"] + sys.argv[1:]) if sys.argv else ""}
         writer = RunWriter(sc, run, args.out, log_decimation=args.log_decimation,
@@ -217,6 +218,14 @@ def simulate(args: argparse.Namespace) -> int:
         if writer is not None:
             writer.finish(Outcome(status="error", message=str(exc)), None, plots=False)
         return _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__, 1)
+    except OSError as exc:               # the results could not be written while running (e.g. a full disk)
+        if writer is not None and not writer.finished:
+            try:
+                writer.finish(Outcome(status="error", message=f"writing the results failed: {exc}"), None,
+                              plots=False)
+            except OSError:
+                pass
+        return _fail(f"writing the results failed: {exc}", 1)
     except KeyboardInterrupt:
         if writer is not None and not writer.finished:
             writer.finish(Outcome(status="interrupted", message=interrupts.describe()), None, plots=False)
@@ -272,15 +281,18 @@ def measure_frf(args: argparse.Namespace) -> int:
     import numpy as np
     from mvp import frf, model
     from mvp.cosim.openloop import measure_frf as run
-    from mvp.writer import new_run_id, write_json
+    from mvp.writer import check_results_folder, new_run_id, write_json
     interrupts = Interrupts().install()
     try:
+        if args.out.exists() and not args.out.is_dir():
+            raise ValueError(f"--out {args.out} is a file; it must be a directory (or not exist yet)")
         p = _prepare(args.scenario, args.plant, {"noise": False} if args.no_noise else {})
         settings = frf.FRFSettings(f_min_Hz=args.band[0], f_max_Hz=args.band[1], period_s=args.period,
                                    patterns=args.patterns, periods=args.periods, settle_s=args.settle,
                                    leg_force_rms_N=args.level, seed=args.seed)
         settings.check(p.step_s)
         sc = p.scenario
+        check_results_folder(Path(args.out) / sc.name, f"--out {args.out}", latest=False)   # before measuring
         print(f"{sc.name}: FRF of {p.plant.fmu.name} ({p.plant.label}), {settings.f_min_Hz:g}-"
               f"{settings.f_max_Hz:g} Hz every {1 / settings.period_s:g} Hz, {settings.patterns} patterns")
         result = run(p, settings, noise=not args.no_noise)
@@ -368,7 +380,20 @@ def list_scenarios() -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line; a scenario error a tool did not catch is one line and exit code 2, an
+    interruption no command caught one line and 128 + the signal (``python -m mvp`` installs the
+    handlers before anything is imported, see :mod:`mvp.__main__`)."""
     argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        return _main(argv)
+    except scen.ScenarioError as exc:
+        return _fail(str(exc))
+    except KeyboardInterrupt:
+        interrupts = Interrupts()           # the signal some instance received (Interrupts.received)
+        return _fail(interrupts.describe(), interrupts.exit_code())
+
+
+def _main(argv: list[str]) -> int:
     if argv and argv[0] in TOOLS:
         module = importlib.import_module(TOOLS[argv[0]][0])
         return module.main(argv[1:])

@@ -5,7 +5,10 @@ and systemd send) raise KeyboardInterrupt once; later ones are ignored, so that
 the clean-up (the rig's ramp-down and goodbye, shutting a cluster down, the final
 summary) is not itself interrupted. ``signum`` is the first signal received;
 ``exit_code()`` is 128 + its number (130 for Ctrl-C, 143 for SIGTERM, 129 for
-SIGHUP); ``restore()`` puts the previous handlers back.
+SIGHUP); ``restore()`` puts the previous handlers back. ``Interrupts.received`` is the
+first signal any of them received in this process: ``python -m mvp`` installs one before
+it imports anything (a Ctrl-C while the modules load), the commands install their own,
+and what no command caught ends at the top with the signal's exit code.
 """
 from __future__ import annotations
 
@@ -16,6 +19,8 @@ __all__ = ["Interrupts"]
 
 class Interrupts:
     SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    #: the first signal any instance received in this process (None: none yet)
+    received: int | None = None
 
     def __init__(self):
         self.signum: int | None = None
@@ -33,10 +38,18 @@ class Interrupts:
     def _handler(self, signum, frame) -> None:
         if self.signum is None:
             self.signum = signum
+            if Interrupts.received is None:
+                Interrupts.received = signum
             raise KeyboardInterrupt(signal.Signals(signum).name)
 
+    def _signal(self) -> int | None:
+        """This instance's signal, else the one another instance received (an interruption that
+        reached the top level through a command with handlers of its own)."""
+        return self.signum or Interrupts.received
+
     def exit_code(self) -> int:
-        return 128 + (self.signum or signal.SIGINT)
+        return 128 + (self._signal() or signal.SIGINT)
 
     def describe(self) -> str:
-        return "interrupted by " + (signal.Signals(self.signum).name if self.signum else "the user")
+        signum = self._signal()
+        return "interrupted by " + (signal.Signals(signum).name if signum else "the user")

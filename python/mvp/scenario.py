@@ -141,7 +141,7 @@ from typing import Any, Mapping
 from mvp import contract
 from mvp.contract import DOF_NAMES, DOF_UNITS, MAX_LINES, start_values  # noqa: F401  (re-exported)
 from mvp.paths import SCENARIOS_DIR
-from mvp.rig.settings import RIG_SETTINGS_DEFAULTS
+from mvp.rig.settings import RIG_SETTINGS_DEFAULTS, RIG_SETTINGS_RULES, rig_setting_problem
 
 COUPLINGS = ("gauss-seidel", "jacobi")
 
@@ -921,20 +921,21 @@ def _sensor_faults(t: _Table, n: int) -> tuple[SensorFault, ...]:
 
 
 def _rig_settings(t: _Table) -> dict[str, Any]:
-    """The ``[rig]`` table, checked against the rig emulator's settings and their types."""
+    """The ``[rig]`` table, checked against the rig emulator's settings, their types and their
+    ranges (mvp.rig.settings.RIG_SETTINGS_RULES: the modes, probabilities 0..1, a real-time factor
+    > 0, times >= 0)."""
     if not t.data:
         return {}
     out = {}
     for key in list(t.data):
         if key not in RIG_SETTINGS_DEFAULTS:
             raise t.error(key, "a rig setting (one of: " + ", ".join(sorted(RIG_SETTINGS_DEFAULTS)) + ")")
-        default = RIG_SETTINGS_DEFAULTS[key]
-        if isinstance(default, str):
-            out[key] = t.string(key)
-        elif isinstance(default, int) and not isinstance(default, bool) and key.endswith(("seed", "samples")):
-            out[key] = t.integer(key, minimum=0)
-        else:
-            out[key] = t.number(key, minimum=0.0)
+        value = t.raw(key)
+        expected = rig_setting_problem(key, value)
+        if expected:
+            raise t.error(key, expected, value)
+        kind = RIG_SETTINGS_RULES[key]["kind"]
+        out[key] = value if kind in ("string", "choice", "integer") else float(value)
     return out
 
 

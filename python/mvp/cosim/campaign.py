@@ -235,15 +235,52 @@ def preflight(p: Plan) -> None:
     """The FMUs' own checks before anything steps (raises :class:`ScenarioError` naming the FMU's
     reason): the controller and the plant physics are instantiated and initialised with the
     plan's start values and freed again. The controller checks every setting there, including
-    that the initial drive F0 = H A stays within its force limit."""
+    that the initial drive F0 = H A stays within its force limit. The plant physics also takes
+    one communication step with every leg at the force limit (the largest drive the campaign
+    may apply): a parameter it initialises with but cannot simulate (``legStiffness = 1e300``:
+    a non-finite derivative, which the FMU reports without a reason) is named by stepping
+    again with each of the scenario's plant parameters at the FMU's default."""
     sc = p.scenario
     for field_name, name, fmu, values in (("controller", "controller", p.controller_fmu, p.controller_values),
                                           ("plant.parameters", "plant", p.physics_fmu, p.plant_values)):
         try:
-            with Instance(name, fmu, values):
-                pass
+            with Instance(name, fmu, values) as inst:
+                failure = _first_step(inst, p) if name == "plant" else None
         except FMUError as exc:
             raise ScenarioError(sc.path, field_name, f"values {fmu.stem} accepts", str(exc)) from None
+        if failure is not None:
+            raise _step_culprit(p, failure)
+
+
+def _first_step(inst: Instance, p: Plan) -> FMUError | None:
+    """One step of the plant physics ``inst`` from 0 with every leg at the force limit: its error, or None."""
+    force = float(p.scenario.controller.force_limit_N)
+    try:
+        inst.set_reals({n: force for n in contract.vector(contract.LEG_FORCE, 6)})
+        inst.step(0.0, p.step_s)
+    except FMUError as exc:
+        return exc
+    return None
+
+
+def _step_culprit(p: Plan, failure: FMUError) -> ScenarioError:
+    """The error for a plant that initialises but fails its first step: names the scenario's plant
+    parameter without which it steps (the first such, in the file's order), else all of them."""
+    sc, fmu = p.scenario, p.physics_fmu
+    reason = str(failure)
+    for key, value in sc.plant.parameters.items():
+        names = {key} | {f"{key}[{i + 1}]" for i in range(len(value))} if isinstance(value, list) else {key}
+        try:
+            with Instance("plant", fmu, {k: v for k, v in p.plant_values.items() if k not in names}) as inst:
+                if _first_step(inst, p) is not None:
+                    continue
+        except FMUError:
+            continue
+        return ScenarioError(sc.path, f"plant.parameters.{key}", f"a value {fmu.stem} can simulate (its first step, "
+                             f"legs at the force limit of {sc.controller.force_limit_N:g} N, fails with it: {reason}; "
+                             f"with {fmu.stem}'s default it does not)", value)
+    return ScenarioError(sc.path, "plant.parameters", f"values {fmu.stem} can simulate (its first step, legs at the "
+                         f"force limit of {sc.controller.force_limit_N:g} N, fails)", reason)
 
 
 # ---------------------------------------------------------------------------

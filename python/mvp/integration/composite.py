@@ -189,11 +189,15 @@ def configuration(scenario: Scenario, mounting_height_m: float = 0.0) -> tuple[C
             units.setdefault(u.name, u)
     md.unitDefinitions = list(units.values())
 
-    time_var = ModelVariable(name="time", valueReference=0, type="Real", causality="independent",
-                             variability="continuous", description="simulation time")
-    time_var.canHandleMultipleSetPerTimeInstant = False
-    md.modelVariables.append(time_var)
+    # No explicit "time": FMI 2.0 has it implicitly when no variable is "independent", and an
+    # explicit one (which may carry neither start nor initial) makes FMI Library, libcosim's
+    # reader, log "Start attribute is required ..." for it. The container's value reference 0
+    # stays its time; the composite's variables are value references 1, 2, ... (vr()), which
+    # is how the container maps them (container.json: variable k is value reference k + 1).
     mappings: dict[ModelVariable, list[tuple[Component, ModelVariable]]] = {}
+
+    def vr() -> int:
+        return len(md.modelVariables) + 1
 
     def add(v: ModelVariable, targets: list[tuple[str, str]]) -> None:
         md.modelVariables.append(v)
@@ -202,28 +206,28 @@ def configuration(scenario: Scenario, mounting_height_m: float = 0.0) -> tuple[C
     ctrl_values, plant_values = p.controller_values, p.plant_values
     for name, value in ctrl_values.items():
         public = name if _base(name) in TARGET_PARAMETERS else f"controller.{name}"
-        add(_variable(public, len(md.modelVariables), var["controller"][name], "parameter", value),
+        add(_variable(public, vr(), var["controller"][name], "parameter", value),
             [("controller", name)])
     for name, value in plant_values.items():
         targets = [("plant", name)] + ([("loads", name)] if _base(name) in PAYLOAD_PARAMETERS else [])
-        add(_variable(f"plant.{name}", len(md.modelVariables), var["plant"][name], "parameter", value), targets)
+        add(_variable(f"plant.{name}", vr(), var["plant"][name], "parameter", value), targets)
     for name in var["loads"]:          # payload parameters the scenario leaves at the default (no payload)
         if _base(name) in PAYLOAD_PARAMETERS and name not in plant_values:
-            add(_variable(f"plant.{name}", len(md.modelVariables), var["plant"][name], "parameter",
+            add(_variable(f"plant.{name}", vr(), var["plant"][name], "parameter",
                           float(var["plant"][name].start or 0.0)), [("plant", name), ("loads", name)])
-    add(_variable("mountingHeight", len(md.modelVariables), var["loads"]["mountingHeight"], "parameter",
+    add(_variable("mountingHeight", vr(), var["loads"]["mountingHeight"], "parameter",
                   mounting_height_m), [("loads", "mountingHeight")])
     if "enable" in var["controller"] and var["controller"]["enable"].causality == "input":
         like = var["controller"]["enable"]          # the controller's run/stop input, once it has one
-        v = ModelVariable(name="enable", valueReference=len(md.modelVariables), type=like.type, causality="input",
+        v = ModelVariable(name="enable", valueReference=vr(), type=like.type, causality="input",
                           variability=like.variability, description=like.description)
         v.start, v.canHandleMultipleSetPerTimeInstant = like.start if like.start is not None else "1", False
         add(v, [("controller", "enable")])
     for public, comp, name, size in OUTPUTS:
         for p, n in zip(vector(public, size), vector(name, size)):
-            add(_variable(p, len(md.modelVariables), var[comp][n], "output"), [(comp, n)])
+            add(_variable(p, vr(), var[comp][n], "output"), [(comp, n)])
     for name in STATUS_OUTPUTS:
-        add(_variable(name, len(md.modelVariables), var["controller"][name], "output"), [("controller", name)])
+        add(_variable(name, vr(), var["controller"][name], "output"), [("controller", name)])
     md.outputs = [Unknown(index=i + 1, variable=v) for i, v in enumerate(md.modelVariables) if v.causality == "output"]
     md.initialUnknowns = [Unknown(index=u.index, variable=u.variable) for u in md.outputs]
 
@@ -371,7 +375,10 @@ def host_step_cost_s(fmu: Path | str, host: str, steps: int = 5000, step_s: floa
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m mvp composite``: exit 2 (one line) for a scenario that cannot be built, 1 for an
+    FMU that fmpy's validation finds a problem in."""
     import argparse
+    import sys
     from fmpy.validation import validate_fmu
     from mvp.scenario import load
     p = argparse.ArgumentParser(prog="python -m mvp composite", description=__doc__.splitlines()[0])
@@ -379,8 +386,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, help="the FMU to write (default fmus/build/MVPClosedLoop-<scenario>.fmu)")
     p.add_argument("--mounting-height", type=float, default=0.0, help="interface point above O (m)")
     args = p.parse_args(argv)
-    sc = load(args.scenario)
-    out = build(sc, args.out or paths.BUILD_DIR / f"MVPClosedLoop-{sc.name}.fmu", args.mounting_height)
+    try:
+        sc = load(args.scenario)
+        out = build(sc, args.out or paths.BUILD_DIR / f"MVPClosedLoop-{sc.name}.fmu", args.mounting_height)
+    except (ValueError, OSError) as exc:     # a scenario error (ScenarioError), the rig, a missing FMU, --out
+        print(f"mvp: {exc}", file=sys.stderr)
+        return 2
+    except RuntimeError as exc:              # an FMU failed (an in-situ calibration's drives)
+        print(f"mvp: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 1
     problems = validate_fmu(str(out))
     print(f"{out}: " + ("fmpy's validation found no problem" if not problems else "INVALID"))
     for problem in problems:

@@ -261,7 +261,15 @@ def _annotated_step_ns(ssd: ET.Element) -> int:
     return lm.step_size_ns(float(step))
 
 
+def _fail(message: str, code: int = 2) -> int:
+    import sys
+    print(f"mvp: {message}", file=sys.stderr)
+    return code
+
+
 def main(argv: list[str] | None = None) -> int:
+    """``python -m mvp ssp``: exit 2 (one line) for a scenario or an --out that cannot be packaged,
+    1 for an invalid package or a failed run."""
     import argparse
     from mvp.paths import RESULTS_DIR
     from mvp.scenario import load
@@ -272,8 +280,13 @@ def main(argv: list[str] | None = None) -> int:
                    help="also run the package with libcosim's SSP loader and compare its final amplitudes and "
                         "phases with the fmpy master's (same scenario, no noise, Jacobi coupling)")
     args = p.parse_args(argv)
-    sc = load(args.scenario)
-    out = export(sc, args.out or RESULTS_DIR / sc.name / f"{sc.name}.ssp")
+    try:
+        sc = load(args.scenario)
+        out = export(sc, args.out or RESULTS_DIR / sc.name / f"{sc.name}.ssp")
+    except (ValueError, OSError) as exc:         # a scenario error (ScenarioError), the rig, an unwritable --out
+        return _fail(str(exc))
+    except RuntimeError as exc:                  # an FMU failed (an in-situ calibration's drives)
+        return _fail(str(exc).splitlines()[0], 1)
     problems = validate(out)
     print(f"{out}: " + ("valid (SSP 1.0 schema, fmpy's reader)" if not problems else "INVALID"))
     for problem in problems:
@@ -282,10 +295,13 @@ def main(argv: list[str] | None = None) -> int:
         import time
         from mvp.cosim import fmpy_master as master
         from mvp.cosim.libcosim_master import with_coupling
-        ref = master.run_closed_loop(with_coupling(sc.with_overrides(noise=False), "jacobi"))
-        last = ref.records[-1]
-        t0 = time.perf_counter()
-        got = simulate_with_libcosim(out, last.time_s)
+        try:
+            ref = master.run_closed_loop(with_coupling(sc.with_overrides(noise=False), "jacobi"))
+            last = ref.records[-1]
+            t0 = time.perf_counter()
+            got = simulate_with_libcosim(out, last.time_s)
+        except RuntimeError as exc:
+            return _fail(str(exc).splitlines()[0], 1)
         wall = time.perf_counter() - t0
         rel = float(np.max(np.abs(got["measAmp"] / last.measured_amplitude - 1.0)))
         dphi = float(np.max(np.abs(got["measPhase"] - last.measured_phase_deg)))

@@ -186,6 +186,10 @@ def _run_study(study, run, args, argv, interrupts: Interrupts) -> int:
     from mvp.study.worker import columns
     kinds = columns(study)
     done = {i for i in run.rows(kinds) if i < study.samples}
+    if run.skipped:
+        print(f"mvp study: warning: {run.store}: skipped {len(run.skipped)} line(s) that are not rows (cut short "
+              f"or not UTF-8 JSON: line {', '.join(map(str, run.skipped[:5]))}"
+              f"{', ...' if len(run.skipped) > 5 else ''}); a sample without a row runs again", file=sys.stderr)
     todo = [i for i in range(study.samples) if i not in done]
     run_info = {"command": _command(argv), "resume": f"python -m mvp study {args.study} --out {args.out} "
                                                     f"--resume {run.id}"}

@@ -72,6 +72,16 @@ NOISE_SEED_MODES = ("base", "per-sample")
 MAX_SAMPLES = 1_000_000
 #: a truncated normal must keep at least this probability of its normal (else the bounds are a typo)
 MIN_TRUNCATED_MASS = 1e-9
+#: the plant parameters' valid ranges where the plants state them (modelica/MVP/PlatformParameters.mo,
+#: the controller's parameterProblem for the same names): name -> (bound, the bound allowed?, unit)
+VALID_RANGES = {
+    "payloadMass": (0.0, True, "kg"),
+    "payloadInertia": (0.0, True, "kg.m2"),
+    "massScale": (0.0, False, ""),
+    "inertiaScale": (0.0, False, ""),
+    "legStiffness": (0.0, False, "N/m"),
+    "legDamping": (0.0, True, "N.s/m"),
+}
 
 
 class StudyError(ScenarioError):
@@ -330,8 +340,31 @@ def _parameters(t: _StudyTable, base: Scenario, model_description, path: Path, m
                              f"{list(nominal) if isinstance(nominal, tuple) else nominal} (the base scenario's, or "
                              f"{model}'s default), and a relative deviation of zero is zero; give absolute values",
                              True)
+        _check_range(path, field_name, key, dist, nominal, model)
         draws.append(Draw(name=key, distribution=dist, nominal=nominal, size=size))
     return draws
+
+
+def _check_range(path: Path, field_name: str, key: str, dist: Distribution, nominal: float | tuple[float, ...],
+                 model: str) -> None:
+    """Refuse a distribution of ``key`` whose draws the plant would refuse (:data:`VALID_RANGES`):
+    a bounded one (uniform, truncnormal) must lie within the range, a normal must be centred in it."""
+    if key not in VALID_RANGES:
+        return
+    bound, allowed, unit = VALID_RANGES[key]
+    xs = (dist.mean, dist.mean) if dist.kind == "normal" else dist.bounds()
+    values = [n * (1.0 + x) if dist.relative else x for n in (nominal if isinstance(nominal, tuple) else (nominal,))
+              for x in xs]
+    lowest, highest = min(values), max(values)
+    if lowest > bound or (allowed and lowest == bound):
+        return
+    if dist.kind == "normal":
+        where = f"are centred on {lowest:g}" + (f" to {highest:g}" if highest != lowest else "")
+    else:
+        where = f"lie in [{lowest:g}, {highest:g}]"
+    raise StudyError(path, field_name, f"a distribution within the valid range of {key} ({'>=' if allowed else '>'} "
+                     f"{bound:g}{' ' + unit if unit else ''}, {model}'s own check): its draws {where}",
+                     {k: v for k, v in dataclasses.asdict(dist).items() if v is not None and v is not False})
 
 
 def parse(data: dict[str, Any], path: Path | str) -> Study:

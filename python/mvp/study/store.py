@@ -104,6 +104,7 @@ class StudyRun:
         self.study, self.dir, self.meta = study, Path(directory), meta
         self.id = self.dir.name
         self.store = self.dir / "samples.jsonl"
+        self.skipped: list[int] = []       # lines of the store the last rows() skipped
         self._fh = None
 
     # ---- making and opening ------------------------------------------------------------
@@ -170,8 +171,10 @@ class StudyRun:
             self._fh = None
 
     def rows(self, kinds: dict[str, str]) -> dict[int, dict[str, Any]]:
-        """The stored rows by sample id (deduplicated, first wins)."""
-        return read_rows(self.store, kinds)
+        """The stored rows by sample id (deduplicated, first wins); ``skipped`` is then the numbers
+        of the lines that were not rows (cut short, not UTF-8 JSON)."""
+        self.skipped = []
+        return read_rows(self.store, kinds, self.skipped)
 
     def link_latest(self) -> None:
         link_latest(self.dir)
@@ -186,19 +189,24 @@ def _json_row(row: dict[str, Any]) -> dict[str, Any]:
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
 
 
-def read_rows(path: Path, kinds: dict[str, str]) -> dict[int, dict[str, Any]]:
-    """Rows of a samples.jsonl by sample id: a line that does not parse (cut short by a crash) is
-    skipped, a sample id seen before is ignored, missing floats come back as NaN."""
+def read_rows(path: Path, kinds: dict[str, str], skipped: list[int] | None = None) -> dict[int, dict[str, Any]]:
+    """Rows of a samples.jsonl by sample id: a line that does not parse (cut short by a crash, or
+    bytes that are not UTF-8) is skipped, and its number (from 1) appended to ``skipped``; a
+    sample id seen before is ignored, missing floats come back as NaN."""
     out: dict[int, dict[str, Any]] = {}
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        data = Path(path).read_bytes()
     except FileNotFoundError:
         return out
-    for line in text.splitlines():
+    for number, raw in enumerate(data.split(b"\n"), 1):
+        if not raw.strip():
+            continue
         try:
-            row = json.loads(line)
+            row = json.loads(raw.decode("utf-8"))
             sample = int(row["sample"])
-        except (ValueError, KeyError, TypeError):
+        except (ValueError, KeyError, TypeError):        # UnicodeDecodeError is a ValueError
+            if skipped is not None:
+                skipped.append(number)
             continue
         if sample in out:
             continue
