@@ -30,8 +30,10 @@ fmus: venv
 export: venv
 	$(PY) -m mvp export
 
+# The suite on both cores (pytest-xdist), then the timing- and signal-sensitive tests alone.
 test: fmus
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q -n 2 -m "not serial" tests
+	$(PY) -m pytest -q -m serial tests
 
 simulate: fmus
 	$(PY) -m mvp simulate $(SCENARIO) $(if $(PLANT),--plant $(PLANT)) $(if $(MASTER),--master $(MASTER))

@@ -9,6 +9,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 from mvp.paths import built_fmu  # noqa: E402
 
 
+def pytest_configure(config):
+    config.addinivalue_line("markers", "serial: timing- or signal-sensitive; `make test` runs these alone, after "
+                                       "the rest has run on both cores (pytest-xdist)")
+
+
 def _require(model: str) -> Path:
     path = built_fmu(model)
     if not path.exists():

@@ -237,6 +237,7 @@ def test_corrupted_frames_are_rejected_counted_and_never_applied(adapter_fmu, si
 
 # ---- real time ----------------------------------------------------------------------------
 
+@pytest.mark.serial
 def test_realtime_with_loss_and_jitter_completes_and_counts(adapter_fmu, simplified_fmu):
     """Real-time mode, 2 % loss and 1 ms jitter each way, at 1 kHz for 3 s: the run completes and
     the counters report the faults. The rig applies the command of step k at sample k + L

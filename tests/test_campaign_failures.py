@@ -183,6 +183,9 @@ def interrupted(*args, **kwargs):
     return original(*args, **kwargs)
 target.{function} = interrupted
 from mvp.cli import main
+
+#: timing- and signal-sensitive: run alone, after the parallel part of the suite (Makefile)
+pytestmark = pytest.mark.serial
 sys.exit(main(sys.argv[1:]))
 """
 

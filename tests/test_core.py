@@ -285,6 +285,7 @@ def test_the_rig_in_lockstep_through_the_core(adapter_fmu, monkeypatch, engine):
 
 # ---- real time ----------------------------------------------------------------------------
 
+@pytest.mark.serial
 def test_a_paced_run_logs_its_timing():
     """A fraction of a second at 1x: the timing log is there and adds up (no timing asserted)."""
     s = quick(noise=True, iterations=1, stop_time_s=0.3)
@@ -309,6 +310,7 @@ def test_a_paced_run_logs_its_timing():
     assert "timing" not in fast.run
 
 
+@pytest.mark.serial
 def test_a_paced_campaign_handles_its_status_changes_aside_with_the_same_bits():
     """Paced, the records are built in a thread while the core steps on: still the Python loop's
     campaign bit for bit, and a callback that raises still ends the run at its own step."""

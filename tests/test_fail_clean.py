@@ -24,6 +24,9 @@ from mvp.paths import SCENARIOS_DIR
 
 from test_campaign_failures import ENV, mvp, quick_toml, runs, summary
 
+#: timing- and signal-sensitive: run alone, after the parallel part of the suite (Makefile)
+pytestmark = pytest.mark.serial
+
 
 def clean_error(r: subprocess.CompletedProcess | tuple[int, str], prefix: str = "mvp: ") -> str:
     """The one-line message of a failed command: no traceback, one line starting with ``prefix``."""

@@ -229,6 +229,7 @@ def test_watchdog_ramps_the_drive_to_zero(simplified_fmu):
     assert np.all(np.diff(np.abs(ramp), axis=0) <= 1e-15)   # monotonic towards zero
 
 
+@pytest.mark.serial
 def test_realtime_watchdog_ramps_down_on_the_rig_clock(simplified_fmu):
     """Real time: the rig's clock starts with the first command and runs on without commands
     (holding the last one, flagged late); after the watchdog timeout the drive ramps to zero,

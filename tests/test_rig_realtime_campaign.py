@@ -30,11 +30,15 @@ import json
 import re
 
 import numpy as np
+import pytest
 
 from mvp import report, scenario as scen, writer
 from mvp.cosim import core
 from mvp.cosim.campaign import resolve_plant
 from mvp.cosim.fmpy_master import run_closed_loop
+
+#: timing- and signal-sensitive: run alone, after the parallel part of the suite (Makefile)
+pytestmark = pytest.mark.serial
 
 
 def _campaign(s, capsys):
