@@ -44,7 +44,7 @@ from mvp.noise import AccelerometerNoise
 from mvp.records import IterationRecord, Outcome, Series
 from mvp.report import line_phasors, max_abs, record_errors, relative_phase_deg, targets
 from mvp.scenario import Scenario, ScenarioError, check_parameter_names, controller_start_values, plant_start_values
-from mvp.uncertainty import Budget, budget, verdict
+from mvp.uncertainty import TOLERANCES, Budget, budget, verdict
 from mvp.cosim import sensor_calibration
 
 __all__ = ["PlantChoice", "resolve_plant", "Plan", "plan", "preflight", "Campaign", "StatusWatch", "RunResult",
@@ -402,10 +402,9 @@ class Campaign:
     are initialised and stepping begins (:meth:`started`)."""
 
     def __init__(self, p: Plan, master: str, *, on_record: Callable[[IterationRecord], None] | None = None,
-                 on_start: Callable[[], None] | None = None, context=None,
-                 on_phase: Callable[[str], None] | None = None):
+                 on_start: Callable[[], None] | None = None, context=None):
         self.plan, self.master = p, master
-        self.on_record, self.on_start, self.on_phase = on_record, on_start, on_phase
+        self.on_record, self.on_start = on_record, on_start
         self.records: list[IterationRecord] = []
         self.events: list[tuple[float, int, int]] = []
         self.noise = p.noise()
@@ -445,8 +444,6 @@ class Campaign:
         """The in-situ calibration (``calibration = "self"``): its drives on the plan's plant (the rig
         through the adapter), then the controller starts with the refined axes."""
         p = self.plan
-        if self.on_phase is not None:
-            self.on_phase("calibration: driving six patterns at every line to refine the accelerometers' axes")
         c = sensor_calibration.self_calibration(p, p.plant.fmu, self.plant_values)
         if p.plant.rig:
             self.rig_sessions += 1
@@ -588,7 +585,7 @@ def record_verdict(record: IterationRecord, p: Plan) -> list[dict]:
     tolerance (if it states one) and the paper's 3 % / 1 deg, from the measured errors and the
     reported 95 % intervals."""
     c = p.scenario.controller
-    tolerances = [(3.0, 1.0)]
+    tolerances = list(TOLERANCES)
     if c.amplitude_tolerance_pct > 0 and c.phase_tolerance_deg > 0:
         tolerances.insert(0, (c.amplitude_tolerance_pct, c.phase_tolerance_deg))
     ea, ep = record_errors(record, p.target_amplitude, p.target_phase_deg, "measured")
