@@ -23,6 +23,9 @@ from mvp.paths import REPO, SCENARIOS_DIR
 
 from test_scenario import _dumps
 
+#: timing- and signal-sensitive: run alone, after the parallel part of the suite (Makefile)
+pytestmark = pytest.mark.serial
+
 ENV = {**os.environ, "PYTHONPATH": str(REPO / "python"), "PYTHONUNBUFFERED": "1"}
 
 
@@ -183,9 +186,6 @@ def interrupted(*args, **kwargs):
     return original(*args, **kwargs)
 target.{function} = interrupted
 from mvp.cli import main
-
-#: timing- and signal-sensitive: run alone, after the parallel part of the suite (Makefile)
-pytestmark = pytest.mark.serial
 sys.exit(main(sys.argv[1:]))
 """
 
