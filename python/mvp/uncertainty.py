@@ -88,10 +88,14 @@ class Budget:
         return amp, ph
 
     def combine(self, noise_amp_ci: np.ndarray | None, noise_phase_ci: np.ndarray | None):
-        """The reported 95 % half-widths: the noise's interval and the systematic terms in quadrature."""
+        """The reported half-widths: the noise's 95 % interval and the systematic terms in quadrature.
+        Without a noise check (``None``) the noise's interval is the one the scenario's noise model
+        predicts for a window (:func:`noise_sigma_dof`), so a campaign without one still reports it."""
         amp, ph = self.systematic()
-        na = np.zeros_like(amp) if noise_amp_ci is None else np.asarray(noise_amp_ci, float)
-        nph = np.zeros_like(ph) if noise_phase_ci is None else np.asarray(noise_phase_ci, float)
+        if noise_amp_ci is None and self.predicted_noise_amplitude_pct is not None:
+            noise_amp_ci, noise_phase_ci = self.predicted_noise_amplitude_pct, self.predicted_noise_phase_deg
+        na = np.zeros_like(amp) if noise_amp_ci is None else np.nan_to_num(np.asarray(noise_amp_ci, float))
+        nph = np.zeros_like(ph) if noise_phase_ci is None else np.nan_to_num(np.asarray(noise_phase_ci, float))
         return np.hypot(na, amp), np.hypot(nph, ph)
 
     def capability(self) -> tuple[np.ndarray, np.ndarray]:
