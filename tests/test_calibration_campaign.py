@@ -10,6 +10,7 @@ with a noise check (so the intervals exist): a campaign takes a few seconds.
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,7 +23,7 @@ from mvp.paths import SCENARIOS_DIR
 FAULTS = [(1, 1.008, 0.3), (2, 0.993, -0.4), (4, 1.005, 0.45), (7, 0.991, 0.2), (9, 1.009, -0.3), (12, 0.994, 0.4)]
 
 
-def _scenario(tmp_path, calibration_value: str = "self", name: str = "cal-quick") -> "Path":
+def _scenario(tmp_path: Path, calibration_value: str = "self", name: str = "cal-quick") -> Path:
     base = (SCENARIOS_DIR / "studies" / "bases" / "quick-trial2.toml").read_text()
     text = base.replace('name = "quick-trial2"', f'name = "{name}"')
     text = text.replace("window_s = 0.1          # 4, 6 and 10 periods",

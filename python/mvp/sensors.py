@@ -275,8 +275,9 @@ def format_capability(rows: list[dict], tolerance: tuple[float, float] = (1.0, 1
                 cells.append(f"{f'{a:.2f}/{p:.2f}' + ('*' if bad else ' '):>{cell}s}")
             label = (f"{r['description']:<{width}s}{r['channels']:>4d}" if i == 0 else " " * (width + 4))
             lines.append(f"{label}  {method:<6s}" + "".join(cells))
-    lines.append(f"half-widths (2.58 sigma, as a campaign reports the calibration's term) of the amplitude (%) / relative phase (deg) errors the sensors' calibration "
-                 f"leaves, max over the lines; none: nominal axes, self: after the in-situ self-calibration")
+    lines.append(f"half-widths ({K_SYSTEMATIC:.2f} sigma, as a campaign reports the calibration's term) of the "
+                 "amplitude (%) / relative phase (deg) errors the sensors' calibration leaves, max over the lines; "
+                 "none: nominal axes, self: after the in-situ self-calibration")
     lines.append(f"*: not verifiable at +-{amp_tol:g} % / +-{phase_tol:g} deg (the calibration alone leaves more)")
     return "\n".join(lines)
 
