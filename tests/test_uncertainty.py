@@ -15,6 +15,8 @@ def test_verdict_rules_met_not_met_not_verifiable():
     assert v["dof"] == {"Ax": "met", "Ay": "met", "Az": "met", "Arx": "not verifiable", "Ary": "not met",
                         "Arz": "met"}
     assert v["overall"] == "not met" and v["not_verifiable"] == ["Arx"]
+    # the worst line-DOF takes the largest share of its tolerance, error and interval together
+    assert v["worst"]["dof"] == "Arx" and v["worst"]["share_of_tolerance"] == pytest.approx((0.5 + 3.5) / 3.0)
     (v,) = uncertainty.verdict(err_a, err_p, None, None, ((3.0, 1.0),))       # no intervals: U = 0
     assert v["overall"] == "met"
 

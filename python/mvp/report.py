@@ -321,9 +321,11 @@ def format_verdict(scenario: Scenario, verdicts: list[dict]) -> str:
     for v in verdicts:
         w = v["worst"]
         f = scenario.lines[w["line"] - 1].frequency_Hz
+        phase = ("" if w.get("phase_error_deg") is None
+                 else f", |phase error| {w['phase_error_deg']:.3g} deg +- {w['phase_ci95_deg']:.3g}")
         text = (f"{scenario.name}: {v['amplitude_tolerance_pct']:g} % / {v['phase_tolerance_deg']:g} deg: "
-                f"{v['overall'].upper()}; worst {w['dof']} at {f:g} Hz {w['amplitude_error_pct']:.3g} % "
-                f"(95 % +-{w['amplitude_ci95_pct']:.3g} %)")
+                f"{v['overall'].upper()}; worst {w['dof']} at {f:g} Hz: |amplitude error| "
+                f"{w['amplitude_error_pct']:.3g} % +- {w['amplitude_ci95_pct']:.3g}{phase} (95 %)")
         if v["not_verifiable"]:
             text += f"; not verifiable with this layout and calibration: {' '.join(v['not_verifiable'])}"
         out.append(text)

@@ -48,8 +48,11 @@ def _verdict_lines(s: dict) -> list[str]:
         nv = f"; not verifiable with this layout and calibration: {' '.join(v['not_verifiable'])}" \
             if v["not_verifiable"] else ""
         out.append(f'<p class="verdict {_CLASS.get(v["overall"], "")}">{v["amplitude_tolerance_pct"]:g} % / '
-                   f'{v["phase_tolerance_deg"]:g}&deg;: {_e(v["overall"].upper())}; worst {_e(w["dof"])} at {f:g} Hz '
-                   f'{w["amplitude_error_pct"]:.3g} % (&plusmn;{w["amplitude_ci95_pct"]:.3g} %){_e(nv)}</p>')
+                   f'{v["phase_tolerance_deg"]:g}&deg;: {_e(v["overall"].upper())}; worst {_e(w["dof"])} at {f:g} Hz: '
+                   f'|amplitude error| {w["amplitude_error_pct"]:.3g} % &plusmn; {w["amplitude_ci95_pct"]:.3g}'
+                   + ("" if w.get("phase_error_deg") is None else
+                      f', |phase error| {w["phase_error_deg"]:.3g}&deg; &plusmn; {w["phase_ci95_deg"]:.3g}')
+                   + f' (95 %){_e(nv)}</p>')
         cells = "".join(f'<td class="{_CLASS.get(word, "")}">{_e(dof)}: {_e(word)}</td>' for dof, word in v["dof"].items())
         out.append(f"<table><tr>{cells}</tr></table>")
     if not out:

@@ -214,13 +214,17 @@ def verdict(amplitude_error_pct: np.ndarray, phase_error_deg: np.ndarray, amplit
                 per_dof[dof] = "not met"
         words = set(per_dof.values())
         overall = "met" if words == {"met"} else ("not met" if "not met" in words else "not verifiable")
-        worst = int(np.nanargmax(np.where(np.isfinite(ea), ea + ua, -np.inf)))
-        i, d = divmod(worst, 6)
+        # the worst line-DOF: the largest share of its tolerance that error and interval take together
+        share = np.fmax(np.where(np.isfinite(ea), (ea + ua) / tol_a, -np.inf),
+                        np.where(np.isfinite(ep), (ep + up) / tol_p, -np.inf))
+        i, d = divmod(int(np.argmax(share)), 6)
         out.append({"amplitude_tolerance_pct": tol_a, "phase_tolerance_deg": tol_p, "overall": overall,
                     "dof": per_dof,
                     "not_verifiable": [k for k, v in per_dof.items() if v == "not verifiable"],
                     "worst": {"line": i + 1, "dof": DOF_NAMES[d], "amplitude_error_pct": float(ea[i, d]),
-                              "amplitude_ci95_pct": float(ua[i, d])}})
+                              "amplitude_ci95_pct": float(ua[i, d]),
+                              "phase_error_deg": float(ep[i, d]) if np.isfinite(ep[i, d]) else None,
+                              "phase_ci95_deg": float(up[i, d]), "share_of_tolerance": float(share[i, d])}})
     return out
 
 
