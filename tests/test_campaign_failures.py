@@ -23,9 +23,6 @@ from mvp.paths import REPO, SCENARIOS_DIR
 
 from test_scenario import _dumps
 
-#: timing- and signal-sensitive: run alone, after the parallel part of the suite (Makefile)
-pytestmark = pytest.mark.serial
-
 ENV = {**os.environ, "PYTHONPATH": str(REPO / "python"), "PYTHONUNBUFFERED": "1"}
 
 
@@ -235,6 +232,7 @@ def _alive(pid: int) -> bool:
     return state not in ("Z", "X")
 
 
+@pytest.mark.serial                 # the signal comes after a delay: run alone (Makefile)
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP])
 def test_sigterm_and_sighup_stop_the_rig_run_like_ctrl_c(tmp_path, simplified_fmu, controller_fmu, adapter_fmu,
                                                          signum):

@@ -24,9 +24,6 @@ from mvp.paths import SCENARIOS_DIR
 
 from test_campaign_failures import ENV, mvp, quick_toml, runs, summary
 
-#: timing- and signal-sensitive: run alone, after the parallel part of the suite (Makefile)
-pytestmark = pytest.mark.serial
-
 
 def clean_error(r: subprocess.CompletedProcess | tuple[int, str], prefix: str = "mvp: ") -> str:
     """The one-line message of a failed command: no traceback, one line starting with ``prefix``."""
@@ -130,6 +127,7 @@ def _signalled(args: list[str], delay_s: float, signum: int) -> tuple[int, str, 
     return p.returncode, stderr, stdout
 
 
+@pytest.mark.serial                 # the signal comes after a delay: run alone (Makefile)
 @pytest.mark.parametrize("args, delay_s, signum", [
     (["check"], 0.5, signal.SIGINT),
     (["simulate", "trial2"], 0.3, signal.SIGINT),
