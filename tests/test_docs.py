@@ -127,12 +127,12 @@ def test_readme_is_one_page():
                                    "into the topic document beside what it describes and link it")
 
 
-@pytest.mark.parametrize("doc", DOCUMENTS, ids=_name)
 #: the developers' folder beside the checkout, which users do not have (spelt in two parts so that
 #: this file does not itself point there)
 OUTSIDE = "../" + "shared"
 
 
+@pytest.mark.parametrize("doc", DOCUMENTS, ids=_name)
 def test_no_document_points_into_shared(doc):
     lines = [i for i, line in enumerate(doc.read_text().splitlines(), 1) if OUTSIDE in line]
     assert not lines, f"{_name(doc)}: points into {OUTSIDE} (outside the product) at line(s) {lines}"
