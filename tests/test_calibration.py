@@ -57,7 +57,7 @@ def rows(position, direction):
 def identification_records(rng, position, true_axes, x_targets, sigma=SIGMA):
     """The controller's identification (6 patterns per line, each a random common phase) as the
     true channels read it, with noise."""
-    patterns = sensors.identification_patterns(x_targets)
+    patterns = C.calibration_patterns(x_targets, 0.5)
     patterns = patterns * np.exp(2j * np.pi * rng.uniform(size=len(patterns)))[:, None]
     Y = patterns @ rows(position, true_axes).T
     return Y + sigma * (rng.normal(size=Y.shape) + 1j * rng.normal(size=Y.shape))
@@ -104,7 +104,7 @@ def test_the_prior_is_the_covariance_of_the_drawn_axes(ring12):
 def test_self_calibration_lowers_the_translational_uncertainty(ring12, targets):
     r, d = ring12
     prior_amp, prior_phase = C.dof_uncertainty(C.Calibration.nominal(r, d, ONE_PCT), targets)
-    patterns = sensors.identification_patterns(targets)
+    patterns = C.calibration_patterns(targets, 0.5)
     post = C.posterior_covariance(r, d, ONE_PCT, patterns, SIGMA)
     post_amp, post_phase = C.dof_uncertainty(C.Calibration(r, d, post, ONE_PCT, "self"), targets)
     # Ax, Ay: the horizontal axis errors are seen by the rigid-body constraint (0.70 -> 0.43 %);
@@ -141,7 +141,7 @@ def test_self_calibration_fits_and_its_posterior_covers_the_errors(ring12, targe
     rng = np.random.default_rng(2024)
     nominal = C.Calibration.nominal(r, d, ONE_PCT)
     sig_none = C.dof_uncertainty(nominal, targets)
-    predicted = C.posterior_covariance(r, d, ONE_PCT, sensors.identification_patterns(targets), SIGMA)
+    predicted = C.posterior_covariance(r, d, ONE_PCT, C.calibration_patterns(targets, 0.5), SIGMA)
     sig_pred = C.dof_uncertainty(C.Calibration(r, d, predicted, ONE_PCT, "self"), targets)
     z = {"none": ([], []), "self": ([], [])}
     with_exclusions = 0
@@ -224,7 +224,7 @@ def test_dof_uncertainty_is_the_linear_map_of_the_axis_covariance(ring12, target
     # sigma within 1.5 % (2 x 0.5 %), 10 % asked
     r, d = ring12
     rng = np.random.default_rng(3)
-    Sigma = C.posterior_covariance(r, d, ONE_PCT, sensors.identification_patterns(targets), SIGMA)
+    Sigma = C.posterior_covariance(r, d, ONE_PCT, C.calibration_patterns(targets, 0.5), SIGMA)
     cal = C.Calibration(r, d, Sigma, ONE_PCT, "self", excluded=(1,))
     weights = rng.uniform(0.5, 2.0, 12)
     x = targets.copy()

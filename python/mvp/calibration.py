@@ -48,8 +48,12 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-__all__ = ["SensorClass", "Calibration", "CHI2_3DOF_999", "self_calibrate", "posterior_covariance",
-           "dof_uncertainty", "chain_response", "chain_uncertainty", "write_calibration", "read_calibration"]
+__all__ = ["SensorClass", "Calibration", "CHI2_3DOF_999", "CALIBRATION_LEVEL", "calibration_patterns",
+           "sensor_rows", "self_calibrate", "posterior_covariance", "dof_uncertainty", "chain_response",
+           "chain_uncertainty", "write_calibration", "read_calibration"]
+
+#: each calibration pattern's response as a fraction of its line's target norm (the targets' own level)
+CALIBRATION_LEVEL = 1.0
 
 #: the 0.999 quantile of chi-square with 3 degrees of freedom (about 16.27): a channel whose fitted
 #: axis deviation, normalised by its class, is beyond it is implausible (no in-class channel can
@@ -180,9 +184,18 @@ class Calibration:
 
 # ---- the rigid-body model -----------------------------------------------------------------------
 
-def _rows(position: np.ndarray, direction: np.ndarray) -> np.ndarray:
+def sensor_rows(position: np.ndarray, direction: np.ndarray) -> np.ndarray:
     """Sensor matrix rows [d_k, r_k x d_k] (n x 6), lengths kept."""
     return np.hstack([direction, np.cross(position, direction)])
+
+
+
+def calibration_patterns(target_phasors: np.ndarray, level: float = CALIBRATION_LEVEL) -> np.ndarray:
+    """The excitation of the in-situ calibration as records (6 L x 6, complex): per line j, pattern
+    p drives DOF p alone with ``level`` times the Euclidean norm of the line's target (what
+    :func:`mvp.cosim.sensor_calibration.calibration_drive` asks of the plant)."""
+    x = np.asarray(target_phasors, complex).reshape(-1, 6)
+    return np.concatenate([level * np.linalg.norm(row) * np.eye(6) for row in x]).astype(complex)
 
 
 def _field(position: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -227,7 +240,7 @@ def _information(position: np.ndarray, direction: np.ndarray, w: np.ndarray, x: 
     ``F = A_dd - sum_p Re(C_p M^-1 C_p^H)``, A_dd block-diagonal ``sum_p Re(u_pk u_pk^H) w_k``,
     C_p rows of channel k ``u_pk S_k^T w_k``, M = S^T W S.
     """
-    S = _rows(position, direction)
+    S = sensor_rows(position, direction)
     u = _field(position, x)                                         # (P, n, 3)
     P, n = u.shape[:2]
     blocks = np.einsum("pki,pkj->kij", u, u.conj()).real * w[:, None, None]
@@ -268,8 +281,8 @@ def _fit(position, d0, L, Y, w, iterations) -> _Fit:
 
     def at(z):
         d = d0 + (L @ z).reshape(n, 3)
-        x = Y @ _reconstruction(_rows(position, d), w).T            # (P, 6)
-        res = Y - x @ _rows(position, d).T
+        x = Y @ _reconstruction(sensor_rows(position, d), w).T            # (P, 6)
+        res = Y - x @ sensor_rows(position, d).T
         cost = 0.5 * (float(np.sum(np.abs(res) ** 2 * w)) + float(z @ z))
         return d, x, res, cost
 
@@ -404,7 +417,7 @@ def self_calibrate(position: np.ndarray, direction: np.ndarray, cls: SensorClass
             break
         k = int(idx[worst])
         rest = [j for j in used if j != k]
-        if np.linalg.matrix_rank(_rows(r[rest], d0[rest])) < 6:
+        if np.linalg.matrix_rank(sensor_rows(r[rest], d0[rest])) < 6:
             break
         exclusions.append(f"channel {k + 1}: normalised axis deviation {deviation[k]:.3g} (plausible up to "
                           f"{exclude_threshold:.3g}), detection statistic {detection[k]:.3g} with "
@@ -472,7 +485,7 @@ def _channel_statistics(position, d0, prior, fit: _Fit, w):
         detection[j] = float(np.sum(q[seen] ** 2 / (1 - told[seen])))
         dof[j] = int(np.sum(seen))
     P = len(fit.residual)
-    S = _rows(position, fit.direction)
+    S = sensor_rows(position, fit.direction)
     leverage = np.einsum("ki,ki->k", S @ np.linalg.inv(_normal(S, w)), S) * w
     effective = float(np.sum(fit.whitened_information / (1 + fit.whitened_information)))
     free = 2 * P * (m - 6)
@@ -566,7 +579,7 @@ def dof_uncertainty(calibration: Calibration, dof_phasors: np.ndarray, in_use=No
         elif len(w) != len(idx):
             raise ValueError(f"weights: {n} or {len(idx)} numbers, got {len(w)}")
     r = calibration.position_m[idx]
-    T = _reconstruction(_rows(r, calibration.direction[idx]), w)          # (6, m)
+    T = _reconstruction(sensor_rows(r, calibration.direction[idx]), w)          # (6, m)
     u = _field(r, x)                                                       # (L, m, 3)
     G = np.zeros((len(x), 6, n, 3), complex)
     G[:, :, idx, :] = T[None, :, :, None] * u[:, None, :, :]

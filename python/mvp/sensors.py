@@ -140,16 +140,9 @@ def _max_over_lines(values: np.ndarray) -> list[float]:
     return out
 
 
-def identification_patterns(target_phasors: np.ndarray, ident_level: float = 0.5) -> np.ndarray:
-    """The controller's identification as excitation records (6 L x 6): per line j, pattern p drives
-    DOF p alone with ``ident_level`` times the Euclidean norm of the line's target."""
-    x = np.asarray(target_phasors, complex).reshape(-1, 6)
-    return np.concatenate([ident_level * np.linalg.norm(row) * np.eye(6) for row in x])
-
-
 def capability(positions: np.ndarray, directions: np.ndarray, cls: "_calibration.SensorClass",
                target_phasors: np.ndarray, *, calibration: str = "none", noise_sigma=1e-5,
-               ident_level: float = 0.5) -> dict:
+               level: float = _calibration.CALIBRATION_LEVEL) -> dict:
     """What a layout of sensors of class ``cls`` can verify: per DOF the reported half-width (the
     campaign's coverage factor on a systematic term, :data:`mvp.uncertainty.K_SYSTEMATIC` sigma)
     of the amplitude (%) and relative-phase (deg) errors its calibration leaves, max over the lines.
@@ -164,12 +157,12 @@ def capability(positions: np.ndarray, directions: np.ndarray, cls: "_calibration
         The lines' targets ``A e^{j phi}`` (m/s2, rad/s2).
     calibration : {"none", "self"}
         ``"none"``: the nominal axes with the class's prior; ``"self"``: the posterior of the in-situ
-        self-calibration from the identification (:func:`identification_patterns`), predicted by
+        self-calibration from its drives (:func:`mvp.calibration.calibration_patterns`), predicted by
         :func:`mvp.calibration.posterior_covariance`.
     noise_sigma : float or ndarray (n,)
         Standard deviation of each phasor component of a channel (m/s2), for ``"self"``.
-    ident_level : float
-        Identification amplitude per target norm (``"self"``).
+    level : float
+        The calibration patterns' response per target norm (``"self"``).
 
     Returns
     -------
@@ -182,8 +175,8 @@ def capability(positions: np.ndarray, directions: np.ndarray, cls: "_calibration
     if calibration == "none":
         covariance = cls.prior_covariance(d)
     elif calibration == "self":
-        covariance = _calibration.posterior_covariance(positions, d, cls, identification_patterns(x, ident_level),
-                                                       noise_sigma)
+        covariance = _calibration.posterior_covariance(positions, d, cls,
+                                                       _calibration.calibration_patterns(x, level), noise_sigma)
     else:
         raise ValueError(f"calibration: 'none' or 'self', got {calibration!r}")
     cal = _calibration.Calibration(positions, d, covariance, cls, calibration)
@@ -227,7 +220,7 @@ CANDIDATES: dict[str, Callable] = {
 
 def capability_study(platform, cls: "_calibration.SensorClass", target_phasors: np.ndarray,
                      candidates: dict[str, Callable] | None = None, *, noise_sigma=1e-5,
-                     ident_level: float = 0.5) -> list[dict]:
+                     level: float = _calibration.CALIBRATION_LEVEL) -> list[dict]:
     """:func:`capability` of each candidate layout, without and with self-calibration.
 
     Returns one dict per layout: ``layout``, ``description``, ``channels``, ``radius_m``,
@@ -243,7 +236,7 @@ def capability_study(platform, cls: "_calibration.SensorClass", target_phasors: 
                "sensor_class": dataclasses.asdict(cls)}
         for method in ("none", "self"):
             row[method] = capability(positions, directions, cls, target_phasors, calibration=method,
-                                     noise_sigma=noise_sigma, ident_level=ident_level)
+                                     noise_sigma=noise_sigma, level=level)
         rows.append(row)
     return rows
 
@@ -284,8 +277,9 @@ def format_capability(rows: list[dict], tolerance: tuple[float, float] = (1.0, 1
 
 def _scenario_targets(name: str) -> tuple[np.ndarray, tuple[float, float] | None]:
     from mvp import scenario
+    from mvp.uncertainty import target_phasors
     s = scenario.load(name)
-    x = np.array([np.asarray(line.amplitude) * np.exp(1j * np.radians(line.phase_deg)) for line in s.lines])
+    x = target_phasors(s)
     c = s.controller
     tol = ((c.amplitude_tolerance_pct, c.phase_tolerance_deg)
            if c.amplitude_tolerance_pct > 0 and c.phase_tolerance_deg > 0 else None)

@@ -146,7 +146,7 @@ def noise_sigma_dof(scenario: Scenario, calibration: cal.Calibration,
     samples = max(1, int(round(scenario.controller.window_s / h)))
     sigma = n.density * math.sqrt(0.5 / h) * math.sqrt(2.0 / samples)
     use = [k - 1 for k in (in_use or calibration.in_use)]
-    S = np.hstack([calibration.direction, np.cross(calibration.position_m, calibration.direction)])[use]
+    S = cal.sensor_rows(calibration.position_m, calibration.direction)[use]
     T = np.linalg.pinv(S)
     dof_sigma = sigma * np.sqrt(np.sum(T ** 2, axis=1))            # (6,) per component
     x = np.abs(target_phasors(scenario))

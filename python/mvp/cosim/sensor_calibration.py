@@ -30,10 +30,8 @@ from mvp.report import line_phasors
 from mvp.uncertainty import sensor_class, target_phasors
 
 __all__ = ["CalibrationDrive", "controller_layout", "calibration_for", "calibration_drive", "self_calibration",
-           "controller_values", "expected_self_calibration", "CALIBRATION_LEVEL", "NOISE_SEED_OFFSET"]
+           "controller_values", "expected_self_calibration", "NOISE_SEED_OFFSET"]
 
-#: each pattern's response as a fraction of its line's target norm (the targets' own level)
-CALIBRATION_LEVEL = 1.0
 #: the calibration drives' noise stream: the scenario's seed plus this
 NOISE_SEED_OFFSET = 7919
 
@@ -91,7 +89,7 @@ def _raised_cosine(n: int) -> np.ndarray:
     return 0.5 - 0.5 * np.cos(np.pi * np.arange(1, n + 1) / n)
 
 
-def calibration_drive(p, level: float = CALIBRATION_LEVEL) -> CalibrationDrive:
+def calibration_drive(p, level: float = cal.CALIBRATION_LEVEL) -> CalibrationDrive:
     """The drives of the in-situ calibration for plan ``p`` (see the module docstring); scaled down
     if their peak would exceed the scenario's force limit."""
     sc, h = p.scenario, p.step_s
@@ -150,7 +148,7 @@ def self_calibration(p, plant_fmu, plant_values: dict) -> cal.Calibration:
     cls = sensor_class(p.scenario)
     c = cal.self_calibrate(position, direction, cls, phasors, sigma)
     c.diagnostics.update({"drive_s": len(drive.leg_force_N) * p.step_s, "records": int(phasors.shape[0]),
-                          "level": CALIBRATION_LEVEL})
+                          "level": cal.CALIBRATION_LEVEL})
     return c
 
 
@@ -159,8 +157,7 @@ def expected_self_calibration(p) -> cal.Calibration:
     calibration drives' excitation and the scenario's noise model predict (the check's capability)."""
     sc = p.scenario
     position, direction = controller_layout(p)
-    norms = np.linalg.norm(target_phasors(sc), axis=1)
-    x = np.concatenate([CALIBRATION_LEVEL * nrm * np.eye(6) for nrm in norms]).astype(complex)
+    x = cal.calibration_patterns(target_phasors(sc))
     h = sc.simulation.step_s
     samples = max(1, int(round(sc.controller.window_s / h)))
     sigma = (sc.noise.density * np.sqrt(0.5 / h) if sc.noise.density > 0 else 1e-9) * np.sqrt(2.0 / samples)
