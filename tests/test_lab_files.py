@@ -59,7 +59,7 @@ def test_report_html_opens_with_the_verdict_and_needs_no_network(run_dir):
     body = page[page.index("<body>"):]
     (v,) = summary["verdict"]
     first = body.index('class="verdict')
-    assert body.index(f"{v['amplitude_tolerance_pct']:g} % / 1&deg;: {v['overall'].upper()}") > first
+    assert body.index(f"{v['amplitude_tolerance_pct']:g} % / 1 deg: {v['overall'].upper()}") > first
     assert first < body.index("<h2>")                      # the verdict comes before every table
     assert page.count('src="data:image/png;base64,') == 5   # every figure embedded
     assert "http://" not in page and "https://" not in page and "<script" not in page

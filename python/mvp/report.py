@@ -314,19 +314,22 @@ def format_milestones(scenario: Scenario, records: list[IterationRecord]) -> str
     return "\n".join(out) + "\n"
 
 
+def verdict_sentence(verdict: dict, frequency_Hz) -> str:
+    """One tolerance's verdict (an entry of summary.json's ``verdict``) in words: met, not met or not
+    verifiable, the worst line-DOF with its 95 % intervals, the DOFs that cannot be verified.
+    ``frequency_Hz``: the lines' frequencies (the worst line is named by its frequency)."""
+    v, w = verdict, verdict["worst"]
+    phase = ("" if w.get("phase_error_deg") is None
+             else f", |phase error| {w['phase_error_deg']:.3g} deg +- {w['phase_ci95_deg']:.3g}")
+    text = (f"{v['amplitude_tolerance_pct']:g} % / {v['phase_tolerance_deg']:g} deg: {v['overall'].upper()}; "
+            f"worst {w['dof']} at {frequency_Hz[w['line'] - 1]:g} Hz: |amplitude error| "
+            f"{w['amplitude_error_pct']:.3g} % +- {w['amplitude_ci95_pct']:.3g}{phase} (95 %)")
+    if v["not_verifiable"]:
+        text += f"; not verifiable with this layout and calibration: {' '.join(v['not_verifiable'])}"
+    return text
+
+
 def format_verdict(scenario: Scenario, verdicts: list[dict]) -> str:
-    """The verdict of the last acquisition in words: per tolerance met, not met or not verifiable,
-    the DOFs that cannot be verified and the worst line-DOF with its 95 % interval."""
-    out = []
-    for v in verdicts:
-        w = v["worst"]
-        f = scenario.lines[w["line"] - 1].frequency_Hz
-        phase = ("" if w.get("phase_error_deg") is None
-                 else f", |phase error| {w['phase_error_deg']:.3g} deg +- {w['phase_ci95_deg']:.3g}")
-        text = (f"{scenario.name}: {v['amplitude_tolerance_pct']:g} % / {v['phase_tolerance_deg']:g} deg: "
-                f"{v['overall'].upper()}; worst {w['dof']} at {f:g} Hz: |amplitude error| "
-                f"{w['amplitude_error_pct']:.3g} % +- {w['amplitude_ci95_pct']:.3g}{phase} (95 %)")
-        if v["not_verifiable"]:
-            text += f"; not verifiable with this layout and calibration: {' '.join(v['not_verifiable'])}"
-        out.append(text)
-    return "\n".join(out)
+    """The verdict of the last acquisition, a line per tolerance (:func:`verdict_sentence`)."""
+    f = [ln.frequency_Hz for ln in scenario.lines]
+    return "\n".join(f"{scenario.name}: {verdict_sentence(v, f)}" for v in verdicts)

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from mvp.contract import state_name
+from mvp.report import verdict_sentence
 
 __all__ = ["report_html", "FIGURES"]
 
@@ -43,16 +44,8 @@ def _num(x: Any, fmt: str = "{:.3g}") -> str:
 def _verdict_lines(s: dict) -> list[str]:
     out = []
     for v in s.get("verdict") or []:
-        w = v["worst"]
-        f = s["lines"][w["line"] - 1]["frequency_Hz"]
-        nv = f"; not verifiable with this layout and calibration: {' '.join(v['not_verifiable'])}" \
-            if v["not_verifiable"] else ""
-        out.append(f'<p class="verdict {_CLASS.get(v["overall"], "")}">{v["amplitude_tolerance_pct"]:g} % / '
-                   f'{v["phase_tolerance_deg"]:g}&deg;: {_e(v["overall"].upper())}; worst {_e(w["dof"])} at {f:g} Hz: '
-                   f'|amplitude error| {w["amplitude_error_pct"]:.3g} % &plusmn; {w["amplitude_ci95_pct"]:.3g}'
-                   + ("" if w.get("phase_error_deg") is None else
-                      f', |phase error| {w["phase_error_deg"]:.3g}&deg; &plusmn; {w["phase_ci95_deg"]:.3g}')
-                   + f' (95 %){_e(nv)}</p>')
+        sentence = verdict_sentence(v, [ln["frequency_Hz"] for ln in s["lines"]])
+        out.append(f'<p class="verdict {_CLASS.get(v["overall"], "")}">{_e(sentence)}</p>')
         cells = "".join(f'<td class="{_CLASS.get(word, "")}">{_e(dof)}: {_e(word)}</td>' for dof, word in v["dof"].items())
         out.append(f"<table><tr>{cells}</tr></table>")
     if not out:
