@@ -145,3 +145,41 @@ def open_loop_trial2(simplified_fmu):
                           true_phase_deg=report.relative_phase_deg(ph, p),
                           reference_phase_deg=float(np.degrees(np.angle(ph[0, 0])) + 90))
     return s, series, rec
+
+
+def test_the_figures_show_the_final_drive_in_units_and_the_tolerance_bands(open_loop_trial2):
+    """What the figures must say, read from the figure objects (no pixels): the time response's
+    zoom is the end of the final drive's window, a few periods of the lowest line, every drive
+    level labelled; every axis carries its unit; the spectrum's line panels show the verdict's
+    tolerance band and the errors the spectrum itself gives."""
+    import dataclasses
+
+    import matplotlib.pyplot as plt
+
+    from mvp import plots
+    from mvp.contract import DOF_NAMES, DOF_UNITS
+    s, series, rec = open_loop_trial2
+    earlier = dataclasses.replace(rec, iteration=0, time_s=rec.time_s - 1.5)
+    final = dataclasses.replace(rec, iteration=1)
+    fig = plots.time_response(s, series, [earlier, final])
+    zoom = fig.axes[1].lines[0].get_xdata()            # row Ax, right column: the achieved waveform
+    h = series.time_s[1] - series.time_s[0]
+    assert zoom[-1] == pytest.approx(final.time_s) and zoom[0] >= final.time_s - s.controller.window_s
+    lowest = min(ln.frequency_Hz for ln in s.lines)
+    assert zoom[-1] - zoom[0] == pytest.approx(3 / lowest, abs=2 * h)      # three periods of 40 Hz
+    assert "final drive F1" in fig.get_suptitle()
+    assert [t.get_text() for t in fig.axes[0].texts] == ["F0", "F1"]
+    assert [ax.get_ylabel() for ax in fig.axes[::2]] == [f"{n} [{u}]" for n, u in zip(DOF_NAMES, DOF_UNITS)]
+    plt.close(fig)
+
+    fig = plots.spectrum(s, series, [final])
+    lines_panels = [ax for ax in fig.axes if ax.get_ylabel() == "amplitude error [%]"]
+    assert len(lines_panels) == 2                          # the first of each row of three carries the label
+    band = fig.axes[1].patches[0].get_extents()            # Ax's line panel: the +-3 % band (trial2 states none)
+    y0, y1 = fig.axes[1].transData.inverted().transform([[0, band.y0], [0, band.y1]])[:, 1]
+    assert (y0, y1) == (pytest.approx(-3.0, abs=1e-6), pytest.approx(3.0, abs=1e-6))
+    f, ta, _ = report.targets(s)
+    ph = report.line_phasors(series.time_s[-10001:-1], series.platform_accel[-10001:-1], f)
+    true_points = fig.axes[1].lines[0].get_ydata()
+    np.testing.assert_allclose(true_points, 100 * (np.abs(ph[:, 0]) / ta[:, 0] - 1), atol=1e-6)
+    plt.close(fig)

@@ -25,6 +25,7 @@ import numpy as np  # noqa: E402
 from mvp import report  # noqa: E402
 from mvp.records import IterationRecord, Series  # noqa: E402
 from mvp.scenario import DOF_NAMES, DOF_UNITS, Scenario  # noqa: E402
+from mvp.uncertainty import verdict_tolerances  # noqa: E402
 
 
 def _iteration_span(series: Series, records: list[IterationRecord], iteration: int) -> tuple[float, float]:
@@ -35,37 +36,75 @@ def _iteration_span(series: Series, records: list[IterationRecord], iteration: i
     return start, rec.time_s
 
 
-def time_response(scenario: Scenario, series: Series, records: list[IterationRecord], iteration: int = 1):
-    """Accelerations of the six DOFs over the application of drive level ``iteration`` (Fig. 5)."""
+def zoom_span_s(scenario: Scenario) -> float:
+    """Length of the time response's zoom: three periods of the lowest line (at least 20 ms), so
+    that every line's waveform can be read (a longer span of 40-100 Hz renders as a moire band)."""
+    return max(3.0 / min(ln.frequency_Hz for ln in scenario.lines), 0.02)
+
+
+def envelope(time_s: np.ndarray, x: np.ndarray, chunk_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(chunk mid times, min, max) of ``x`` (n, m) over consecutive chunks of ``chunk_s``: the
+    peak-hold view of a long record of lines, which a plot of every sample cannot show."""
+    h = float(time_s[1] - time_s[0])
+    n = max(1, int(round(chunk_s / h)))
+    k = len(time_s) // n
+    if k == 0:
+        return time_s[:1], x[:1], x[:1]
+    chunks = x[:k * n].reshape(k, n, -1)
+    return time_s[:k * n].reshape(k, n).mean(axis=1), chunks.min(axis=1), chunks.max(axis=1)
+
+
+def time_response(scenario: Scenario, series: Series, records: list[IterationRecord], iteration: int | None = None):
+    """Accelerations of the six DOFs (Fig. 5): left, the whole run as a peak-hold envelope with every
+    drive level F_j labelled and its acquisition window shaded; right, the last
+    :func:`zoom_span_s` of drive level ``iteration``'s window (default: the final drive) against
+    the target."""
     if not records:
         raise ValueError("no completed iteration to show")
-    rec = next((r for r in records if r.iteration == iteration), records[-1])
-    start, end = _iteration_span(series, records, rec.iteration)
-    sel = (series.time_s >= start) & (series.time_s <= end)
-    t, a = series.time_s[sel], series.platform_accel[sel]
+    rec = records[-1] if iteration is None else next((r for r in records if r.iteration == iteration), records[-1])
+    end = rec.time_s
     window = scenario.controller.window_s
-    zoom = max(2.0 / min(ln.frequency_Hz for ln in scenario.lines), 0.02)
+    zoom = zoom_span_s(scenario)
     zsel = (series.time_s > end - zoom) & (series.time_s <= end)
-    tz = series.time_s[zsel]
+    tz, az_all = series.time_s[zsel], series.platform_accel[zsel]
     target = _target_waveform(scenario, rec, tz)
+    f, _, _ = report.targets(scenario)
+    te, lo, hi = envelope(series.time_s, series.platform_accel, zoom)
+    shown = [r for r in records if r.time_s <= series.time_s[-1] + 1e-9]
 
-    fig, axes = plt.subplots(6, 2, figsize=(12, 11), sharex="col", gridspec_kw={"width_ratios": [3, 1]})
+    fig, axes = plt.subplots(6, 2, figsize=(13, 11), sharex="col", gridspec_kw={"width_ratios": [2.2, 1]})
     for d in range(6):
         ax = axes[d, 0]
-        ax.plot(t, a[:, d], lw=0.6, color="C0")
-        ax.axvspan(end - window, end, color="0.85", zorder=0, label="acquisition window" if d == 0 else None)
-        ax.set_ylabel(f"{DOF_NAMES[d]} ({DOF_UNITS[d]})")
+        ax.fill_between(te, lo[:, d], hi[:, d], color="C0", lw=0, label="achieved (min/max per zoom span)")
+        for k, peak in enumerate((target[:, d].max(), target[:, d].min()) if len(target) else ()):
+            ax.axhline(peak, color="C3", lw=0.7, ls="--", label="target's extremes" if k == 0 else None)
+        for r in shown:
+            final = r.iteration == rec.iteration
+            ax.axvspan(r.time_s - window, r.time_s, color="0.7" if final else "0.88", zorder=0, lw=0,
+                       label=("acquisition windows (darker: the zoomed one)" if final else None))
+        ax.set_ylabel(f"{DOF_NAMES[d]} [{DOF_UNITS[d]}]")
         ax.grid(True, lw=0.3)
         az = axes[d, 1]
-        az.plot(tz, series.platform_accel[zsel, d], lw=1.0, color="C0", label="achieved")
+        az.plot(tz, az_all[:, d], lw=1.2, color="C0", label="achieved")
         az.plot(tz, target[:, d], lw=1.0, ls="--", color="C3", label="target")
+        rms_t = float(np.sqrt(np.mean(target[:, d] ** 2))) if len(target) else 0.0
+        if rms_t > 0:
+            err = 100 * float(np.sqrt(np.mean((az_all[:, d] - target[:, d]) ** 2))) / rms_t
+            az.text(0.02, 0.04, f"rms(achieved - target) = {err:.2g} % of rms(target)", transform=az.transAxes,
+                    fontsize=7, bbox=dict(facecolor="white", edgecolor="none", alpha=0.8, pad=1))
         az.grid(True, lw=0.3)
-    axes[0, 0].legend(loc="upper left", fontsize=8)
-    axes[0, 1].legend(loc="upper right", fontsize=8)
-    axes[-1, 0].set_xlabel("time (s)")
-    axes[-1, 1].set_xlabel("time (s)")
-    fig.suptitle(f"{scenario.name}: platform acceleration while drive level F{rec.iteration} is applied "
-                 f"(right: end of its window vs target)")
+    top = axes[0, 0]
+    for r in shown:                       # drive level F_j is measured in the window that ends at r.time_s
+        top.annotate(f"F{r.iteration}", (r.time_s - 0.5 * window, 1.0), xycoords=("data", "axes fraction"),
+                     xytext=(0, 2), textcoords="offset points", ha="center", va="bottom", fontsize=8)
+    top.legend(loc="lower left", fontsize=7, ncol=3)
+    axes[0, 1].legend(loc="upper right", fontsize=7)
+    axes[-1, 0].set_xlabel("time [s]")
+    axes[-1, 1].set_xlabel("time [s]")
+    axes[0, 1].set_title(f"end of F{rec.iteration}'s window ({1000 * zoom:.0f} ms: {zoom * f.min():.3g} periods "
+                         f"of {f.min():g} Hz)", fontsize=9)
+    fig.suptitle(f"{scenario.name}: platform acceleration over the run (left, every drive level F_j labelled) "
+                 f"and at the final drive F{rec.iteration} against the target (right)", fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -147,7 +186,9 @@ def spectrum(scenario: Scenario, series: Series, records: list[IterationRecord],
              sensor_to_dof: np.ndarray | None = None):
     """Amplitude spectrum of the achieved accelerations over the last acquisition window (Figs. 9-10):
     the plant's true platform acceleration and, given ``sensor_to_dof`` (6 x nSensors, the least squares of the
-    sensor matrix), the 6-DOF acceleration the controller reconstructs from its noisy accelerometers."""
+    sensor matrix), the 6-DOF acceleration the controller reconstructs from its noisy accelerometers. Below,
+    per DOF, the amplitude at each line against its target with the verdict's tolerance bands
+    (:func:`mvp.uncertainty.verdict_tolerances`), which a log-scale spectrum is too coarse to show."""
     rec = records[-1]
     h = float(series.time_s[1] - series.time_s[0])
     n = int(round(scenario.controller.window_s / h))
@@ -161,23 +202,52 @@ def spectrum(scenario: Scenario, series: Series, records: list[IterationRecord],
     f, ta, _ = report.targets(scenario)
     max_Hz = max_Hz or max(2.5 * f.max(), 200.0)
     keep = (freq > 0) & (freq <= max_Hz)
-    fig, axes = plt.subplots(2, 3, figsize=(13, 6.5), sharex=True)
+    at_lines = np.array([int(np.argmin(np.abs(freq - fi))) for fi in f])
+    tolerances = [a for a, _ in verdict_tolerances(scenario)]
+    fig = plt.figure(figsize=(13, 10))
+    grid = fig.add_gridspec(4, 3, height_ratios=[3, 3, 2, 2])
     for d in range(6):
-        ax = axes.flat[d]
+        ax = fig.add_subplot(grid[d // 3, d % 3])
         if amp_meas is not None:
             ax.semilogy(freq[keep], np.maximum(amp_meas[keep, d], 1e-12), lw=0.6, color="0.6",
                         label="from the accelerometers (noisy)")
         ax.semilogy(freq[keep], np.maximum(amp[keep, d], 1e-12), lw=0.8, color="C0", label="true")
         ax.plot(f, ta[:, d], "v", color="C3", ms=6, label="target")
-        ax.set_title(f"{DOF_NAMES[d]} ({DOF_UNITS[d]})")
+        ax.set_title(f"{DOF_NAMES[d]} [{DOF_UNITS[d]}]", fontsize=10)
         ax.grid(True, which="major", lw=0.3)
         ax.set_ylim(1e-3 * ta[:, d].max() if amp_meas is None else 0.3 * np.median(amp_meas[keep, d]),
                     3 * max(ta[:, d].max(), amp[keep, d].max()))
-    for ax in axes[1]:
-        ax.set_xlabel("frequency (Hz)")
-    axes.flat[0].legend(fontsize=7)
+        ax.set_xlabel("frequency [Hz]", fontsize=8)
+        if d % 3 == 0:
+            ax.set_ylabel("amplitude", fontsize=8)
+        if d == 0:
+            ax.legend(fontsize=7)
+        # the amplitude at the lines relative to the target, with the tolerance bands
+        bx = fig.add_subplot(grid[2 + d // 3, d % 3])
+        x = np.arange(len(f))
+        for k, tol in enumerate(sorted(tolerances, reverse=True)):
+            bx.axhspan(-tol, tol, color=("0.9", "0.78")[k % 2], lw=0, zorder=0, label=f"±{tol:g} %")
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if amp_meas is not None:
+                bx.plot(x + 0.08, 100 * (amp_meas[at_lines, d] / ta[:, d] - 1), "o", ms=4, color="0.45",
+                        label="from the accelerometers")
+            bx.plot(x - 0.08, 100 * (amp[at_lines, d] / ta[:, d] - 1), "o", ms=4, color="C0", label="true")
+        bx.axhline(0.0, color="C3", lw=0.8)
+        bx.set_xticks(x, [f"{fi:g} Hz" for fi in f], fontsize=8)
+        bx.set_xlim(-0.5, len(f) - 0.5)
+        lim = 1.3 * max(max(tolerances), float(np.nanmax(np.abs(100 * (amp[at_lines, d] / ta[:, d] - 1)),
+                                                         initial=0.0)))
+        bx.set_ylim(-lim, lim)
+        bx.set_title(f"{DOF_NAMES[d]} at the lines: amplitude vs target", fontsize=8)
+        if d % 3 == 0:
+            bx.set_ylabel("amplitude error [%]", fontsize=8)
+        bx.tick_params(labelsize=7)
+        bx.grid(True, axis="y", lw=0.3)
+        if d == 0:
+            bx.legend(fontsize=6, ncol=2, loc="upper left")
     fig.suptitle(f"{scenario.name}: amplitude spectrum of the platform acceleration over the window of "
-                 f"iteration {rec.iteration} ({scenario.controller.window_s:g} s, rectangular)")
+                 f"iteration {rec.iteration} ({scenario.controller.window_s:g} s, rectangular); below, the lines "
+                 f"against the verdict's tolerance bands", fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -204,7 +274,7 @@ def write_all(directory: Path, scenario: Scenario, records: list[IterationRecord
     if not records or len(series) < 2:
         return written
     figures = {
-        "time_response.png": lambda: time_response(scenario, series, records, iteration=records[-1].iteration),
+        "time_response.png": lambda: time_response(scenario, series, records),
         "amplitude_vs_iteration.png": lambda: amplitude_vs_iteration(scenario, records),
         "phase_vs_iteration.png": lambda: phase_vs_iteration(scenario, records),
         "errors_vs_iteration.png": lambda: errors_vs_iteration(scenario, records),

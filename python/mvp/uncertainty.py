@@ -44,7 +44,7 @@ from mvp.contract import DOF_NAMES
 from mvp.scenario import Scenario
 
 __all__ = ["Budget", "budget", "sensor_class", "target_phasors", "noise_sigma_dof", "verdict", "Z95",
-           "K_SYSTEMATIC", "TOLERANCES", "format_capability"]
+           "K_SYSTEMATIC", "TOLERANCES", "verdict_tolerances", "format_capability"]
 
 #: the normal distribution's two-sided 95 % factor
 Z95 = 1.959963984540054
@@ -53,6 +53,15 @@ Z95 = 1.959963984540054
 K_SYSTEMATIC = 2.5758293035489004
 #: tolerances every verdict states (amplitude %, phase deg): the paper's precision spec
 TOLERANCES = ((3.0, 1.0),)
+
+
+def verdict_tolerances(scenario: Scenario) -> tuple[tuple[float, float], ...]:
+    """The tolerances a run's verdict states: the scenario's own (if it states one) first, then
+    :data:`TOLERANCES`."""
+    c = scenario.controller
+    own = [(c.amplitude_tolerance_pct, c.phase_tolerance_deg)] if (c.amplitude_tolerance_pct > 0
+                                                                   and c.phase_tolerance_deg > 0) else []
+    return tuple(dict.fromkeys(own + list(TOLERANCES)))
 
 
 def sensor_class(scenario: Scenario) -> cal.SensorClass | None:
