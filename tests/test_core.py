@@ -1,7 +1,8 @@
-"""The compiled stepping core (fmus/core, python/mvp/cosim/core.py) against the Python loop.
+"""The compiled stepping core (fmus/core, python/mvp/cosim/core.py), the product's one loop,
+against the Python reference loop (tests/oracles/python_loop.py, a test oracle).
 
-The core makes the Python loop's FMI calls in the same order with the same arguments and
-applies the same float operations to the same noise, so every run must be the Python loop's
+The core makes the reference loop's FMI calls in the same order with the same arguments and
+applies the same float operations to the same noise, so every run must be the reference's
 bit for bit: the logged series, the controller's events, every iteration record, the outcome
 and the run's metadata. Campaigns are the short ones of test_master.quick(). No timing is
 asserted; the paced run checks only that its timing log adds up.
@@ -21,8 +22,10 @@ from mvp.cosim import campaign, core, fmpy_master
 from mvp.cosim.campaign import resolve_plant
 from mvp.cosim.fmpy_master import run_closed_loop
 from mvp.cosim.instance import Instance
+from mvp.noise import AccelerometerNoise
 from mvp.scenario import NoiseSpec
 
+from oracles import python_loop
 from test_master import quick
 
 SERIES = ("time_s", "platform_accel", "sensor_accel", "controller_input", "leg_force_N")
@@ -35,11 +38,16 @@ def built_core(simplified_fmu, controller_fmu):
 
 
 def both(s, plant=None, **kw):
-    """The campaign through the Python loop and through the core (checking each used its loop)."""
-    py = run_closed_loop(s, plant, loop="python", **kw)
-    assert fmpy_master.last_loop == "python"
-    c = run_closed_loop(s, plant, loop="core", **kw)
-    assert fmpy_master.last_loop == "core"
+    """The campaign through the Python reference loop and through the product's (the core)."""
+    steppers = []
+
+    def reference(*args):
+        steppers.append("reference")
+        return python_loop.python_steps(*args)
+
+    py = run_closed_loop(s, plant, stepper=reference, **kw)
+    c = run_closed_loop(s, plant, **kw)
+    assert steppers == ["reference"]          # the reference stepped the first run, and only that one
     return py, c
 
 
@@ -67,7 +75,7 @@ def with_noise(s, **spec):
 # ---- bit identity -----------------------------------------------------------------------------
 
 @pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
-def test_trial2_with_noise_and_adc_is_the_python_loops_bit_for_bit(coupling):
+def test_trial2_with_noise_and_adc_is_the_reference_loops_bit_for_bit(coupling):
     s = quick(noise=True, coupling=coupling)
     assert s.noise.adc_bits == 24 and s.noise.density > 0
     py, c = both(s)
@@ -83,7 +91,7 @@ PROTOTYPE_EFFECTS_OFF = dict(actuatorDynamics=0, legCompliance=0, jointBending=0
 
 
 @pytest.mark.parametrize("coupling, effects", [("gauss-seidel", "as built"), ("jacobi", "off")])
-def test_sim_table4_is_the_python_loops_bit_for_bit(prototype_fmu, coupling, effects):
+def test_sim_table4_is_the_reference_loops_bit_for_bit(prototype_fmu, coupling, effects):
     # the prototype as built costs about 1 ms per step: F0's acquisition only with it, one
     # iteration with its effects off
     s = quick("sim-table4", iterations=0 if effects == "as built" else 1, coupling=coupling)
@@ -120,7 +128,6 @@ def test_round_half_to_even_and_the_sign_of_zero_as_python():
     """The ADC of the core on values made to sit on half steps and just below zero: the same codes
     as Python's round() (half to even) and +0.0, never -0.0."""
     spec = NoiseSpec(seed=0, density=0.0, adc_bits=8, adc_full_scale=1.0)   # no noise: exact inputs
-    from mvp.noise import AccelerometerNoise
     noise = AccelerometerNoise(spec, 1e-4)
     lsb = noise.lsb
     clean = np.array([0.5, 1.5, 2.5, -0.5, -1.5, -0.3, 127.5, -128.5, 200.0, -200.0, 3.4999, -2.5]) * lsb
@@ -195,7 +202,7 @@ def _core_adc(noise, clean: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("chunk_rows", [1000, 777])
 def test_across_log_chunk_boundaries(monkeypatch, chunk_rows):
     s = quick(noise=True, iterations=1)
-    whole = run_closed_loop(s, loop="core")
+    whole = run_closed_loop(s)
     monkeypatch.setattr(campaign.Log, "CHUNK_ROWS", chunk_rows)
     py, c = both(s)
     assert c.outcome.steps > 5 * chunk_rows
@@ -203,7 +210,7 @@ def test_across_log_chunk_boundaries(monkeypatch, chunk_rows):
     assert_identical(whole, c)
 
 
-def test_an_fmu_error_in_the_core_is_the_python_loops_error(monkeypatch):
+def test_an_fmu_error_in_the_core_is_the_reference_loops_error(monkeypatch):
     """A plant whose fmi2DoStep fails (status Error, with a log message) in the middle of the
     campaign: the same outcome, message (the FMU's own reason) and finished iterations."""
     fail_at = 0.85                 # after the first acquisition (0.7 s)
@@ -255,7 +262,7 @@ def test_ctrl_c_in_a_long_block_stops_the_run_within_a_block():
 
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        r = run_closed_loop(s, loop="core", on_start=on_start)
+        r = run_closed_loop(s, on_start=on_start)
     finally:
         for t in timers:
             t.cancel()
@@ -268,10 +275,10 @@ def test_ctrl_c_in_a_long_block_stops_the_run_within_a_block():
 @pytest.mark.parametrize("engine", ["python", "c"])
 def test_the_rig_in_lockstep_through_the_core(adapter_fmu, monkeypatch, engine):
     """The core drives the hardware adapter like any plant: through the rig in lockstep (the Python
-    emulator, and the C one) the run is the Python loop's and the plant FMU's, bit for bit."""
+    emulator, and the C one) the run is the reference loop's and the plant FMU's, bit for bit."""
     monkeypatch.setenv("MVP_RIG_ENGINE", engine)
     s = quick(iterations=1)
-    direct = run_closed_loop(s, loop="core")
+    direct = run_closed_loop(s)
     py, c = both(s.with_overrides(plant="rig"), resolve_plant("rig"))
     assert c.outcome.status == "max-iterations", c.outcome.message
     assert_identical(py, c, run=False)       # the link counters may differ by a retransmission
@@ -289,7 +296,7 @@ def test_the_rig_in_lockstep_through_the_core(adapter_fmu, monkeypatch, engine):
 def test_a_paced_run_logs_its_timing():
     """A fraction of a second at 1x: the timing log is there and adds up (no timing asserted)."""
     s = quick(noise=True, iterations=1, stop_time_s=0.3)
-    r = run_closed_loop(s, loop="core", realtime=1.0)
+    r = run_closed_loop(s, realtime=1.0)
     t = r.run["timing"]
     steps = r.outcome.steps
     assert steps == 3000 and t["steps"] == steps
@@ -304,7 +311,7 @@ def test_a_paced_run_logs_its_timing():
     assert r.outcome.wall_time_s - r.outcome.setup_time_s >= 0.2999
     assert "never dropped" in t["definitions"]["policy"]
     # pacing changes when the steps run, never what they compute
-    fast = run_closed_loop(s, loop="core")
+    fast = run_closed_loop(s)
     for name in SERIES:
         assert getattr(fast.series, name).tobytes() == getattr(r.series, name).tobytes(), name
     assert "timing" not in fast.run
@@ -312,26 +319,36 @@ def test_a_paced_run_logs_its_timing():
 
 @pytest.mark.serial
 def test_a_paced_campaign_handles_its_status_changes_aside_with_the_same_bits():
-    """Paced, the records are built in a thread while the core steps on: still the Python loop's
+    """Paced, the records are built in a thread while the core steps on: still the reference loop's
     campaign bit for bit, and a callback that raises still ends the run at its own step."""
     s = quick(noise=True, iterations=1)
-    py = run_closed_loop(s, loop="python")
-    paced = run_closed_loop(s, loop="core", realtime=8.0)
+    py = python_loop.run_closed_loop(s)
+    paced = run_closed_loop(s, realtime=8.0)
     assert paced.run.pop("timing")["steps"] == paced.outcome.steps
     assert_identical(py, paced)
 
     def on_record(rec):
         raise KeyboardInterrupt
 
-    py = run_closed_loop(s, loop="python", on_record=on_record)
-    paced = run_closed_loop(s, loop="core", realtime=8.0, on_record=on_record)
+    py = python_loop.run_closed_loop(s, on_record=on_record)
+    paced = run_closed_loop(s, realtime=8.0, on_record=on_record)
     assert paced.outcome.status == "interrupted"
     paced.run.pop("timing")
     assert_identical(py, paced)
 
 
-def test_the_python_loop_does_not_pace():
-    with pytest.raises(ValueError, match="stepping core"):
-        run_closed_loop(quick(), loop="python", realtime=1.0)
-    with pytest.raises(ValueError, match="loop must be"):
-        run_closed_loop(quick(), loop="fortran")
+def test_without_the_core_a_run_refuses_to_start_and_says_how_to_build_it(monkeypatch, tmp_path):
+    """No silent slow fallback: a missing (or stale) core library stops the run before any FMU is
+    loaded, with the reason and `make fmus`."""
+    monkeypatch.setattr(core, "LIBRARY", tmp_path / "libmvpcore.so")
+    started = []
+    with pytest.raises(core.CoreUnavailable, match=r"libmvpcore.so does not exist \(`make fmus` builds it\)"):
+        run_closed_loop(quick(), on_start=lambda: started.append(1))
+    assert not started
+    assert isinstance(core.CoreUnavailable("x"), RuntimeError)     # the CLI's one-line error, exit 1
+
+
+def test_the_reference_loop_neither_paces_nor_profiles():
+    for kw in ({"realtime": 1.0}, {"profile": True}):
+        with pytest.raises(ValueError, match="stepping core does"):
+            python_loop.run_closed_loop(quick(), **kw)

@@ -2,8 +2,8 @@
 
 The log's columns are platformAccel (6), sensorAccel and controllerInput (MAX_SENSORS each), then
 legForce; the noise and ADC act on the plant's channels in use (its nSensors, from the scenario or
-the FMU's default) and leave the rest exactly 0. The compiled core and the Python loop stay the
-same computation, bit for bit, with twelve channels as with six.
+the FMU's default) and leave the rest exactly 0. The compiled core and the Python reference loop
+(tests/oracles/python_loop.py) stay the same computation, bit for bit, with twelve channels as with six.
 """
 from __future__ import annotations
 
@@ -38,8 +38,8 @@ def test_the_plan_knows_the_accelerometers_in_use(simplified_fmu, controller_fmu
 
 
 @pytest.mark.parametrize("n_sensors, coupling", [(12, "gauss-seidel"), (9, "jacobi")])
-def test_more_accelerometers_through_the_core_are_the_python_loops_bit_for_bit(n_sensors, coupling):
-    """With noise and ADC on n_sensors channels: the core and the Python loop log the same bits; the
+def test_more_accelerometers_through_the_core_are_the_reference_loops_bit_for_bit(n_sensors, coupling):
+    """With noise and ADC on n_sensors channels: the core and the reference loop log the same bits; the
     channels in use carry signal and noise, the others are exactly 0 in what the plant gave and in
     what the controller read."""
     s = with_sensors(quick(noise=True, iterations=1, coupling=coupling), n_sensors)

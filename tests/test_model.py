@@ -51,7 +51,7 @@ def test_matrices_match_the_ones_modelica_computed(simplified_fmu, params):
         for name, ours in (("jacobian", model.jacobian(p)), ("massMatrix", model.mass_matrix(p)),
                            ("stiffnessMatrix", model.stiffness_matrix(p)),
                            ("dampingMatrix", model.damping_matrix(p)), ("sensorMatrix", S)):
-            vrs = [plant.vrs[f"{name}[{i},{j}]"] for i in range(1, len(ours) + 1) for j in range(1, 7)]
+            vrs = list(plant.instance.refs([f"{name}[{i},{j}]" for i in range(1, len(ours) + 1) for j in range(1, 7)]))
             theirs = np.array(plant.fmu.getReal(vrs)).reshape(ours.shape)
             np.testing.assert_allclose(ours, theirs, rtol=1e-12, atol=1e-12 * max(np.abs(theirs).max(), 1e-300),
                                        err_msg=name)

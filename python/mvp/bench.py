@@ -1,15 +1,14 @@
-"""Benchmark (``make bench``): the trial2 campaign, timed, through the stepping core and the Python loop. Not a test.
+"""Benchmark (``make bench``): the trial2 campaign, timed, through the stepping core. Not a test.
 
 Runs the scenario's whole campaign through the fmpy master (results are not
 written; the campaign is the same as ``make simulate``'s, whose plan is made
 before the master starts, so the timings start with loading the FMUs), in one
 process:
 
-1. plain runs, alternating the compiled stepping core (``loop="core"``, what
-   ``make simulate`` uses) and the Python reference loop (``loop="python"``),
-   ``--repeat`` times each; the fastest of each is reported (the machine is
-   shared: timings are noisy, alternating keeps both under the same load);
-   wall time split into setup (loading and initialising the FMUs) and stepping;
+1. plain runs through the compiled stepping core (the master's one loop, what
+   ``make simulate`` uses), ``--repeat`` times; the fastest is reported (the
+   machine is shared: timings are noisy); wall time split into setup (loading
+   and initialising the FMUs) and stepping;
 2. profiled runs of the core (``profile=True``), in the same rounds: the
    core's own clock around every FMI call, less the cost of a clock read,
    gives the FMUs' own work in the loop itself: each ``fmi2DoStep`` and the
@@ -17,21 +16,18 @@ process:
    rest of that run's stepping time (without the clocks' cost) is the master's
    overhead, measured in the same run, under the same load. The fastest
    profiled run is taken, and the fastest plain core run's stepping time is
-   split in its proportions (the per-step line). The FMUs' work is the same
-   whichever loop calls them, so the Python loop's per-step line is its
-   fastest plain run's stepping time minus the same work;
+   split in its proportions (the per-step line);
 3. the core alone: the same number of steps with FMI functions that do nothing
    (``mvp_core_null_*``), the noise and ADC included: the loop's own cost;
-4. for comparison with earlier benchmarks, the Python loop's own profile (timers
-   in Python around each call, so the ctypes call is counted as FMU time) and
-   the FMUs' work behind the data exchange measured as before: each call as the
-   loop makes it minus the same call with no variables (the bare ctypes call),
-   on fresh instances.
+4. the FMUs' work behind the data exchange measured from outside: each call as
+   the loop makes it minus the same call with no variables (the bare ctypes
+   call), on fresh instances.
 
-The master's overhead is the rest of the stepping time: for the Python loop the
-ctypes calls, the noise model, logging and bookkeeping; for the core the loop
-in C (a row copy, the noise and ADC, the status check per step), the Python
-between blocks and at each acquisition (the master's own phasors).
+The master's overhead is the rest of the stepping time: the loop in C (a row
+copy, the noise and ADC, the status check per step), the Python between blocks
+and at each acquisition (the master's own phasors). The Python loop earlier
+benchmarks timed beside the core is no longer product: it is the tests'
+reference (``tests/oracles/python_loop.py``), not timed here.
 
 ``--realtime F`` also runs the campaign paced at F simulated seconds per wall
 second (F = 1: true real time, 11 s for trial2) and prints the core's timing
@@ -75,18 +71,16 @@ def exchange_work_s(scenario, choice, calls: int = 20000) -> float:
     plant = Instance("plant", choice.fmu, scen.plant_start_values(scenario))
     ctrl = Instance("controller", controller_fmu(scenario), scen.controller_start_values(scenario))
     try:
-        m = contract.MAX_SENSORS
-        buf, ibuf = (ctypes.c_double * (6 + m))(), (ctypes.c_int * 3)()
+        buf = (ctypes.c_double * len(contract.PLANT_OUTPUTS))()
+        ibuf = (ctypes.c_int * len(contract.CONTROLLER_STATUS))()
         for inst in (plant, ctrl):
             inst.do_step(inst.c, ctypes.c_double(0.0), ctypes.c_double(scenario.simulation.step_s), ctypes.c_int(1))
-        v = contract.vector
-        loop_calls = [
-            (plant.set_real, plant.c, plant.refs(v("legForce", 6)), 6, buf),
-            (plant.get_real, plant.c, plant.refs(v("platformAccel", 6) + v("sensorAccel", m)), 6 + m, buf),
-            (ctrl.set_real, ctrl.c, ctrl.refs(v("sensorAccel", m)), m, buf),
-            (ctrl.get_real, ctrl.c, ctrl.refs(v("legForce", 6)), 6, buf),
-            (ctrl.get_integer, ctrl.c, ctrl.refs(list(contract.CONTROLLER_STATUS)), 3, ibuf),
-        ]
+        loop_calls = [(f, inst.c, inst.refs(names), len(names), b) for f, inst, names, b in (
+            (plant.set_real, plant, contract.PLANT_INPUTS, buf),
+            (plant.get_real, plant, contract.PLANT_OUTPUTS, buf),
+            (ctrl.set_real, ctrl, contract.CONTROLLER_INPUTS, buf),
+            (ctrl.get_real, ctrl, contract.CONTROLLER_OUTPUTS, buf),
+            (ctrl.get_integer, ctrl, contract.CONTROLLER_STATUS, ibuf))]
         total = 0.0
         for f, c, vr, n, b in loop_calls:
             times = []
@@ -121,9 +115,9 @@ def run(name: str = "trial2", plant: str | None = None, repeat: int = 3, realtim
     repeat = max(1, repeat)
     clock = stepping_core.clock_cost_s()
     best: dict[str, tuple[float, object]] = {}
-    for _ in range(repeat):             # alternate: the three runs of a round see about the same load
-        for loop, profiled in (("core", False), ("core-profiled", True), ("python", False)):
-            wall, r = _timed_run(sc, choice, loop=loop.split("-")[0], profile=profiled)
+    for _ in range(repeat):             # alternate: the two runs of a round see about the same load
+        for loop, profiled in (("core", False), ("core-profiled", True)):
+            wall, r = _timed_run(sc, choice, profile=profiled)
             if loop not in best or wall < best[loop][0]:
                 best[loop] = (wall, r)
     # the FMUs' own work, timed inside the core (the clock's own cost taken off each timed call), and
@@ -136,7 +130,6 @@ def run(name: str = "trial2", plant: str | None = None, repeat: int = 3, realtim
     exchange_p = max(0.0, prof.outcome.exchange_time_s - _EXCHANGE_CALLS_PER_STEP * clock * steps_p)
     stepping_p = max(1e-9, wall_p - timer - prof.outcome.setup_time_s)
     overhead_p = max(0.0, stepping_p - sum(fmu_p.values()) - exchange_p)
-    _, py_prof = _timed_run(sc, choice, loop="python", profile=True)
     differential = exchange_work_s(sc, choice) * steps_p if not choice.rig else 0.0
     loop_alone = min(stepping_core.loop_alone_s(steps_p, campaign.plan(sc, choice).noise(),
                                                 jacobi=sc.simulation.coupling == "jacobi")
@@ -146,15 +139,12 @@ def run(name: str = "trial2", plant: str | None = None, repeat: int = 3, realtim
     scale = max(1e-9, wall_c - ref.outcome.setup_time_s) / stepping_p      # the plain core run's load
     fmu = {k: v * scale for k, v in fmu_p.items()}
     exchange = exchange_p * scale
-    fmu_total = sum(fmu.values()) + exchange
     loops = {}
     for loop, (wall, r) in best.items():
         steps = r.outcome.steps
         setup = r.outcome.setup_time_s
         stepping = wall - setup
-        # the core: the profiled run's overhead at the plain run's load; the Python loop: what is
-        # left of its stepping time after the same FMU work (the same steps, the same calls)
-        overhead = overhead_p * scale if loop == "core" else max(0.0, stepping - fmu_total * steps / steps_p)
+        overhead = overhead_p * scale          # the profiled run's overhead at the plain run's load
         loops[loop] = {"status": r.outcome.status, "iterations": len(r.records), "steps": steps,
                        "simulated_s": r.outcome.simulated_time_s, "wall_s": wall, "setup_s": setup,
                        "stepping_s": stepping, "sim_s_per_wall_s": r.outcome.simulated_time_s / wall,
@@ -170,7 +160,6 @@ def run(name: str = "trial2", plant: str | None = None, repeat: int = 3, realtim
         "simulated_s": ref.outcome.simulated_time_s,
         "fmu_dostep_s": fmu, "fmu_exchange_work_s": exchange,
         "fmu_exchange_work_differential_s": differential * ref.outcome.steps / steps_p,
-        "python_profile_dostep_s": dict(py_prof.outcome.fmu_time_s),
         "clock_read_s": clock,
         "core_loop_alone_s": loop_alone * ref.outcome.steps / steps_p,
         "loops": loops,
@@ -180,7 +169,7 @@ def run(name: str = "trial2", plant: str | None = None, repeat: int = 3, realtim
     out.update({k: loops["core"][k] for k in ("wall_s", "setup_s", "stepping_s", "sim_s_per_wall_s",
                                               "master_overhead_s", "master_overhead_fraction")})
     if realtime:
-        wall, r = _timed_run(sc, choice, loop="core", realtime=realtime)
+        wall, r = _timed_run(sc, choice, realtime=realtime)
         out["realtime"] = {"factor": realtime, "wall_s": wall, "status": r.outcome.status,
                            "simulated_s": r.outcome.simulated_time_s, "timing": r.run.get("timing")}
     return out
@@ -229,20 +218,18 @@ def _per_step(r: dict, loop: str, label: str) -> str:
     scale = lp["steps"] / max(1, r["steps"])
     split = ", ".join(f"{k} doStep {v * scale * us:.1f} us" for k, v in r["fmu_dostep_s"].items())
     fmus = (sum(r["fmu_dostep_s"].values()) + r["fmu_exchange_work_s"]) * scale * us
-    what = ("ctypes calls, noise, logging" if loop == "python"
-            else "the C loop, the Python between blocks and at the end; split as in the profiled run")
+    what = "the C loop, the Python between blocks and at the end; split as in the profiled run"
     return (f"  {label:<18s}{lp['wall_s'] * us:.1f} us = FMUs {fmus:.1f} us ({split}, serving get/set "
             f"{r['fmu_exchange_work_s'] * scale * us:.1f} us) + master {lp['master_overhead_s'] * us:.1f} us "
             f"({100 * lp['master_overhead_fraction']:.0f} % of the wall time: {what})")
 
 
 def format_figures(r: dict) -> str:
-    core, py = r["loops"]["core"], r["loops"]["python"]
+    core = r["loops"]["core"]
     us = 1e6 / max(1, r["steps"])
     ok_wall = "yes" if core["wall_s"] < GOAL_WALL_S else "NO"
     ok_over = "yes" if core["master_overhead_fraction"] <= GOAL_OVERHEAD else "NO"
     ok_speed = "yes" if core["sim_s_per_wall_s"] >= GOAL_SPEED else "NO"
-    py_prof = ", ".join(f"{k} doStep {v * us:.1f} us" for k, v in r["python_profile_dostep_s"].items())
     lines = [
         f"mvp.bench: {r['scenario']} campaign ({r['plant']} + Controller, {r['coupling']}, "
         f"h = {r['step_s']:g} s, noise {'on' if r['noise'] else 'off'}; {r['machine']})",
@@ -250,14 +237,11 @@ def format_figures(r: dict) -> str:
         f"ended: {r['status']}",
         f"  wall time         {core['wall_s']:.2f} s (setup {core['setup_s']:.2f} s, "
         f"stepping {core['stepping_s']:.2f} s) "
-        f"with the stepping core; {py['wall_s']:.2f} s (setup {py['setup_s']:.2f} s, stepping "
-        f"{py['stepping_s']:.2f} s) with the Python loop (fastest of {r['repeat']} each, alternating)",
-        f"  speed             {core['sim_s_per_wall_s']:.2f} simulated s per wall s (core), "
-        f"{py['sim_s_per_wall_s']:.2f} (Python loop); core / Python = {py['wall_s'] / core['wall_s']:.2f}",
+        f"with the stepping core (fastest of {r['repeat']})",
+        f"  speed             {core['sim_s_per_wall_s']:.2f} simulated s per wall s",
         _per_step(r, "core", "per step"),
-        _per_step(r, "python", "per step, python"),
-        f"  FMUs, as before   Python timers (ctypes call included): {py_prof}; serving get/set as call(n) - "
-        f"call(0): {r['fmu_exchange_work_differential_s'] * us:.1f} us (inside the core: "
+        f"  FMUs, outside     serving get/set as call(n) - call(0): "
+        f"{r['fmu_exchange_work_differential_s'] * us:.1f} us (inside the core: "
         f"{r['fmu_exchange_work_s'] * us:.1f} us, clock read {r['clock_read_s'] * 1e9:.0f} ns taken off)",
         f"  the core alone    {r['core_loop_alone_s'] * us * 1e3:.0f} ns per step with FMUs that do nothing (row copy, noise "
         f"and ADC, 7 calls through pointers, status check, blocks): the rest of its master overhead is the "
@@ -299,7 +283,7 @@ def prototype_row(name: str = "trial2", prototype: str = "trial2-prototype") -> 
     walls = {}
     for label, scenario_name in (("simplified", name), ("prototype", prototype)):
         sc = scen.load(scenario_name)
-        wall, r = _timed_run(sc, resolve_plant(sc.plant.fmu), loop="core")
+        wall, r = _timed_run(sc, resolve_plant(sc.plant.fmu))
         walls[label] = (wall, r.outcome.simulated_time_s, r.outcome.steps)
     (ws, ss, ns), (wp, sp, npr) = walls["simplified"], walls["prototype"]
     return (f"{name} campaign: SimplifiedPlant {ws:.2f} s wall for {ss:.2f} s simulated ({1e6 * ws / max(1, ns):.1f} us "
@@ -312,7 +296,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m mvp bench", description=__doc__.splitlines()[0])
     p.add_argument("scenario", nargs="?", default="trial2")
     p.add_argument("--plant", help="plant instead of the scenario's (as for simulate)")
-    p.add_argument("--repeat", type=int, default=3, help="plain runs per loop (alternating); the fastest is reported")
+    p.add_argument("--repeat", type=int, default=3, help="plain runs (alternating with profiled ones); the fastest is reported")
     p.add_argument("--realtime", type=float, default=None, metavar="F",
                    help="also run the campaign paced at F simulated s per wall s and print the timing log")
     p.add_argument("--rig-runs", type=int, default=0, metavar="N",

@@ -25,7 +25,8 @@ __all__ = ["DOF_NAMES", "DOF_UNITS", "MAX_LINES", "LEG_FORCE", "PLATFORM_ACCEL",
            "MIN_SENSORS", "SENSOR_IN_USE", "SENSOR_REPORT_REALS", "SENSOR_STATUS",
            "SENSOR_NOT_IN_USE",
            "CONTROLLER_STATUS", "ControllerState", "STATES", "TERMINAL_STATES", "state_name",
-           "LINK_COUNTERS", "vector", "start_values"]
+           "LINK_COUNTERS", "vector", "start_values", "PLANT_INPUTS", "PLANT_OUTPUTS",
+           "CONTROLLER_INPUTS", "CONTROLLER_OUTPUTS"]
 
 #: DOF order everywhere (accelerations of the {P} origin, in {B})
 DOF_NAMES = ("Ax", "Ay", "Az", "Arx", "Ary", "Arz")
@@ -124,6 +125,18 @@ def state_name(code: int) -> str:
 def vector(name: str, size: int) -> list[str]:
     """``name[1]`` ... ``name[size]``: the FMI names of a scalarised array."""
     return [f"{name}[{i + 1}]" for i in range(size)]
+
+
+# ---- what a master moves at every step (the stepping core, libcosim, the bench) ------
+
+#: plant inputs: the controller's leg forces (N)
+PLANT_INPUTS = tuple(vector(LEG_FORCE, 6))
+#: plant outputs: the true 6-DOF acceleration, then every accelerometer channel (in use or not)
+PLANT_OUTPUTS = tuple(vector(PLATFORM_ACCEL, 6) + vector(SENSOR_ACCEL, MAX_SENSORS))
+#: controller inputs: every accelerometer channel (after the noise and ADC)
+CONTROLLER_INPUTS = tuple(vector(SENSOR_ACCEL, MAX_SENSORS))
+#: controller outputs: the leg forces it holds over the next step (N)
+CONTROLLER_OUTPUTS = tuple(vector(LEG_FORCE, 6))
 
 
 def start_values(parameters: Mapping[str, Any]) -> dict[str, float]:

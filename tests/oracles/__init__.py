@@ -2,4 +2,7 @@
 
 - :mod:`oracles.control_law`: the controller FMU's law (``modelica/MVP/Controller.mo``) in float64,
   sample by sample; the controller tests run the FMU beside it. No product module imports it.
+- :mod:`oracles.python_loop`: the fmpy master's loop in Python, step by step through ctypes, the
+  reference the compiled stepping core (``fmus/core``) is checked against bit for bit; plugged into
+  the master through ``run_closed_loop(stepper=...)``.
 """

@@ -39,7 +39,7 @@ from typing import Any, Callable
 import numpy as np
 
 from mvp import contract, paths
-from mvp.cosim.instance import FMUError, Instance
+from mvp.cosim.instance import FMUError, Instance, model_description
 from mvp.noise import AccelerometerNoise
 from mvp.records import IterationRecord, Outcome, Series
 from mvp.report import line_phasors, max_abs, record_errors, relative_phase_deg, targets
@@ -156,7 +156,6 @@ def plan(scenario: Scenario, plant: PlantChoice | None = None) -> Plan:
                             "an FMU with the plant's interface (legForce in; platformAccel, sensorAccel out)",
                             plant.fmu.stem if plant.fmu.stem in NOT_PLANTS else physics.stem)
     ctrl = controller_fmu(scenario)
-    from fmpy import read_model_description
     plant_values = plant_start_values(scenario)
     n_sensors = 6
     for field_name, fmu, section in (("plant.fmu", plant.fmu, None), ("controller.fmu", ctrl, "controller.model"),
@@ -164,7 +163,7 @@ def plan(scenario: Scenario, plant: PlantChoice | None = None) -> Plan:
         if not fmu.is_file():
             raise ScenarioError(scenario.path, field_name, f"an FMU that exists ({fmu}; run `make fmus`)")
         try:
-            md = read_model_description(str(fmu))
+            md = model_description(fmu)
         except Exception as exc:
             raise ScenarioError(scenario.path, field_name, "a readable FMU", f"{fmu}: {exc}") from None
         if section:
@@ -222,8 +221,7 @@ def sensors_in_use(md, values: dict[str, Any] | None = None) -> int:
 
 def _check_plant_interface(scenario: Scenario, fmu: Path, md) -> None:
     names = {v.name for v in md.modelVariables}
-    wanted = (contract.vector(contract.LEG_FORCE, 6) + contract.vector(contract.PLATFORM_ACCEL, 6)
-              + contract.vector(contract.SENSOR_ACCEL, contract.MAX_SENSORS))
+    wanted = contract.PLANT_INPUTS + contract.PLANT_OUTPUTS
     missing = [n for n in wanted if n not in names]
     if missing:
         raise ScenarioError(scenario.path, "plant.fmu",

@@ -7,9 +7,9 @@ the plant's and the controller's FMI functions (the addresses of
 value references, the master's bus, the noise values and the pacing settings.
 :meth:`SteppingCore.run` steps a block of the log in C and returns when the
 block ends, the controller's status outputs move, or an FMI call fails
-(:attr:`SteppingCore.stop`); the master (:mod:`mvp.cosim.fmpy_master`) turns a
-failure into the same :class:`~mvp.cosim.instance.FMUError` as its Python loop,
-through :meth:`Instance.check`, so that the FMU's own log reaches the message.
+(:attr:`SteppingCore.stop`); the master's loop (:mod:`mvp.cosim.stepping`) turns a
+failure into an :class:`~mvp.cosim.instance.FMUError` through
+:meth:`Instance.check`, so that the FMU's own log reaches the message.
 
 Noise. :class:`NoiseFeed` takes over a campaign's
 :class:`~mvp.noise.AccelerometerNoise`: it draws the same blocks from the same
@@ -34,11 +34,13 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import time
 from pathlib import Path
 
 import numpy as np
 
 from mvp.contract import MAX_SENSORS
+from mvp.cosim.campaign import LOG_COLUMNS
 from mvp.paths import BUILD_DIR
 from mvp.noise import AccelerometerNoise
 
@@ -55,7 +57,7 @@ BLOCK_STEPS = 2048
 
 PACE_OFF, PACE_MEASURE, PACE_SLEEP = 0, 1, 2
 STOP_BLOCK_END, STOP_STATUS, STOP_FMI_ERROR, STOP_NOT_FINITE, STOP_BAD_CALL = 0, 1, 2, 3, 4
-#: enum mvp_core_call -> the FMI function's name (as the Python loop names it in its errors)
+#: enum mvp_core_call -> the FMI function's name (as FMUError names it)
 CALL_NAMES = {1: "fmi2SetReal", 2: "fmi2DoStep", 3: "fmi2GetReal", 4: "fmi2GetInteger"}
 
 MISSED_DEADLINE_POLICY = ("a step released late is never dropped: it starts at once and the steps after it run "
@@ -114,11 +116,11 @@ class _Core(ctypes.Structure):
 @functools.lru_cache(maxsize=None)
 def _load(path: str) -> ctypes.CDLL:
     if not Path(path).is_file():
-        raise CoreUnavailable(f"{path} does not exist (run `make fmus`)")
+        raise CoreUnavailable(f"the stepping core {path} does not exist (`make fmus` builds it)")
     try:
         lib = ctypes.CDLL(path)        # CDLL: the GIL is released while the core steps
     except OSError as exc:
-        raise CoreUnavailable(f"cannot load {path}: {exc}") from None
+        raise CoreUnavailable(f"cannot load the stepping core {path} ({exc}; `make fmus` builds it)") from None
     lib.mvp_core_size.restype = ctypes.c_size_t
     lib.mvp_core_abi.restype = ctypes.c_int
     if lib.mvp_core_abi() != ABI or lib.mvp_core_size() != ctypes.sizeof(_Core):
@@ -134,12 +136,13 @@ def _load(path: str) -> ctypes.CDLL:
     return lib
 
 
-def library(path: str | Path = LIBRARY) -> ctypes.CDLL:
-    """The loaded core library; raises :class:`CoreUnavailable` (missing, or another version)."""
-    return _load(str(path))
+def library(path: str | Path | None = None) -> ctypes.CDLL:
+    """The loaded core library (default :data:`LIBRARY`); raises :class:`CoreUnavailable` (missing,
+    or another version), whose message says that ``make fmus`` builds it."""
+    return _load(str(path or LIBRARY))
 
 
-def available(path: str | Path = LIBRARY) -> bool:
+def available(path: str | Path | None = None) -> bool:
     try:
         library(path)
         return True
@@ -162,8 +165,6 @@ def loop_alone_s(steps: int, noise: AccelerometerNoise | None, jacobi: bool = Fa
     """Wall time (s) of ``steps`` steps of the core with FMI functions that do nothing: the loop's
     own cost (the row copy, the noise and ADC, seven calls through pointers, the status check,
     the blocks' Python), for the benchmark."""
-    import time
-
     lib = library()
 
     class _Null:                                 # an "instance" whose FMI functions do nothing
@@ -171,7 +172,6 @@ def loop_alone_s(steps: int, noise: AccelerometerNoise | None, jacobi: bool = Fa
         set_real, get_real = lib.mvp_core_null_set_real, lib.mvp_core_null_get_real
         do_step, get_integer = lib.mvp_core_null_do_step, lib.mvp_core_null_get_integer
 
-    from mvp.cosim.campaign import LOG_COLUMNS          # the masters' bus layout
     sensor_col, input_col = LOG_COLUMNS["sensorAccel"].start, LOG_COLUMNS["controllerInput"].start
     force_col, m = LOG_COLUMNS["legForce"].start, MAX_SENSORS
     width = max(width, LOG_COLUMNS["legForce"].stop)

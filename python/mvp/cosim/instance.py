@@ -18,11 +18,18 @@ console and summary.json with the FMU's reason, not only "fmi2DoStep returned
 Error". After Error or Fatal the instance is marked failed and
 :meth:`Instance.close` frees it without ``fmi2Terminate`` (which the standard
 forbids then).
+
+Variables by name, in one place: :func:`model_description` reads an FMU's
+``modelDescription.xml`` once per version of the file (the plan, the preflight, every
+instance and the other tools ask again and again), :func:`model_variables` is its
+name -> variable map and :func:`value_references` turns names into value references,
+naming the FMU and the missing variable when one is not there.
 """
 from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import shutil
 from collections import deque
 from ctypes import byref
@@ -37,7 +44,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.logging import addLoggerProxy
 from fmpy.simulation import apply_start_values
 
-__all__ = ["FMUError", "FMULog", "Instance", "STATUS"]
+__all__ = ["FMUError", "FMULog", "Instance", "STATUS", "model_description", "model_variables", "value_references"]
 
 STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
@@ -61,6 +68,42 @@ class FMUError(RuntimeError):
         if self.reasons:
             text += ": " + "; ".join(self.reasons)
         super().__init__(text)
+
+
+@functools.lru_cache(maxsize=64)
+def _read(path: str, mtime_ns: int, size: int):
+    description = read_model_description(path)
+    return description, {v.name: v for v in description.modelVariables}
+
+
+def model_description(fmu: str | Path):
+    """fmpy's model description of ``fmu``, read once per version of the file (shared: do not
+    modify it). Raises what fmpy raises for a file that is not an FMU, OSError for a missing one."""
+    path = Path(fmu).resolve()
+    st = path.stat()
+    return _read(str(path), st.st_mtime_ns, st.st_size)[0]
+
+
+def model_variables(fmu: str | Path) -> Mapping[str, Any]:
+    """``fmu``'s variables by name (fmpy ModelVariable objects; shared, as :func:`model_description`)."""
+    path = Path(fmu).resolve()
+    st = path.stat()
+    return _read(str(path), st.st_mtime_ns, st.st_size)[1]
+
+
+def value_references(variables: Mapping[str, Any], names: Iterable[str], causality: str | None = None, *,
+                     owner: str = "FMU", model: str = "the FMU") -> list[int]:
+    """The value references of ``names`` in ``variables`` (a :func:`model_variables` map); raises
+    :class:`FMUError` (``owner``: the instance's name) naming the first missing one, or the first
+    whose causality is not ``causality``."""
+    vrs = []
+    for n in names:
+        v = variables.get(n)
+        if v is None or (causality and v.causality != causality):
+            raise FMUError(owner, "look-up", detail=f"{model} has no {causality + ' ' if causality else ''}"
+                                                    f"variable {n!r}")
+        vrs.append(v.valueReference)
+    return vrs
 
 
 class FMULog:
@@ -147,12 +190,11 @@ class Instance:
         if not fmu.is_file():
             raise FMUError(name, "load", detail=f"{fmu} does not exist (run `make fmus`)")
         try:
-            self.md = read_model_description(str(fmu))
+            self.md, self.vars = model_description(fmu), model_variables(fmu)
         except Exception as exc:
             raise FMUError(name, "load", detail=f"{fmu} is not a readable FMU ({exc})") from None
         if self.md.coSimulation is None:
             raise FMUError(name, "load", detail=f"{fmu.name} has no Co-Simulation interface")
-        self.vars = {v.name: v for v in self.md.modelVariables}
         self._unzipdir = extract(str(fmu))
         try:
             self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzipdir,
@@ -220,13 +262,7 @@ class Instance:
 
     def refs(self, names: Iterable[str], causality: str | None = None) -> "ctypes.Array":
         """Value references of ``names`` as a ctypes array (checks they exist, with ``causality``)."""
-        vrs = []
-        for n in names:
-            v = self.vars.get(n)
-            if v is None or (causality and v.causality != causality):
-                raise FMUError(self.name, "look-up", detail=f"{self.md.modelName} has no "
-                               f"{causality + ' ' if causality else ''}variable {n!r}")
-            vrs.append(v.valueReference)
+        vrs = value_references(self.vars, names, causality, owner=self.name, model=self.md.modelName)
         return (ctypes.c_uint * len(vrs))(*vrs)
 
     def has(self, name: str) -> bool:

@@ -62,18 +62,20 @@ import ctypes
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 import numpy as np
-from fmpy import read_model_description
 
-from mvp.contract import CONTROLLER_STATUS, LINK_COUNTERS, MAX_SENSORS, vector
+from mvp.contract import (CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, CONTROLLER_STATUS, LINK_COUNTERS, MAX_SENSORS,
+                          PLANT_OUTPUTS, vector)
 from mvp.cosim.campaign import (LOG_COLUMNS, LOG_WIDTH, Campaign, Log, Plan, PlantChoice, RunResult, StatusWatch,
                                 controller_report, record_variables, report_variables)
+from mvp import report
+from mvp.cosim import fmpy_master
 from mvp.cosim.campaign import plan as make_plan
-from mvp.cosim.instance import FMUError
+from mvp.cosim.instance import FMUError, model_description, model_variables, value_references
 from mvp.records import IterationRecord, Outcome
-from mvp.scenario import Scenario
+from mvp.scenario import Scenario, load
 
 NS_PER_S = 1_000_000_000
 
@@ -112,42 +114,40 @@ class Slave:
     """One FMU in a libcosim execution: its index and its variables by name."""
     name: str
     index: int
-    variables: dict[str, Any]     # name -> fmpy ModelVariable
+    variables: Mapping[str, Any]     # name -> fmpy ModelVariable (mvp.cosim.instance.model_variables)
+    model: str = "the FMU"
 
-    def refs(self, names: list[str]) -> list[int]:
-        missing = [n for n in names if n not in self.variables]
-        if missing:
-            raise KeyError(f"{self.name}: no variables {missing}")
-        return [self.variables[n].valueReference for n in names]
+    def refs(self, names) -> list[int]:
+        """Value references of ``names`` (:class:`FMUError` naming a missing one)."""
+        return value_references(self.variables, names, owner=self.name, model=self.model)
 
 
 def add_slave(execution, name: str, fmu: Path, start_values: dict[str, Any]) -> Slave:
     """Add ``fmu`` as slave ``name`` to ``execution`` and give it ``start_values`` (by name,
     typed from the model description) as libcosim initial values."""
     CosimLocalSlave = _libcosim()[4]
-    md = read_model_description(str(fmu))
+    model = model_description(fmu).modelName
     index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmu), instance_name=name))
     if index < 0:
         raise FMUError(f"libcosim could not load {fmu}")
-    slave = Slave(name, index, {v.name: v for v in md.modelVariables})
+    slave = Slave(name, index, model_variables(fmu), model)
     set_initial_values(execution, slave, start_values)
     return slave
 
 
 def set_initial_values(execution, slave: Slave, values: dict[str, Any]) -> None:
-    """libcosim initial values, by variable name (KeyError for an unknown name)."""
+    """libcosim initial values, by variable name (:class:`FMUError` for an unknown name)."""
     for key, value in values.items():
-        v = slave.variables.get(key)
-        if v is None:
-            raise KeyError(f"{slave.name}: no variable {key!r}")
+        (vr,) = slave.refs([key])
+        v = slave.variables[key]
         if v.type == "Real":
-            ok = execution.real_initial_value(slave.index, v.valueReference, float(value))
+            ok = execution.real_initial_value(slave.index, vr, float(value))
         elif v.type in ("Integer", "Enumeration"):
-            ok = execution.integer_initial_value(slave.index, v.valueReference, int(value))
+            ok = execution.integer_initial_value(slave.index, vr, int(value))
         elif v.type == "Boolean":
-            ok = execution.boolean_initial_value(slave.index, v.valueReference, bool(value))
+            ok = execution.boolean_initial_value(slave.index, vr, bool(value))
         else:
-            ok = execution.string_initial_value(slave.index, v.valueReference, str(value))
+            ok = execution.string_initial_value(slave.index, vr, str(value))
         if not ok:
             raise FMUError(f"{slave.name}: libcosim refused the initial value {key} = {value!r}")
 
@@ -288,9 +288,9 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
             counters = [n for n in LINK_COUNTERS if n in plnt.variables]     # the hardware adapter's
             in_use = vector("sensorAccel", noise.channels) if noise is not None else []
             per_step = {plnt.index: (plnt.refs(in_use), plnt.refs(counters)),
-                        ctrl.index: ([], ctrl.refs(list(CONTROLLER_STATUS)))}
-            per_block = {plnt.index: (plnt.refs(vector("platformAccel", 6) + vector("sensorAccel", MAX_SENSORS)), []),
-                         ctrl.index: (ctrl.refs(vector("legForce", 6) + record_variables(p.n_lines)), [])}
+                        ctrl.index: ([], ctrl.refs(CONTROLLER_STATUS))}
+            per_block = {plnt.index: (plnt.refs(PLANT_OUTPUTS), []),
+                         ctrl.index: (ctrl.refs(list(CONTROLLER_OUTPUTS) + record_variables(p.n_lines)), [])}
             for observer, watched in ((every_step, per_step), (blocks, per_block)):
                 for index, (reals, integers) in watched.items():
                     for vr in reals:
@@ -332,13 +332,13 @@ def _loop(p: Plan, cp: Campaign, raw: "_Raw", ctrl: Slave, plnt: Slave, noise, l
     h, n_steps = p.step_s, p.n_steps
     samples = _Samples(raw, raw.blocks, BLOCK_STEPS + 1)
     now = _Samples(raw, raw.every_step, 1)
-    plant_refs = plnt.refs(vector("platformAccel", 6) + vector("sensorAccel", MAX_SENSORS))
+    plant_refs = plnt.refs(PLANT_OUTPUTS)
     # the channels in use only, read at every step (the noise writes 0 to the others)
     sensor_refs = plnt.refs(vector("sensorAccel", noise.channels)) if noise is not None else []
-    force_refs = ctrl.refs(vector("legForce", 6))
-    status_refs = ctrl.refs(list(CONTROLLER_STATUS))
+    force_refs = ctrl.refs(CONTROLLER_OUTPUTS)
+    status_refs = ctrl.refs(CONTROLLER_STATUS)
     record_refs = ctrl.refs(record_variables(p.n_lines))
-    input_vr = _uint_array(ctrl.refs(vector("sensorAccel", MAX_SENSORS)))
+    input_vr = _uint_array(ctrl.refs(CONTROLLER_INPUTS))
     status = (ctypes.c_int * len(CONTROLLER_STATUS))()
     sensor_now = (ctypes.c_double * MAX_SENSORS)()  # plant's sensorAccel at t_k (zero at t_0: at rest, no force)
     noisy = (ctypes.c_double * MAX_SENSORS)()       # what the controller is given at t_k
@@ -499,9 +499,7 @@ def error_differences(a: dict, b: dict) -> list[dict[str, float]]:
 def compare_with_fmpy(scenario: Scenario, coupling: str = "jacobi") -> dict[str, Any]:
     """Run ``scenario`` under the fmpy master (with ``coupling``) and under libcosim; return both
     summaries (as summary.json holds them), their :func:`summary_differences` and both outcomes."""
-    from mvp.cosim import fmpy_master as master
-    from mvp import report
-    fmpy_run = master.run_closed_loop(with_coupling(scenario, coupling))
+    fmpy_run = fmpy_master.run_closed_loop(with_coupling(scenario, coupling))
     cosim_run = run_closed_loop(scenario)
     sa = report.summary(scenario, fmpy_run.records, fmpy_run.outcome, {"master": "fmpy", "coupling": coupling})
     sb = report.summary(scenario, cosim_run.records, cosim_run.outcome, cosim_run.run)
@@ -514,10 +512,8 @@ def compare_with_fmpy(scenario: Scenario, coupling: str = "jacobi") -> dict[str,
 def benchmark(name: str = "trial2") -> dict[str, Any]:
     """Time ``name``'s whole campaign under the fmpy master (the scenario's coupling) and under
     libcosim, one after the other in this process; wall times in s and their ratio."""
-    from mvp.cosim import fmpy_master as master
-    from mvp.scenario import load
     sc = load(name)
-    a = master.run_closed_loop(sc)
+    a = fmpy_master.run_closed_loop(sc)
     b = run_closed_loop(sc)
     return {"scenario": name, "simulated_time_s": a.outcome.simulated_time_s,
             "fmpy_wall_s": a.outcome.wall_time_s, "fmpy_coupling": sc.simulation.coupling,
@@ -534,7 +530,6 @@ def format_benchmark(r: dict[str, Any]) -> str:
 def main(argv: list[str] | None = None) -> int:
     import argparse
     import json
-    from mvp.scenario import load
     p = argparse.ArgumentParser(prog="python -m mvp compare",
                                 description="Run a scenario under the fmpy master and under libcosim and compare "
                                             "the summaries (`python -m mvp bench` times both).")

@@ -15,10 +15,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import extract
 from fmpy.fmi2 import FMU2Model
 
-from mvp.contract import LEG_FORCE, MAX_SENSORS, PLATFORM_ACCEL, SENSOR_ACCEL, vector
+from mvp.contract import PLANT_INPUTS, PLANT_OUTPUTS
+from mvp.cosim.instance import model_description, model_variables, value_references
 from mvp.paths import built_fmu
 
 
@@ -58,9 +59,7 @@ def linearise(fmu: str | Path, step: float = 1e-7, **params) -> StateSpace:
     result is exact to rounding.
     """
     path = Path(fmu) if str(fmu).endswith(".fmu") else built_fmu(str(fmu))
-    md = read_model_description(str(path))
-    vrs = {v.name: v.valueReference for v in md.modelVariables}
-    types = {v.name: v.type for v in md.modelVariables}
+    md, variables = model_description(path), model_variables(path)
     unzip = extract(str(path))
     model = FMU2Model(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.modelExchange.modelIdentifier,
                       instanceName="linearise")
@@ -69,20 +68,22 @@ def linearise(fmu: str | Path, step: float = 1e-7, **params) -> StateSpace:
         model.setupExperiment(startTime=0.0)
         model.enterInitializationMode()
         for name, value in params.items():       # (nSensors, an Integer, among them)
-            if types[name] in ("Integer", "Enumeration"):
-                model.setInteger([vrs[name]], [int(value)])
-            elif types[name] == "Boolean":
-                model.setBoolean([vrs[name]], [bool(value)])
+            vr = value_references(variables, [name], owner="linearise", model=md.modelName)
+            kind = variables[name].type
+            if kind in ("Integer", "Enumeration"):
+                model.setInteger(vr, [int(value)])
+            elif kind == "Boolean":
+                model.setBoolean(vr, [bool(value)])
             else:
-                model.setReal([vrs[name]], [float(value)])
+                model.setReal(vr, [float(value)])
         model.exitInitializationMode()
         model.newDiscreteStates()
         model.enterContinuousTimeMode()
         nx = md.numberOfContinuousStates
         states = [d.variable.name[4:-1] for d in md.derivatives]     # "der(x)" -> "x"
         x_c, dx_c = (ctypes.c_double * nx)(), (ctypes.c_double * nx)()
-        u_vr = [vrs[n] for n in vector(LEG_FORCE, 6)]
-        y_vr = [vrs[n] for n in vector(PLATFORM_ACCEL, 6) + vector(SENSOR_ACCEL, MAX_SENSORS)]
+        u_vr = value_references(variables, PLANT_INPUTS, owner="linearise", model=md.modelName)
+        y_vr = value_references(variables, PLANT_OUTPUTS, owner="linearise", model=md.modelName)
 
         def evaluate(x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             x_c[:] = list(x)

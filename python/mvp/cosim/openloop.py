@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mvp.contract import LEG_FORCE, MAX_SENSORS, PLATFORM_ACCEL, SENSOR_ACCEL, start_values, vector
+from mvp.contract import PLANT_INPUTS, PLANT_OUTPUTS, start_values, vector
 from mvp.cosim.instance import Instance
 from mvp.paths import built_fmu
 from mvp.records import Series
@@ -46,10 +46,9 @@ class Plant:
         self.path = path
         self.instance = Instance("plant", path, start_values(params))
         self.md, self.fmu = self.instance.md, self.instance.slave
-        self.vrs = {v.name: v.valueReference for v in self.md.modelVariables}
         self.time_s = 0.0
-        self._outputs = vector(PLATFORM_ACCEL, 6) + vector(SENSOR_ACCEL, MAX_SENSORS)
-        self._forces = vector(LEG_FORCE, 6)
+        self._outputs = list(PLANT_OUTPUTS)
+        self._forces = list(PLANT_INPUTS)
 
     def step(self, leg_force_N, dt_s: float) -> np.ndarray:
         """Hold ``leg_force_N`` (6,) over one step; returns the 6 + MAX_SENSORS outputs at its end."""
@@ -133,13 +132,13 @@ def run_open_loop(plant_fmu: Path, start_values_: dict[str, float], leg_force_N:
     ``controller_input`` is the accelerometer signal after ``noise`` (an
     :class:`~mvp.noise.AccelerometerNoise`, on its channels in use; or the clean one). The sensor
     columns are ``sensorAccel[1..MAX_SENSORS]`` (0 beyond the plant's nSensors)."""
-    width = 6 + MAX_SENSORS
+    width = len(PLANT_OUTPUTS)
     with Instance("plant", plant_fmu, start_values_) as inst:
         n = leg_force_N.shape[0]
         force = np.ascontiguousarray(leg_force_N, dtype=float)
         out = np.zeros((n + 1, width))
-        in_vr = inst.refs(vector(LEG_FORCE, 6), "input")
-        out_vr = inst.refs(vector(PLATFORM_ACCEL, 6) + vector(SENSOR_ACCEL, MAX_SENSORS), "output")
+        in_vr = inst.refs(PLANT_INPUTS, "input")
+        out_vr = inst.refs(PLANT_OUTPUTS, "output")
         dbl = ctypes.POINTER(ctypes.c_double)
         base_out, base_in = out.ctypes.data, force.ctypes.data
         comp, six, n_out = inst.c, ctypes.c_size_t(6), ctypes.c_size_t(width)
