@@ -272,11 +272,9 @@ def test_ctrl_c_in_a_long_block_stops_the_run_within_a_block():
     assert len(r.series) == r.outcome.steps
 
 
-@pytest.mark.parametrize("engine", ["python", "c"])
-def test_the_rig_in_lockstep_through_the_core(adapter_fmu, monkeypatch, engine):
-    """The core drives the hardware adapter like any plant: through the rig in lockstep (the Python
-    emulator, and the C one) the run is the reference loop's and the plant FMU's, bit for bit."""
-    monkeypatch.setenv("MVP_RIG_ENGINE", engine)
+def test_the_rig_in_lockstep_through_the_core(adapter_fmu):
+    """The core drives the hardware adapter like any plant: through the rig emulator in lockstep
+    the run is the reference loop's and the plant FMU's, bit for bit."""
     s = quick(iterations=1)
     direct = run_closed_loop(s)
     py, c = both(s.with_overrides(plant="rig"), resolve_plant("rig"))
@@ -286,7 +284,7 @@ def test_the_rig_in_lockstep_through_the_core(adapter_fmu, monkeypatch, engine):
     for name in SERIES:
         assert getattr(c.series, name).tobytes() == getattr(direct.series, name).tobytes(), name
     assert c.run["link_counters"]["framesSent"] >= c.outcome.steps
-    assert c.run["rig"]["engine"] == engine and c.run["rig"]["rig"]["samples_stepped"] >= c.outcome.steps
+    assert c.run["rig"]["rig"]["samples_stepped"] >= c.outcome.steps
     assert "timing" not in c.run                          # lockstep: nothing to pace against
 
 

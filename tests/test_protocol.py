@@ -1,4 +1,5 @@
-"""The MVP6 frame codecs (fmus/adapter/frame.c and mvp.rig.protocol) against PROTOCOL.md and each other.
+"""The MVP6 frame codec (fmus/adapter/frame.c) against PROTOCOL.md and the test oracle's
+(tests/oracles/rig_protocol.py), which the emulator tests speak to the rig with.
 
 The C decoder runs in a small driver program (fmus/adapter/tests/decode_cases.c)
 built with the address and undefined-behaviour sanitizers, so that any read
@@ -21,8 +22,8 @@ import pytest
 
 from mvp.contract import MAX_SENSORS
 from mvp.paths import FMUS_DIR
-from mvp.rig import faults, protocol
-from mvp.rig.protocol import Frame, FrameError, Kind
+from oracles import rig_protocol as protocol
+from oracles.rig_protocol import Frame, FrameError, Kind
 
 ADAPTER_DIR = FMUS_DIR / "adapter"
 
@@ -98,20 +99,22 @@ def test_layout_matches_the_spec():
     assert struct.unpack_from("<I", data, len(data) - 4)[0] == zlib.crc32(data[:-4])
 
 
-def test_the_c_codec_has_the_contracts_channel_counts():
-    """MVP_MAX_SENSORS (fmus/adapter/frame.h, the C side's one copy) is mvp.contract.MAX_SENSORS (read
-    from modelica/MVP/PlatformData.mo), and both codecs have the same version and channel ranges."""
+def test_the_frame_constants_are_frame_hs_and_the_specs():
+    """The frame's constants are defined once, in fmus/adapter/frame.h, which the oracle reads:
+    its MVP_MAX_SENSORS is mvp.contract.MAX_SENSORS (read from modelica/MVP/PlatformData.mo), and
+    its kinds, configuration indices and sizes are PROTOCOL.md's tables."""
     header = (ADAPTER_DIR / "frame.h").read_text()
-
-    def define(name: str) -> int:
-        return int(re.search(rf"^#define {name} (\d+)\b", header, re.M).group(1))
-    assert define("MVP_MAX_SENSORS") == MAX_SENSORS == 12
-    assert define("MVP_MIN_SENSORS") == protocol.MIN_SENSORS
-    assert define("MVP_FRAME_VERSION") == protocol.VERSION == 2
-    assert define("MVP_PLATFORM_CHANNELS") == protocol.PLATFORM_CHANNELS
-    assert define("MVP_COMMAND_CHANNELS") == protocol.COMMAND_CHANNELS
+    assert int(re.search(r"^#define MVP_MAX_SENSORS (\d+)\b", header, re.M).group(1)) == MAX_SENSORS == 12
+    assert protocol.MAX_SENSORS == MAX_SENSORS and protocol.VERSION == 2
     assert protocol.SENSOR_CHANNELS_RANGE == range(12, MAX_SENSORS + 6 + 1)
-    assert protocol.sensor_channels(MAX_SENSORS) == 18
+    assert (protocol.HEADER_BYTES, protocol.OVERHEAD_BYTES) == (protocol.HEADER.size, protocol.HEADER.size + 4) == (28, 32)
+    spec = (ADAPTER_DIR / "PROTOCOL.md").read_text()
+    kinds = dict(re.findall(r"^\| (\d) \| ([A-Z]+) \| (?:adapter|rig) ", spec, re.M))
+    assert {k.name: k.value for k in Kind} == {name: int(value) for value, name in kinds.items()}
+    config = re.search(r"^\| index \| meaning \|\n\|[-:|]+\|\n((?:\| \d \|.*\n)+)", spec, re.M).group(1)
+    assert [int(i) for i in re.findall(r"^\| (\d) \|", config, re.M)] == [c.value for c in protocol.Config] \
+        == list(range(protocol.CONFIG_VALUES))
+    assert "4D 56 50 36" in spec and protocol.MAGIC == bytes.fromhex("4D565036")
 
 
 def test_sensor_frames_carry_each_accelerometer_count(c_decoder):
@@ -157,7 +160,7 @@ def test_each_malformation_is_rejected_by_both(c_decoder, how, reason):
         f = random_valid_frame(rng)
         if how == "nan" and f.values.size == 0:
             continue
-        bad.append(faults.corrupt(protocol.encode(f), how, pyrng))
+        bad.append(protocol.corrupt(protocol.encode(f), how, pyrng))
     py = [py_decode(d) for d in bad]
     assert all(r[0] != 0 for r in py)
     if reason is not None:
@@ -176,7 +179,7 @@ def test_specific_invalid_frames():
     assert reason(good[:-1]) == "bad_length"
     assert reason(good + b"\0") == "bad_length"
     wrong_kind = bytearray(good); wrong_kind[5] = 9
-    assert reason(faults._recrc(wrong_kind)) == "bad_kind"
+    assert reason(protocol.recrc(wrong_kind)) == "bad_kind"
     huge = bytearray(good); struct.pack_into("<HH", huge, 24, 2000, 6)
     assert reason(bytes(huge)) == "too_large"
     empty_command = protocol.encode(Frame(Kind.COMMAND, 1, 0, 0, np.zeros((0, 6))))
@@ -202,9 +205,9 @@ def test_random_bytes_never_crash_the_decoders(c_decoder):
         for _ in range(int(rng.integers(1, 4))):
             data[int(rng.integers(0, len(data)))] = int(rng.integers(0, 256))
         if rng.random() < 0.5:
-            data = bytearray(faults._recrc(data))
+            data = bytearray(protocol.recrc(data))
         cases.append(bytes(data))
     for _ in range(1000):
-        cases.append(faults.corrupt(protocol.encode(random_valid_frame(rng)), pyrng.choice(faults.CORRUPTIONS),
+        cases.append(protocol.corrupt(protocol.encode(random_valid_frame(rng)), pyrng.choice(protocol.CORRUPTIONS),
                                     pyrng))
     assert c_decode(c_decoder, cases) == [py_decode(d) for d in cases]

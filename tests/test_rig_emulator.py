@@ -1,9 +1,11 @@
-"""The rig emulator (``python -m mvp.rig``) at the protocol level, with a real plant FMU.
+"""The rig emulator (``python -m mvp.rig``, the C program fmus/rig/rig_emulator.c) at the protocol
+level, with a real plant FMU.
 
 A small client in this file speaks the protocol over a real UDP socket, as the
-adapter FMU does; the tests check the handshake's checks, that lockstep
-answers are the plant's outputs bit for bit, that invalid frames are counted
-and never applied, and the watchdog's ramp to zero.
+adapter FMU does (with the test oracle's codec, tests/oracles/rig_protocol.py); the tests
+check the handshake's checks, that lockstep answers are the plant's outputs bit for bit,
+that invalid frames are counted and never applied, that the injected faults follow the
+seed, and the watchdog's ramp to zero.
 """
 from __future__ import annotations
 
@@ -14,10 +16,10 @@ import numpy as np
 import pytest
 
 from mvp.cosim.instance import Instance
-from mvp.rig import faults as rig_faults
-from mvp.rig import protocol, start_emulator
+from mvp.rig import Faults, start_emulator
 from mvp.rig.plant import FORCE_NAMES, reading_names
-from mvp.rig.protocol import Config, Farewell, Frame, FrameError, Kind, Mode, Refuse
+from oracles import rig_protocol as protocol
+from oracles.rig_protocol import Config, Farewell, Frame, FrameError, Kind, Mode, Refuse
 
 TS = 1e-4                   # s, sample period of these tests
 PARAMS = {"payloadMass": 10.0}
@@ -180,15 +182,15 @@ def test_invalid_command_frames_are_counted_and_never_applied(simplified_fmu):
     forces = drive(120)
     want = direct_plant_run(simplified_fmu, forces)
     rng = random.Random(7)
-    sent_bad = {how: 0 for how in rig_faults.CORRUPTIONS}
+    sent_bad = {how: 0 for how in protocol.CORRUPTIONS}
     with start_emulator(simplified_fmu, PARAMS, sample_period=TS) as rig:
         c = Client(rig.port)
         assert c.hello().kind == Kind.WELCOME
         got = []
         for j in range(len(forces)):
-            how = rig_faults.CORRUPTIONS[j % len(rig_faults.CORRUPTIONS)]
+            how = protocol.CORRUPTIONS[j % len(protocol.CORRUPTIONS)]
             evil = Frame(Kind.COMMAND, c.session, 1000 + j, j, np.full((1, 6), 1e4))
-            bad = rig_faults.corrupt(protocol.encode(evil), how, rng)
+            bad = protocol.corrupt(protocol.encode(evil), how, rng)
             with pytest.raises(FrameError):
                 protocol.decode(bad)
             c.sock.send(bad)
@@ -201,6 +203,46 @@ def test_invalid_command_frames_are_counted_and_never_applied(simplified_fmu):
     assert stats["frames_rejected"] == sum(sent_bad.values())
     for reason in ("bad_version", "bad_checksum", "bad_magic", "bad_shape", "not_finite"):
         assert stats[f"frames_rejected_{reason}"] > 0
+
+
+def _drive_under_faults(simplified_fmu, seed: int, stack) -> "RigProcess":
+    """A real-time session whose datagrams do not depend on timing: eight HELLOs, then commands for
+    samples 100..149 (force k on every leg for sample k), all sent at once, long before they are
+    due (1 ms samples: the first is due 100 ms after the clock starts with the first command);
+    then silence, so that the watchdog ends the session and the emulator exits."""
+    faults = Faults(loss=0.15, duplicate=0.15, corrupt=0.15, seed=seed)
+    rig = stack.enter_context(start_emulator(simplified_fmu, PARAMS, mode="realtime", sample_period=1e-3,
+                                             faults=faults, watchdog_timeout=0.3, ramp_down_time=0.005,
+                                             drive_log=True, sessions=1))
+    c = Client(rig.port, session=0x77)
+    stack.callback(c.close)
+    config = protocol.config_vector(1e-3, Mode.REALTIME, 64, 0.0)
+    for _ in range(8):
+        c.send(Frame(Kind.HELLO, c.session, 0, 0, config[None, :]))
+    for k in range(100, 150):
+        c.send(Frame(Kind.COMMAND, c.session, 0, k, np.full((1, 6), float(k))))
+    return rig
+
+
+def test_the_injected_faults_follow_the_seed(simplified_fmu):
+    """The emulator draws the faults of the k-th datagram each way from (seed, direction, k): the
+    same datagrams sent twice with the same seed meet the same losses, duplicates and corruptions
+    (the same commands applied, the held ones the same), another seed meets others. Lockstep or
+    real time alike; the datagrams here are fixed before any answer, so timing cannot change them."""
+    from contextlib import ExitStack
+    with ExitStack() as stack:
+        rigs = [_drive_under_faults(simplified_fmu, seed, stack) for seed in (7, 7, 8)]
+        for rig in rigs:
+            assert rig.wait(timeout=30) == 0                 # the watchdog ended its one session
+        drives = [np.load(rig.drive_log_path)["force"][:150] for rig in rigs]
+    incoming = [{k: v for k, v in rig.stats()["faults"].items() if k.endswith("_in") or "_in_" in k}
+                for rig in rigs]
+    applied = [{k for k in range(100, 150) if drive[k, 0] == k} for drive in drives]
+    assert np.all(drives[0][:100] == 0.0) and 0 < len(applied[0]) < 50, applied[0]      # some held
+    assert {"dropped_in", "duplicated_in", "corrupted_in"} <= set(incoming[0]), incoming[0]
+    assert incoming[0]["dropped_in"] + incoming[0]["corrupted_in"] >= 50 - len(applied[0])
+    assert drives[0].tobytes() == drives[1].tobytes() and incoming[0] == incoming[1]
+    assert applied[2] != applied[0] and incoming[2] != incoming[0]
 
 
 def test_watchdog_ramps_the_drive_to_zero(simplified_fmu):

@@ -9,22 +9,20 @@ from __future__ import annotations
 import json
 import os
 import select
+import shutil
 import signal
-import socket
 import subprocess
 import sys
-import threading
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from mvp.cosim.instance import FMUError
-from mvp.rig import Faults, RigError, protocol, start_emulator
-from mvp.rig.emulator import RigEmulator, RigSettings
-from mvp.rig.faults import FaultyLink
-from mvp.rig.protocol import Farewell, Frame, Kind
+from mvp.rig import Faults, RigError, start_emulator
+from oracles import rig_protocol as protocol
+from oracles.rig_protocol import Farewell, Frame, Kind
 
 from test_rig_emulator import PARAMS, TS, Client
 
@@ -196,58 +194,70 @@ def test_cli_refuses_bad_options_in_one_line(simplified_fmu, tmp_path, args, opt
 
 # ---- a plant that fails mid-session ------------------------------------------------------------
 
-class FailingPlant:
-    """Stands in for PlantFMU: in the first session, the doStep of sample ``fail_at`` returns Error."""
-
-    def __init__(self, fail_at: int):
-        self.fail_at = fail_at
-        self.sessions = 0
-        self.stopped = 0
-        self.n_sensors = 6                  # readings of 6 + 6 channels
-
-    def start(self, sample_period: float, start_time: float = 0.0) -> np.ndarray:
-        self.sessions += 1
-        return np.zeros(12)
-
-    def step(self, sample: int, force: np.ndarray) -> np.ndarray:
-        if self.sessions == 1 and sample >= self.fail_at:
-            raise FMUError("rigPlant", "fmi2DoStep", "Error", sample * TS, ["the state is not finite"])
-        return np.full(12, float(sample))
-
-    def stop(self) -> None:
-        self.stopped += 1
+_FAILING_PLANT_MD = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="FailingPlant" guid="{{failing-plant-1}}"
+    description="a plant whose fmi2DoStep fails once (tests/failing_plant.c)" variableNamingConvention="structured">
+  <CoSimulation modelIdentifier="FailingPlant" canHandleVariableCommunicationStepSize="true"/>
+  <LogCategories><Category name="logStatusError"/></LogCategories>
+  <ModelVariables>
+{variables}
+  </ModelVariables>
+  <ModelStructure><Outputs>
+{outputs}
+  </Outputs></ModelStructure>
+</fmiModelDescription>
+"""
 
 
-def test_a_plant_error_ends_the_session_and_the_emulator_serves_on():
+@pytest.fixture(scope="module")
+def failing_plant_fmu(tmp_path_factory) -> Path:
+    """tests/failing_plant.c as an FMU: its first instance that steps sample 8 fails (fmi2Error)."""
+    from fmpy import platform as fmpy_platform
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.fail("no C compiler: the project's FMUs cannot be built either")
+    root = tmp_path_factory.mktemp("failing-plant")
+    library = root / "FailingPlant.so"
+    subprocess.run([cc, "-std=c99", "-Wall", "-Werror", "-O1", "-shared", "-fPIC", "-o", str(library),
+                    str(Path(__file__).with_name("failing_plant.c"))], check=True, capture_output=True, text=True)
+    names = ([(f"legForce[{i}]", "input", '<Real start="0"/>') for i in range(1, 7)] +
+             [(f"{n}[{i}]", "output", "<Real/>") for n in ("sensorAccel", "platformAccel") for i in range(1, 7)] +
+             [("failAtSample", "parameter", '<Real start="8"/>')])
+    variables = "\n".join(
+        f'    <ScalarVariable name="{name}" valueReference="{vr}" causality="{causality}" '
+        f'variability="{"fixed" if causality == "parameter" else "continuous"}">{kind}</ScalarVariable>'
+        for vr, (name, causality, kind) in enumerate(names))
+    outputs = "\n".join(f'    <Unknown index="{i + 1}"/>' for i, n in enumerate(names) if n[1] == "output")
+    fmu = root / "FailingPlant.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", _FAILING_PLANT_MD.format(variables=variables, outputs=outputs))
+        z.write(library, f"binaries/{fmpy_platform}/FailingPlant.so")
+    return fmu
+
+
+def test_a_plant_error_ends_the_session_and_the_emulator_serves_on(failing_plant_fmu):
     """The plant's doStep fails in the middle of a command: that session ends at once with
     FAREWELL 2 (rig error) and the plant's reason in the log; the next session is served."""
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", 0))
-    lines: list[str] = []
-    plant = FailingPlant(fail_at=8)
-    emulator = RigEmulator(plant, FaultyLink(sock), RigSettings(sample_period=TS), log=lines.append)
-    server = threading.Thread(target=emulator.serve, kwargs={"max_sessions": 2, "idle_timeout": 20.0})
-    server.start()
-    try:
-        c = Client(sock.getsockname()[1], session=0x51)
+    with start_emulator(failing_plant_fmu, {"failAtSample": 8}, sample_period=TS, sessions=0) as rig:
+        c = Client(rig.port, session=0x51)
         assert c.hello().kind == Kind.WELCOME
         assert c.command(0, np.ones((5, 6))).kind == Kind.SENSOR
         farewell = c.command(5, np.ones((10, 6)))
         assert (farewell.kind, farewell.status) == (Kind.FAREWELL, Farewell.RIG_ERROR)
         c.close()
-        again = Client(sock.getsockname()[1], session=0x52)
+        again = Client(rig.port, session=0x52)
         assert again.hello().kind == Kind.WELCOME
-        assert again.command(0, np.ones((3, 6))).kind == Kind.SENSOR
+        answer = again.command(0, np.ones((3, 6)))
+        assert answer.kind == Kind.SENSOR and np.all(answer.values == np.arange(3.0)[:, None])
         again.send(Frame(Kind.BYE, again.session))
         bye = again.receive()
         assert (bye.kind, bye.status) == (Kind.FAREWELL, Farewell.BYE)
         again.close()
-    finally:
-        emulator.request_stop()
-        server.join(timeout=10)
-        sock.close()
-    assert not server.is_alive()
-    assert emulator.stats["plant_errors"] == 1 and emulator.stats["sessions_ended_rig_error"] == 1
+        stats = rig.stats_after_sessions(2)
+        rig.stop()
+    assert stats["rig"]["plant_errors"] == 1 and stats["rig"]["sessions_ended_rig_error"] == 1, stats
+    assert stats["rig"]["sessions_ended_bye"] == 1, stats
+    lines = rig.log().splitlines()
     assert any("the plant failed at sample 8" in line and "the state is not finite" in line for line in lines), lines
 
 
@@ -255,13 +265,16 @@ def test_a_plant_error_ends_the_session_and_the_emulator_serves_on():
 
 def test_run_time_modules_do_not_load_the_build_time_exporter():
     """mvp.rig.settings loads nothing of the emulator; mvp.rig.process and the adapter's
-    variable table load nothing of mvp.fmu (the build-time exporters) or fmpy."""
+    variable table load nothing of mvp.fmu (the build-time exporters), of the co-simulation
+    masters (mvp.cosim: the rig is below them) or fmpy."""
     probe = ("import sys\n"
              "import mvp.rig.settings\n"
              "assert not {'mvp.rig.process', 'mvp.rig.faults', 'fmpy', 'numpy'} & set(sys.modules), sorted(sys.modules)\n"
              "from mvp.rig import RIG_SETTINGS_DEFAULTS, ADAPTER_PARAMETERS, emulator_for, start_emulator, "
              "realtime_lead_samples, rig_settings, Faults, RigProcess, RigError\n"
-             "assert not [m for m in sys.modules if m.startswith('mvp.fmu') or m == 'fmpy'], sorted(sys.modules)\n")
+             "import mvp.rig.plant, mvp.rig.__main__\n"
+             "assert not [m for m in sys.modules if m.startswith(('mvp.fmu', 'mvp.cosim')) or m == 'fmpy'], "
+             "sorted(sys.modules)\n")
     run = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, env=_env())
     assert run.returncode == 0, run.stderr
 

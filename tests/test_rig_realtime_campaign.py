@@ -57,7 +57,7 @@ def _check_run(r, s, rig_line):
     c = r.run["link_counters"]
     injected = {k: int(v) for k, v in re.findall(r"\b(\w+_(?:in|out)) (\d+)", rig_line.partition("injected:")[2])}
     print(f"\nlink counters: {c}\n{rig_line.strip()}")
-    assert "the C emulator" in rig_line and r.run["rig"]["engine"] == "c", rig_line
+    assert rig_line and "lateness_histogram" in r.run["rig"]["timing"], rig_line    # the rig clock's own log
     # 5 s of rig time at 10 kHz is 50 000 command frames (and 5000 sensor frames of 1 ms); the
     # seeded draws drop 2 % of them and reorder, duplicate or corrupt none (reordering comes from
     # the jitter)

@@ -1,6 +1,6 @@
 # The compiled parts of the master and of the rig emulator (README.md here and in ../rig):
 #   libmvpcore.so       the master's stepping core (stepping_core.c), loaded by python/mvp/cosim/core.py
-#   mvp-rig-emulator    the rig emulator in C (../rig/rig_emulator.c), started by `python -m mvp.rig --engine c`
+#   mvp-rig-emulator    the rig emulator in C (../rig/rig_emulator.c), started by `python -m mvp rig`
 # Built by `make fmus` (python/mvp/fmu/build.py) into fmus/build/.
 cmake_minimum_required(VERSION 3.10)
 project(mvpcore C)

@@ -1,23 +1,24 @@
-/* rig_emulator.c - the rig emulator in C: a plant FMU behind the MVP6 protocol
- * (fmus/adapter/PROTOCOL.md), fast enough to serve 10 kHz in real time.
+/* rig_emulator.c - the rig emulator: a plant FMU behind the MVP6 protocol
+ * (fmus/adapter/PROTOCOL.md), fast enough to serve 10 kHz in real time. The
+ * project's one rig emulator, in lockstep and in real time.
  *
- * The same emulator as python/mvp/rig/emulator.py, rule for rule: handshake,
- * lockstep and real-time sessions, SENSOR frames of about a millisecond with
- * repeats, a late command holds the previous one, the watchdog, BYE and
- * stopping ramp the drive down (raised cosine), counters and injected faults
- * (latency, jitter, loss, duplication, reordering, corruption) with the
- * Python emulator's names in the stats file. What differs: the faults come
- * from this program's own seeded generator (xoshiro256**), so the same seed
- * does not drop the same frames as the Python emulator; there is no drive
- * log; and the real-time clock also keeps a lateness histogram of the rig's
- * blocks (the stats file's "timing").
+ * Handshake, lockstep and real-time sessions, SENSOR frames of about a
+ * millisecond with repeats, a late command holds the previous one, the
+ * watchdog, BYE and stopping ramp the drive down (raised cosine), counters and
+ * injected faults (latency, jitter, loss, duplication, reordering, corruption)
+ * in the stats file, the drive log, and the real-time clock's lateness
+ * histogram (the stats file's "timing"). The faults are drawn per datagram
+ * from the seed, the direction and the datagram's index (rng_for_datagram), so
+ * the same seed gives the same datagrams the same faults, whatever the timing.
  *
- * It is started by `python -m mvp.rig --engine c` (python/mvp/rig/__main__.py),
- * which checks every option and the plant the same way as for the Python
- * emulator, binds the UDP socket, resolves the plant's binary and the value
- * references of its variables and parameters, and then replaces itself with
- * this program (exec), handing over the socket: the options below are that
- * internal interface (README.md), not a user interface.
+ * It is started by `python -m mvp rig` (python/mvp/rig/__main__.py), which
+ * checks the options and the plant's interface, binds the UDP socket,
+ * resolves the plant's binary and the value references of its variables and
+ * parameters, and then replaces itself with this program (exec), handing over
+ * the socket: the options below are that internal interface (README.md), not
+ * a user interface. This program initialises the plant once with the
+ * parameters before it listens (refusing them with the plant's reason) and
+ * reads the plant's nSensors then.
  *
  * Read top-down: settings and logging, counters, the clock and the random
  * generator, the faulty link, the plant FMU, the session (handshake,
@@ -49,7 +50,7 @@
 #include "frame.h"
 
 #define ERROR_PREFIX "mvp.rig: error: "
-#define HISTORY_SAMPLES 4096            /* SENSOR samples kept for repeats (as the Python emulator) */
+#define HISTORY_SAMPLES 4096            /* SENSOR samples kept for repeats */
 #define MAX_COMMAND_LEAD_S 10.0         /* commands may be stamped at most this far ahead (rig s) */
 #define PARENT_CHECK_NS 50000000LL      /* look at the parent process every 50 ms */
 #define MAX_PARAMS 512
@@ -76,8 +77,13 @@ typedef struct {
     double latency, jitter, loss, duplicate, reorder, reorder_delay, corrupt;
     unsigned long long seed;
     unsigned int force_vr[MVP_COMMAND_CHANNELS], reading_vr[MVP_SENSOR_CHANNELS_MAX];
+    unsigned int sensor_vr[MVP_MAX_SENSORS], platform_vr[MVP_PLATFORM_CHANNELS];
+    int n_sensor_vrs;                    /* sensorAccel[1..n] the plant has (--sensor-vr) */
+    char n_sensors_type;                 /* the plant's nSensors: 'i' Integer, 'r' Real, 0 none (then 6) */
+    unsigned int n_sensors_vr;
+    const char *given_parameters;        /* "name=value, ..." for the refusal message */
     int channels;                        /* of a reading: the plant's nSensors accelerometers, then platformAccel */
-    int n_sensors;                       /* channels - MVP_PLATFORM_CHANNELS */
+    int n_sensors;                       /* channels - MVP_PLATFORM_CHANNELS, read from the initialised plant */
     int frame_samples;                   /* most samples in one SENSOR frame: max_samples_per_frame, or fewer
                                             when so many samples of `channels` values do not fit a frame */
     int n_params;
@@ -111,7 +117,7 @@ static void fail(const char *format, ...)
     exit(2);
 }
 
-/* ---- counters: the Python emulator's names ------------------------------- */
+/* ---- counters (the stats file's names) ------------------------------------ */
 
 #define RIG_COUNTERS(X)                                                                      \
     X(frames_received) X(frames_sent) X(frames_rejected)                                     \
@@ -191,6 +197,19 @@ static uint64_t rng_next(void)   /* xoshiro256** */
 static double rng_unit(void) { return (double)(rng_next() >> 11) * (1.0 / 9007199254740992.0); }
 static unsigned rng_below(unsigned n) { return n ? (unsigned)(rng_unit() * n) % n : 0; }
 
+/* The faults of one datagram come from a generator of its own, seeded from (seed, direction, index):
+ * the k-th datagram received (or sent) meets the same faults for the same seed, however the two
+ * directions interleave in time and however many draws an earlier datagram took. */
+static uint64_t datagrams_drawn[2];        /* [0] incoming, [1] outgoing */
+
+static void rng_for_datagram(int out)
+{
+    uint64_t x = S.seed;
+    uint64_t key = splitmix64(&x) ^ (2 * datagrams_drawn[out] + (uint64_t)out);
+    datagrams_drawn[out]++;
+    rng_seed(key);
+}
+
 /* ---- the faulty link: the socket, with seeded faults both ways ------------- */
 
 typedef struct {
@@ -264,8 +283,9 @@ static void recrc(uint8_t *b, size_t len)
     for (int i = 0; i < 4; i++) b[len - 4 + i] = (uint8_t)(crc >> (8 * i));
 }
 
-/* an invalid variant of the datagram d (in place; may shorten it), as python/mvp/rig/faults.py;
- * how: 0 bit_flip, 1 truncate, 2 version, 3 checksum, 4 magic, 5 shape, 6 nan */
+/* an invalid variant of the datagram d (in place; may shorten it); how: 0 bit_flip, 1 truncate,
+ * 2 version, 3 checksum, 4 magic, 5 shape (another kind, correct checksum), 6 nan (correct checksum);
+ * a datagram too short to be a frame is only bit-flipped or truncated */
 static void corrupt_dgram(dgram *d, int how)
 {
     uint8_t *b = d->data;
@@ -311,6 +331,7 @@ static dgram *new_dgram(const uint8_t *data, size_t len, const struct sockaddr_i
 static void schedule(queue *q, const uint8_t *data, size_t len, const struct sockaddr_in *addr, int out)
 {
     int64_t now = now_ns();
+    rng_for_datagram(out);
     if (S.loss > 0 && rng_unit() < S.loss) {
         fault_count[out ? C_dropped_out : C_dropped_in]++;
         return;
@@ -452,6 +473,7 @@ static struct {
     int (*set_integer)(void *, const unsigned int *, size_t, const int *);
     int (*set_boolean)(void *, const unsigned int *, size_t, const int *);
     int (*get_real)(void *, const unsigned int *, size_t, double *);
+    int (*get_integer)(void *, const unsigned int *, size_t, int *);
     int (*do_step)(void *, double, double, int);
     int (*terminate)(void *);
     void (*free_instance)(void *);
@@ -517,6 +539,7 @@ static void plant_load(void)
     P.set_integer = need_symbol("fmi2SetInteger");
     P.set_boolean = need_symbol("fmi2SetBoolean");
     P.get_real = need_symbol("fmi2GetReal");
+    P.get_integer = need_symbol("fmi2GetInteger");
     P.do_step = need_symbol("fmi2DoStep");
     P.terminate = need_symbol("fmi2Terminate");
     P.free_instance = need_symbol("fmi2FreeInstance");
@@ -530,7 +553,8 @@ static void plant_stop(void)
     P.component = NULL;
 }
 
-/* a fresh instance, initialised with the parameters at start_time; 0 or -1 (P.error) */
+/* a fresh instance, initialised with the parameters at start_time, and its reading (unless NULL);
+ * 0 or -1 (P.error) */
 static int plant_start(double start_time, double reading[MVP_SENSOR_CHANNELS_MAX])
 {
     plant_stop();
@@ -555,7 +579,7 @@ static int plant_start(double start_time, double reading[MVP_SENSOR_CHANNELS_MAX
         if (plant_check(st, "setting the start values", 0, 0)) goto failed;
     }
     if (plant_check(P.exit_init(P.component), "fmi2ExitInitializationMode", 0, 0)) goto failed;
-    if (plant_check(P.get_real(P.component, S.reading_vr, (size_t)S.channels, reading), "fmi2GetReal", 0, 0))
+    if (reading && plant_check(P.get_real(P.component, S.reading_vr, (size_t)S.channels, reading), "fmi2GetReal", 0, 0))
         goto failed;
     return 0;
 failed:
@@ -574,7 +598,40 @@ static int plant_step(int64_t j, const double force[MVP_COMMAND_CHANNELS], doubl
     return 0;
 }
 
-/* ---- the drive log (--drive-log): what the Python emulator's np.savez writes -- */
+/* the file name of the plant (for messages) */
+static const char *plant_name(void)
+{
+    const char *slash = strrchr(S.label, '/');
+    return slash ? slash + 1 : S.label;
+}
+
+/* The reading's channels, from the plant just initialised: its nSensors accelerometers (6 without
+ * an nSensors), then platformAccel; refuses a count out of range or one the plant lacks outputs for. */
+static void plant_channels(void)
+{
+    double n = MVP_MIN_SENSORS;
+    if (S.n_sensors_type) {
+        unsigned int vr = S.n_sensors_vr;
+        int st, value = 0;
+        if (S.n_sensors_type == 'i') st = P.get_integer(P.component, &vr, 1, &value), n = value;
+        else st = P.get_real(P.component, &vr, 1, &n);
+        if (plant_check(st, "getting nSensors", 0, 0)) fail("argument --plant: %s: %s", plant_name(), P.error);
+    }
+    if (!(n >= MVP_MIN_SENSORS && n <= MVP_MAX_SENSORS && n == floor(n)))
+        fail("argument --param: %s: nSensors = %g is not a number of accelerometers (%d..%d)", plant_name(), n,
+             MVP_MIN_SENSORS, MVP_MAX_SENSORS);
+    if ((int)n > S.n_sensor_vrs)
+        fail("argument --plant: %s lacks the plant interface (inputs legForce[1..6], outputs sensorAccel[1..%d], "
+             "platformAccel[1..6]): no sensorAccel[%d]", plant_name(), (int)n, S.n_sensor_vrs + 1);
+    S.n_sensors = (int)n;
+    S.channels = MVP_SENSOR_CHANNELS(S.n_sensors);
+    memcpy(S.reading_vr, S.sensor_vr, (size_t)S.n_sensors * sizeof *S.reading_vr);
+    memcpy(S.reading_vr + S.n_sensors, S.platform_vr, sizeof S.platform_vr);
+    S.frame_samples = S.max_samples_per_frame;
+    if (S.frame_samples > MVP_FRAME_MAX_VALUES / S.channels) S.frame_samples = MVP_FRAME_MAX_VALUES / S.channels;
+}
+
+/* ---- the drive log (--drive-log: session uint32, sample int64, force float64 n x 6, as numpy's .npz) -- */
 
 static struct {
     uint32_t *session;
@@ -1161,7 +1218,7 @@ static void on_datagram(const dgram *d)
     }
 }
 
-/* ---- the stats file (as the Python emulator's, plus the clock's timing) ---- */
+/* ---- the stats file (counters, injected faults, the clock's timing) ---- */
 
 static void json_string(FILE *f, const char *s)
 {
@@ -1366,7 +1423,7 @@ static void parse(int argc, char **argv)
     S.reorder_delay = 0.002;
     S.label = "the plant";
     S.resource_uri = "file:///tmp/";
-    int have_force = 0, have_reading = 0;
+    int have_force = 0, have_sensors = 0, have_platform = 0;
     for (int i = 1; i < argc; i++) {
         char *arg = argv[i];
         if (strncmp(arg, "--", 2) != 0 || !strchr(arg, '=')) fail("unexpected argument '%s' (options are --name=value)", arg);
@@ -1407,9 +1464,17 @@ static void parse(int argc, char **argv)
         else if (!strcmp(key, "seed")) S.seed = (unsigned long long)strtoll(value, NULL, 10);
         else if (!strcmp(key, "force-vr"))
             vr_list(key, value, S.force_vr, MVP_COMMAND_CHANNELS, MVP_COMMAND_CHANNELS), have_force = 1;
-        else if (!strcmp(key, "reading-vr"))   /* sensorAccel[1..nSensors], then platformAccel[1..6] */
-            S.channels = vr_list(key, value, S.reading_vr, MVP_SENSOR_CHANNELS_MIN, MVP_SENSOR_CHANNELS_MAX),
-            have_reading = 1;
+        else if (!strcmp(key, "sensor-vr"))    /* sensorAccel[1..] as far as the plant has them */
+            S.n_sensor_vrs = vr_list(key, value, S.sensor_vr, MVP_MIN_SENSORS, MVP_MAX_SENSORS), have_sensors = 1;
+        else if (!strcmp(key, "platform-vr"))
+            vr_list(key, value, S.platform_vr, MVP_PLATFORM_CHANNELS, MVP_PLATFORM_CHANNELS), have_platform = 1;
+        else if (!strcmp(key, "n-sensors")) {  /* integer:VR or real:VR */
+            char *colon = strchr(value, ':');
+            if (!colon || (strncmp(value, "integer:", 8) && strncmp(value, "real:", 5)))
+                fail("argument --n-sensors: expected integer:VR or real:VR, got '%s'", value);
+            S.n_sensors_type = value[0] == 'i' ? 'i' : 'r';
+            S.n_sensors_vr = (unsigned int)number(key, colon + 1);
+        } else if (!strcmp(key, "given-parameters")) S.given_parameters = value;
         else if (!strcmp(key, "set-real") || !strcmp(key, "set-integer") || !strcmp(key, "set-boolean")) {
             if (S.n_params == MAX_PARAMS) fail("argument --%s: more than %d parameters", key, MAX_PARAMS);
             char *eq = strchr(value, ':');
@@ -1421,15 +1486,18 @@ static void parse(int argc, char **argv)
             S.n_params++;
         } else fail("unknown option --%s", key);
     }
-    if (S.fd < 0 || !S.library || !S.guid || !have_force || !have_reading || S.mode < 0)
-        fail("--fd, --library, --guid, --force-vr, --reading-vr and --mode (lockstep or realtime) are required "
-             "(this program is started by `python -m mvp.rig --engine c`)");
-    if (!(S.sample_period > 0) || !(S.realtime_factor > 0) || !(S.watchdog > 0) || S.max_samples_per_frame < 1 ||
-        S.max_samples_per_frame > MVP_FRAME_MAX_VALUES / MVP_SENSOR_CHANNELS_MIN)
-        fail("invalid settings (sample period, real-time factor, watchdog or frame size)");
-    S.n_sensors = S.channels - MVP_PLATFORM_CHANNELS;
-    S.frame_samples = S.max_samples_per_frame;
-    if (S.frame_samples > MVP_FRAME_MAX_VALUES / S.channels) S.frame_samples = MVP_FRAME_MAX_VALUES / S.channels;
+    if (S.fd < 0 || !S.library || !S.guid || !have_force || !have_sensors || !have_platform || S.mode < 0)
+        fail("--fd, --library, --guid, --force-vr, --sensor-vr, --platform-vr and --mode (lockstep or realtime) are "
+             "required (this program is started by `python -m mvp rig`)");
+    if (!(S.sample_period > 0) || !(S.realtime_factor > 0) || !(S.watchdog > 0))
+        fail("invalid settings (sample period, real-time factor or watchdog)");
+    /* the frame's limits (frame.h) for a six-accelerometer plant; one with more sends fewer samples a frame */
+    int most = MVP_FRAME_MAX_VALUES / MVP_SENSOR_CHANNELS_MIN;
+    if (most > MVP_FRAME_MAX_SAMPLES) most = MVP_FRAME_MAX_SAMPLES;
+    if (S.max_samples_per_frame < 1 || S.max_samples_per_frame > most)
+        fail("argument --max-samples-per-frame: expected an integer in [1, %d], got '%d'", most, S.max_samples_per_frame);
+    if (S.sensor_frame_samples < 0 || S.sensor_frame_samples > most)
+        fail("argument --sensor-frame-samples: expected an integer in [0, %d], got '%d'", most, S.sensor_frame_samples);
 }
 
 int main(int argc, char **argv)
@@ -1452,23 +1520,23 @@ int main(int argc, char **argv)
     }
     int flags = fcntl(S.fd, F_GETFL, 0);
     if (flags < 0 || fcntl(S.fd, F_SETFL, flags | O_NONBLOCK) < 0) fail("argument --fd: %d is not an open socket", S.fd);
-    rng_seed(S.seed);
+    plant_load();
+    if (plant_start(0.0, NULL))
+        fail("argument --param: %s refused its parameters (%s) in initialisation: %s", plant_name(),
+             S.given_parameters && *S.given_parameters ? S.given_parameters : "none", P.error);
+    plant_channels();
+    plant_stop();
     double ts_wall = S.sample_period / S.realtime_factor;
     ts_wall_ns = ts_wall * 1e9;
     block_samples = S.sensor_frame_samples ? S.sensor_frame_samples : (int)lrint(1e-3 / ts_wall);
     if (block_samples < 1) block_samples = 1;
     if (block_samples > S.frame_samples) block_samples = S.frame_samples;
-
-    plant_load();
-    double reading[MVP_SENSOR_CHANNELS_MAX];
-    if (plant_start(0.0, reading)) fail("argument --param: %s refused its parameters in initialisation: %s", S.label, P.error);
-    plant_stop();
     if (S.remove_dir && !has_resources()) {      /* the library stays mapped: nothing is left behind, */
         remove_extracted_plant();                 /* even if this process is killed */
         S.remove_dir = NULL;
     }
 
-    say("listening on %s:%d (%s, Ts = %g s, plant %s, %d accelerometers; the C emulator)", S.host ? S.host : "port",
+    say("listening on %s:%d (%s, Ts = %g s, plant %s, %d accelerometers)", S.host ? S.host : "port",
         S.port, S.mode == MVP_MODE_LOCKSTEP ? "lockstep" : "realtime", S.sample_period, S.label, S.n_sensors);
     if (S.ready_file) {
         char tmp[4096];

@@ -12,7 +12,7 @@ C compiler; ``cc`` directly when CMake is missing), again only when a source
 is newer: ``fmus/build/libmvpcore.so``, the master's stepping core
 (``fmus/core``, loaded by :mod:`mvp.cosim.core`), and
 ``fmus/build/mvp-rig-emulator``, the rig emulator in C (``fmus/rig``, run by
-``python -m mvp.rig --engine c``).
+``python -m mvp rig``).
 """
 from __future__ import annotations
 
@@ -85,7 +85,7 @@ def build_fmu(source_fmu: Path, target: Path) -> Path:
 CORE_DIR = FMUS_DIR / "core"
 #: the stepping core's library (mvp.cosim.core loads it from here)
 CORE_LIBRARY = BUILD_DIR / "libmvpcore.so"
-#: the rig emulator in C (``python -m mvp.rig --engine c`` runs it)
+#: the rig emulator (``python -m mvp rig`` runs it)
 RIG_EMULATOR = BUILD_DIR / "mvp-rig-emulator"
 #: what they are compiled from (the emulator reuses the adapter's frame codec)
 CORE_SOURCES = ("stepping_core.c", "stepping_core.h", "CMakeLists.txt", "../rig/rig_emulator.c",

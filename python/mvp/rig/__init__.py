@@ -1,19 +1,22 @@
-"""The rig side of the hardware adapter: the MVP6 protocol and the rig emulator.
+"""The rig side of the hardware adapter: starting the rig emulator, its settings and faults.
 
 The HardwareAdapter FMU (``fmus/HardwareAdapter.fmu``, C sources in
 ``fmus/adapter/``) has the plant FMU's interface, but its ``doStep`` sends the
 leg forces to a rig over UDP and returns the samples the rig measured. The
-wire protocol is ``fmus/adapter/PROTOCOL.md``. This package holds:
+wire protocol is ``fmus/adapter/PROTOCOL.md``; its one codec is the C one
+(``fmus/adapter/frame.c``). The rig emulator is the C program
+``fmus/build/mvp-rig-emulator`` (``fmus/rig/rig_emulator.c``: a plant FMU behind
+the protocol, lockstep and real time, watchdog, seeded fault injection). This
+package holds:
 
-- :mod:`mvp.rig.protocol`: frame encode/decode (the C codec's twin);
-- :mod:`mvp.rig.emulator`: the rig emulator, a plant FMU run through fmpy
-  behind the protocol, in lockstep or real-time mode, with a watchdog;
-- :mod:`mvp.rig.faults`: seeded latency, jitter, loss, duplication,
-  reordering and corruption on the emulator's socket;
-- :mod:`mvp.rig.plant`: the plant FMU stepped one sample at a time (on
-  :class:`mvp.cosim.instance.Instance`);
 - :mod:`mvp.rig.process`: :func:`start_emulator` (``python -m mvp.rig`` as a
   subprocess) and :func:`emulator_for` (the master's hook for ``PLANT=rig``);
+- :mod:`mvp.rig.__main__`: ``python -m mvp rig``, which checks the options and
+  the plant's interface, binds the socket and execs the C emulator;
+- :mod:`mvp.rig.plant`: the plant FMU's interface as its model description
+  states it (names, value references, the parameters it has);
+- :mod:`mvp.rig.faults`: :class:`Faults`, the injected faults' settings
+  (latency, jitter, loss, duplication, reordering, corruption, seed);
 - :mod:`mvp.rig.adapter_interface`: the HardwareAdapter FMU's variables, as
   data (the exporter writes the FMU from them);
 - :mod:`mvp.rig.settings`: a scenario's ``[rig]`` keys and defaults (no imports);

@@ -8,20 +8,16 @@ Example (lockstep, the compiled simplified plant, 10 kg payload)::
 Then point the HardwareAdapter FMU at it (``rigAddress``, ``rigPort``,
 ``samplePeriod``, ``mode``). Most callers use :func:`mvp.rig.start_emulator`.
 
-Every option is checked before the emulator listens, the plant included (it is
-instantiated and initialised once with the parameters): a bad option is one
-line on stderr, ``mvp.rig: error: argument --OPTION: what was expected``, and
-exit code 2. SIGTERM, SIGINT and SIGHUP ramp the drive down and exit (code 0).
-
-``--engine c`` runs the rig emulator in C (``fmus/rig/rig_emulator.c``, built
-by ``make fmus`` into ``fmus/build/mvp-rig-emulator``), which serves 10 kHz in
-real time: after the same checks this process binds the socket, extracts the
-plant's binary, resolves the value references of its interface and
-parameters, and replaces itself with the C program (same pid, same socket,
-same stats file, drive log, log lines and exit codes). The C emulator draws
-its injected faults from its own generator (another pattern than the Python
-emulator's for the same seed). ``--engine python`` (the default)
-is the emulator of :mod:`mvp.rig.emulator`.
+The emulator is the C program ``fmus/build/mvp-rig-emulator``
+(``fmus/rig/rig_emulator.c``, built by ``make fmus``), in lockstep and in real
+time. This process checks the options and the plant's interface (its model
+description), binds the socket, extracts the plant's binary, resolves the
+value references of its interface and parameters, and replaces itself with
+the C program (same pid, same socket), which initialises the plant once with
+the parameters before it listens. Every option is checked before the emulator
+listens, the plant's parameters included: a bad one is one line on stderr,
+``mvp.rig: error: argument --OPTION: what was expected``, and exit code 2.
+SIGTERM, SIGINT and SIGHUP ramp the drive down and exit (code 0).
 """
 from __future__ import annotations
 
@@ -116,9 +112,6 @@ def _params_json(path: str) -> dict:
 
 
 def parser() -> argparse.ArgumentParser:
-    from mvp.rig import protocol
-    # a six-accelerometer plant's frames; a plant with more sends fewer samples a frame (4096 values at most)
-    most_samples = min(protocol.MAX_SAMPLES, protocol.MAX_VALUES // protocol.SENSOR_CHANNELS_RANGE.start)
     p = _Parser(prog="python -m mvp.rig", description=__doc__.splitlines()[0])
     p.add_argument("--plant", required=True, help="plant FMU (Co-Simulation, binary for this platform)")
     p.add_argument("--param", action="append", type=_param, default=[], metavar="NAME=VALUE",
@@ -134,13 +127,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--sample-period", type=_positive, default=1e-4, help="rig sample period Ts (s)")
     p.add_argument("--realtime-factor", type=_number("a positive finite factor", 0.0, low_open=True), default=1.0,
                    help="rig seconds per wall-clock second")
-    p.add_argument("--sensor-frame-samples", type=_integer(f"an integer in [0, {most_samples}]", 0, most_samples),
-                   default=0, help="real time: new samples per SENSOR frame (0: about 1 ms of wall clock)")
+    # the frame's limits on these two (fmus/adapter/frame.h) are checked by the C emulator, same wording
+    p.add_argument("--sensor-frame-samples", type=_integer("an integer >= 0", 0), default=0,
+                   help="real time: new samples per SENSOR frame (0: about 1 ms of wall clock; at most a frame's)")
     p.add_argument("--sensor-repeat-frames", type=_integer("an integer >= 0", 0), default=3,
                    help="real time: each SENSOR frame also repeats this many earlier frames' samples")
-    p.add_argument("--max-samples-per-frame", type=_integer(f"an integer in [1, {most_samples}]", 1, most_samples),
-                   default=256, help="most samples in one SENSOR frame (fewer when the plant's nSensors + 6 channels "
-                                     "of that many samples exceed 4096 values)")
+    p.add_argument("--max-samples-per-frame", type=_integer("an integer >= 1", 1), default=256,
+                   help="most samples in one SENSOR frame (fewer when the plant's nSensors + 6 channels of that "
+                        "many samples exceed a frame's values)")
     p.add_argument("--watchdog", type=_positive, default=None,
                    help="s without a command before ramping down (default: 30 lockstep, where a master may "
                         "pause between steps; 2 real time)")
@@ -154,8 +148,6 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--drive-log", help="write every applied drive sample here (.npz: session, sample, force)")
     p.add_argument("--parent-pid", type=_integer("a process id >= 1", 1), default=None,
                    help="stop (ramp down, exit) when this process, the emulator's parent, is gone")
-    p.add_argument("--engine", choices=["python", "c"], default="python",
-                   help="the emulator in Python (default) or in C (fmus/build/mvp-rig-emulator: 10 kHz in real time)")
     g = p.add_argument_group("fault injection (both directions, per datagram)")
     g.add_argument("--latency", type=_nonnegative, default=0.0, help="s")
     g.add_argument("--jitter", type=_nonnegative, default=0.0, help="s, uniform in [0, jitter]")
@@ -163,7 +155,8 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--duplicate", type=_probability, default=0.0, help="probability")
     g.add_argument("--reorder", type=_probability, default=0.0, help="probability of a 2 ms hold-back")
     g.add_argument("--corrupt", type=_probability, default=0.0, help="probability of an invalid variant")
-    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--seed", type=int, default=0,
+                   help="the faults of the k-th datagram each way are drawn from (seed, direction, k)")
     return p
 
 
@@ -172,6 +165,12 @@ def _check_output_files(args) -> None:
         path = getattr(args, option)
         if path and not Path(path).resolve().parent.is_dir():
             _fail(f"argument --{option.replace('_', '-')}: the folder of {path} does not exist")
+
+
+#: watchdog default by mode (s without a command): a lockstep master may pause between steps
+DEFAULT_WATCHDOG_S = {"lockstep": 30.0, "realtime": 2.0}
+#: the C emulator's program under fmus/build (python/mvp/fmu/build.py builds it)
+C_EMULATOR = "mvp-rig-emulator"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -188,30 +187,18 @@ def main(argv: list[str] | None = None) -> int:
     params.update(dict(args.param))
     _check_output_files(args)
 
-    # the heavy imports (numpy, fmpy) only once the options are known to be good
-    import numpy as np
+    from mvp.contract import start_values
+    from mvp.paths import BUILD_DIR
+    from mvp.rig.plant import PlantError, plant_interface
 
-    from mvp.rig.emulator import DEFAULT_WATCHDOG_S, RigEmulator, RigSettings, install_signal_handlers
-    from mvp.rig.faults import Faults, FaultyLink
-    from mvp.rig.plant import PlantError, PlantFMU
-    from mvp.rig.protocol import Mode
-
-    if args.engine == "c":
-        from mvp.paths import BUILD_DIR
-        if not (BUILD_DIR / C_EMULATOR).is_file():
-            _fail(f"argument --engine: {BUILD_DIR / C_EMULATOR} does not exist (run `make fmus`)")
+    program = BUILD_DIR / C_EMULATOR
+    if not program.is_file():
+        _fail(f"the rig emulator {program} does not exist (run `make fmus`)")
+    scalars = start_values(params)
     try:
-        plant = PlantFMU(args.plant, params, tolerance=args.tolerance)   # instantiated and initialised once
+        plant = plant_interface(args.plant, scalars)
     except PlantError as e:
         _fail(f"argument {e.option}: {e}")
-    settings = RigSettings(
-        sample_period=args.sample_period, mode=Mode[args.mode.upper()],
-        watchdog_timeout=args.watchdog or DEFAULT_WATCHDOG_S[args.mode],
-        ramp_down_time=args.ramp_down, max_samples_per_frame=args.max_samples_per_frame,
-        sensor_frame_samples=args.sensor_frame_samples, sensor_repeat_frames=args.sensor_repeat_frames,
-        realtime_factor=args.realtime_factor)
-    faults = Faults(latency=args.latency, jitter=args.jitter, loss=args.loss, duplicate=args.duplicate,
-                    reorder=args.reorder, corrupt=args.corrupt, seed=args.seed)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
@@ -220,59 +207,23 @@ def main(argv: list[str] | None = None) -> int:
         sock.close()
         _fail(f"argument --host/--port: cannot listen on {args.host}:{args.port}: {e.strerror or e}")
     host, port = sock.getsockname()
-    if args.engine == "c":
-        plant.close()
-        _exec_c_emulator(args, params, sock, host, port, settings, plant.n_sensors)     # does not return
-    emulator = RigEmulator(plant, FaultyLink(sock, faults), settings)
-    emulator.stats_path = args.stats_file
-    emulator.parent_pid = args.parent_pid
-    if args.drive_log:
-        emulator.drive_log = []
-    install_signal_handlers(emulator)
-    emulator.log(f"listening on {host}:{port} ({args.mode}, Ts = {args.sample_period:g} s, plant {args.plant}, "
-                 f"{plant.n_sensors} accelerometers)")
-    if args.ready_file:
-        tmp = args.ready_file + ".tmp"
-        with open(tmp, "w") as f:
-            f.write(f"{port} {plant.n_sensors}\n")      # the port, then the plant's accelerometers
-        os.replace(tmp, args.ready_file)
-    try:
-        emulator.serve(args.sessions, args.idle_timeout, args.max_runtime)
-    finally:
-        if args.drive_log and emulator.drive_log is not None:
-            log = emulator.drive_log
-            np.savez(args.drive_log,
-                     session=np.array([e[0] for e in log], dtype=np.uint32),
-                     sample=np.array([e[1] for e in log], dtype=np.int64),
-                     force=np.array([e[2] for e in log]).reshape(-1, 6))
-        plant.close()
-        sock.close()
+    _exec_c_emulator(program, args, plant, scalars, sock, host, port)     # does not return
     return 0
 
 
-#: the C emulator's program under fmus/build (python/mvp/fmu/build.py builds it)
-C_EMULATOR = "mvp-rig-emulator"
-
-
-def _exec_c_emulator(args, params: dict, sock, host: str, port: int, settings, n_sensors: int) -> None:
+def _exec_c_emulator(program: Path, args, plant, scalars: dict, sock, host: str, port: int) -> None:
     """Replace this process with the C emulator (fmus/rig/rig_emulator.c; its options are the
-    internal interface of fmus/rig/README.md), handing over the bound socket. The plant and the
-    options were checked here already; the plant's binary is extracted to a temporary folder the
-    C program removes once it has loaded it (at exit if the plant has resources)."""
+    internal interface of fmus/rig/README.md), handing over the bound socket. The plant's binary
+    is extracted to a temporary folder the C program removes once it has loaded it (at exit if
+    the plant has resources)."""
     import shutil
     import tempfile
     import zipfile
 
-    from fmpy import platform as fmpy_platform, read_model_description
+    from fmpy import platform as fmpy_platform
 
-    from mvp.contract import start_values
-    from mvp.paths import BUILD_DIR
-    from mvp.rig.plant import FORCE_NAMES, reading_names
-
-    md = read_model_description(args.plant)
-    variables = {v.name: v for v in md.modelVariables}
-    identifier = md.coSimulation.modelIdentifier
-    member = f"binaries/{fmpy_platform}/{identifier}.so"
+    md = plant.model_description
+    member = f"binaries/{fmpy_platform}/{md.coSimulation.modelIdentifier}.so"
     folder = tempfile.mkdtemp(prefix="mvp-rig-c-")
 
     def refuse(message: str):
@@ -293,18 +244,22 @@ def _exec_c_emulator(args, params: dict, sock, host: str, port: int, settings, n
     options = {
         "fd": sock.fileno(), "host": host, "port": port, "library": library, "remove-dir": folder, "guid": md.guid,
         "resource-uri": resources.as_uri() + "/", "label": args.plant, "mode": args.mode,
-        "sample-period": repr(settings.sample_period), "realtime-factor": repr(settings.realtime_factor),
-        "watchdog": repr(settings.watchdog_timeout), "ramp-down": repr(settings.ramp_down_time),
-        "sensor-frame-samples": settings.sensor_frame_samples,
-        "sensor-repeat-frames": settings.sensor_repeat_frames,
-        "max-samples-per-frame": settings.max_samples_per_frame,
+        "sample-period": repr(args.sample_period), "realtime-factor": repr(args.realtime_factor),
+        "watchdog": repr(args.watchdog or DEFAULT_WATCHDOG_S[args.mode]), "ramp-down": repr(args.ramp_down),
+        "sensor-frame-samples": args.sensor_frame_samples,
+        "sensor-repeat-frames": args.sensor_repeat_frames,
+        "max-samples-per-frame": args.max_samples_per_frame,
         "sessions": args.sessions, "idle-timeout": repr(args.idle_timeout), "max-runtime": repr(args.max_runtime),
         "latency": repr(args.latency), "jitter": repr(args.jitter), "loss": repr(args.loss),
         "duplicate": repr(args.duplicate), "reorder": repr(args.reorder), "corrupt": repr(args.corrupt),
         "seed": args.seed,
-        "force-vr": ",".join(str(variables[n].valueReference) for n in FORCE_NAMES),
-        "reading-vr": ",".join(str(variables[n].valueReference) for n in reading_names(n_sensors)),
+        "force-vr": ",".join(map(str, plant.force_vrs)),
+        "sensor-vr": ",".join(map(str, plant.sensor_vrs)),
+        "platform-vr": ",".join(map(str, plant.platform_vrs)),
+        "given-parameters": ", ".join(f"{n}={v:g}" for n, v in scalars.items()),
     }
+    if plant.n_sensors is not None:
+        options["n-sensors"] = f"{plant.n_sensors[0]}:{plant.n_sensors[1]}"
     rt_priority = os.environ.get("MVP_RT_PRIORITY", "").strip()
     if rt_priority:        # as the master's stepping thread (mvp.cosim.fmpy_master): SCHED_FIFO, opt-in
         if not rt_priority.isdigit() or not 1 <= int(rt_priority) <= 99:
@@ -313,13 +268,8 @@ def _exec_c_emulator(args, params: dict, sock, host: str, port: int, settings, n
     for key in ("ready_file", "stats_file", "drive_log", "tolerance", "parent_pid"):
         if getattr(args, key) is not None:
             options[key.replace("_", "-")] = getattr(args, key) if key != "tolerance" else repr(args.tolerance)
-    argv = [str(BUILD_DIR / C_EMULATOR)] + [f"--{k}={v}" for k, v in options.items()]
-    for name, value in start_values(params).items():       # checked by PlantFMU: they exist, parameters
-        v = variables[name]
-        kind = {"Real": "real", "Integer": "integer", "Enumeration": "integer", "Boolean": "boolean"}.get(v.type)
-        if kind is None:
-            refuse(f"argument --param: {name} is a {v.type} parameter; the C emulator sets Real, Integer and Boolean")
-        argv.append(f"--set-{kind}={v.valueReference}:{value!r}")
+    argv = [str(program)] + [f"--{k}={v}" for k, v in options.items()]
+    argv += [f"--set-{kind}={vr}:{value!r}" for kind, vr, value in plant.parameters.values()]
     os.set_inheritable(sock.fileno(), True)
     sys.stdout.flush()
     sys.stderr.flush()

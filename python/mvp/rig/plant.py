@@ -1,29 +1,28 @@
-"""The emulated rig's physics: a plant FMU stepped one sample at a time.
+"""The emulated rig's plant FMU, as its model description states it: the interface the rig
+emulator steps and the parameters it is given.
 
 Any FMI 2.0 Co-Simulation FMU with the plant interface of README.md works
 (``legForce[1..6]`` in; ``sensorAccel[1..nSensors]``, ``platformAccel[1..6]``
 out, ``nSensors`` its Integer parameter, 6..MAX_SENSORS; an FMU without one has
 six). The rig's reading, as a SENSOR frame carries it, is the plant's
 ``nSensors`` accelerometers then ``platformAccel``: ``nSensors + 6`` channels.
-Each session gets a fresh :class:`mvp.cosim.instance.Instance` (the project's
-one FMU wrapper: its status checks and the FMU's own log messages in its
-errors). The calls are the ones a master makes when it steps the plant
-directly (the parameters as start values in initialisation, then per sample:
-set ``legForce``, ``doStep(t0 + j*Ts, Ts)``, get the outputs), so a lockstep
-session through the adapter reproduces a direct run bit for bit.
+
+:func:`plant_interface` reads the model description (no instance: the C
+emulator, ``fmus/rig/rig_emulator.c``, instantiates the plant, initialises it
+once with the parameters before it listens and reads its ``nSensors`` then)
+and refuses, with :class:`PlantError`, a plant without that interface or a
+parameter it does not have.
 """
 from __future__ import annotations
 
-import ctypes
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Mapping
 
-import numpy as np
+from mvp.contract import LEG_FORCE, MAX_SENSORS, PLATFORM_ACCEL, SENSOR_ACCEL, vector
 
-from mvp.contract import LEG_FORCE, MAX_SENSORS, PLATFORM_ACCEL, SENSOR_ACCEL, start_values, vector
-from mvp.cosim.instance import FMUError, Instance
-
-__all__ = ["FORCE_NAMES", "READING_NAMES", "reading_names", "PlantError", "PlantFMU"]
+__all__ = ["FORCE_NAMES", "MIN_SENSORS", "READING_NAMES", "reading_names", "PlantError", "PlantInterface",
+           "plant_interface"]
 
 FORCE_NAMES = vector(LEG_FORCE, 6)
 #: the least accelerometers a plant has (an FMU without ``nSensors`` has this many)
@@ -44,163 +43,76 @@ class PlantError(ValueError):
     (``--plant`` or ``--param``), the message says why in one line."""
 
     def __init__(self, option: str, message: str):
-        super().__init__(" ".join(message.split()))     # one line, whatever the FMU logged
+        super().__init__(" ".join(message.split()))
         self.option = option
 
 
-class PlantFMU:
-    """A plant FMU and its parameters; :meth:`start` instantiates a fresh plant for each session.
+@dataclass(frozen=True)
+class PlantInterface:
+    """What the C emulator needs of a plant FMU: its identity and value references."""
+    model_description: object            # fmpy's ModelDescription
+    force_vrs: tuple[int, ...]           # legForce[1..6]
+    sensor_vrs: tuple[int, ...]          # sensorAccel[1..k], as many outputs as the plant has (6..MAX_SENSORS)
+    platform_vrs: tuple[int, ...]        # platformAccel[1..6]
+    n_sensors: tuple[str, int] | None    # ("integer" or "real", value reference) of nSensors; None: six
+    parameters: dict[str, tuple[str, int, float]]   # name -> ("real"|"integer"|"boolean", vr, value)
 
-    The constructor checks the FMU and the parameters once (``validate``): it instantiates
-    and initialises the plant with them and frees it again, so that a parameter the plant
-    refuses fails here, with the plant's reason (:class:`PlantError`), not at the first session.
-    """
 
-    def __init__(self, fmu_path: str | Path, params: Mapping[str, float | Sequence[float]] | None = None,
-                 tolerance: float | None = None, *, validate: bool = True):
-        self.path = Path(fmu_path)
-        self.params = start_values(params or {})
-        self.tolerance = tolerance
-        self.sample_period = 0.0
-        self.start_time = 0.0
-        self._instance: Instance | None = None
-        #: the plant's accelerometers (its nSensors, known once it was initialised: validate(), start())
-        self.n_sensors = MIN_SENSORS
-        # preallocated buffers (numpy views on ctypes arrays): a sample costs three FMI calls, no allocation
-        self._force = (ctypes.c_double * 6)()
-        self._force_np = np.frombuffer(self._force, dtype=np.float64)
-        self._n_force = ctypes.c_size_t(6)
-        self._size_reading(MIN_SENSORS)
-        self._step = ctypes.c_double(0.0)
-        self._no_set_prior_state = ctypes.c_int(1)      # fmi2True: the step is accepted
-        if validate:
-            self.validate()
+_KINDS = {"Real": "real", "Integer": "integer", "Enumeration": "integer", "Boolean": "boolean"}
 
-    @property
-    def channels(self) -> int:
-        """Channels of a reading: the plant's nSensors accelerometers, then platformAccel."""
-        return self.n_sensors + 6
 
-    def _size_reading(self, n_sensors: int) -> None:
-        self.n_sensors = n_sensors
-        self._reading = (ctypes.c_double * (n_sensors + 6))()
-        self._reading_np = np.frombuffer(self._reading, dtype=np.float64)
-        self._n_reading = ctypes.c_size_t(n_sensors + 6)
+def plant_interface(fmu_path: str | Path, params: Mapping[str, float]) -> PlantInterface:
+    """The interface of the plant FMU at ``fmu_path`` and its scalar ``params`` (name -> value, as
+    :func:`mvp.contract.start_values` gives them); :class:`PlantError` if either cannot be used."""
+    from fmpy import read_model_description
 
-    # ---- instances -----------------------------------------------------------------
+    path = Path(fmu_path)
+    try:
+        md = read_model_description(str(path))
+    except Exception as e:           # fmpy raises several kinds for a file that is not an FMU
+        raise PlantError("--plant", f"cannot read {path}: {e}") from None
+    if md.coSimulation is None:
+        raise PlantError("--plant", f"{path.name} is not a Co-Simulation FMU")
+    variables = {v.name: v for v in md.modelVariables}
+    wrong = [f"no {n}" if n not in variables else f"{n} is an {variables[n].causality}"
+             for names, causality in ((FORCE_NAMES, "input"), (READING_NAMES, "output"))
+             for n in names if n not in variables or variables[n].causality != causality]
+    if wrong:
+        raise PlantError("--plant", f"{path.name} lacks the plant interface (inputs legForce[1..6], outputs "
+                                    f"sensorAccel[1..{MIN_SENSORS}], platformAccel[1..6]): {', '.join(wrong[:6])}"
+                                    f"{', ...' if len(wrong) > 6 else ''}")
+    sensors = []
+    for name in vector(SENSOR_ACCEL, MAX_SENSORS):
+        v = variables.get(name)
+        if v is None or v.causality != "output":
+            break
+        sensors.append(v.valueReference)
+    unknown = [n for n in params if n not in variables or variables[n].causality != "parameter"]
+    if unknown:
+        raise PlantError("--param", f"{path.name}: " + "; ".join(_unknown_hint(variables, n) for n in unknown))
+    parameters = {}
+    for name, value in params.items():
+        v = variables[name]
+        kind = _KINDS.get(v.type)
+        if kind is None:
+            raise PlantError("--param", f"{path.name}: {name} is a {v.type} parameter; the rig emulator sets "
+                                        f"Real, Integer and Boolean parameters")
+        parameters[name] = (kind, v.valueReference, float(value))
+    n_sensors = variables.get("nSensors")
+    return PlantInterface(
+        model_description=md,
+        force_vrs=tuple(variables[n].valueReference for n in FORCE_NAMES),
+        sensor_vrs=tuple(sensors),
+        platform_vrs=tuple(variables[n].valueReference for n in vector(PLATFORM_ACCEL, 6)),
+        n_sensors=None if n_sensors is None else ("real" if n_sensors.type == "Real" else "integer",
+                                                  n_sensors.valueReference),
+        parameters=parameters)
 
-    def _open(self, start_time: float) -> Instance:
-        """A new plant instance, initialised with the parameters at ``start_time``."""
-        try:
-            inst = Instance("rigPlant", self.path, start_time=start_time, tolerance=self.tolerance,
-                            initialize=False)
-        except FMUError as e:
-            raise PlantError("--plant", str(e)) from None
-        try:
-            wrong = [f"no {n}" if not inst.has(n) else f"{n} is an {inst.vars[n].causality}"
-                     for names, causality in ((FORCE_NAMES, "input"), (READING_NAMES, "output"))
-                     for n in names if not inst.has(n) or inst.vars[n].causality != causality]
-            if wrong:
-                raise PlantError("--plant", self._interface_text(wrong))
-            self._force_vr = inst.refs(FORCE_NAMES, "input")
-            unknown = [n for n in self.params if n not in inst.vars or inst.vars[n].causality != "parameter"]
-            if unknown:
-                raise PlantError("--param", self._unknown_text(inst, unknown))
-            try:
-                inst.initialize(self.params)
-            except FMUError as e:
-                given = ", ".join(f"{n}={v:g}" for n, v in self.params.items())
-                raise PlantError("--param", f"{self.path.name} refused its parameters ({given or 'none'}) "
-                                 f"in initialisation: {e}") from None
-            n_sensors = self._sensors_of(inst)
-            wrong = [f"no {n}" if not inst.has(n) else f"{n} is an {inst.vars[n].causality}"
-                     for n in reading_names(n_sensors) if not inst.has(n) or inst.vars[n].causality != "output"]
-            if wrong:
-                raise PlantError("--plant", self._interface_text(wrong, n_sensors))
-            if n_sensors != self.n_sensors:
-                self._size_reading(n_sensors)
-            self._reading_vr = inst.refs(reading_names(n_sensors), "output")
-        except BaseException:
-            inst.close()
-            raise
-        return inst
 
-    def _interface_text(self, wrong: list[str], n_sensors: int = MIN_SENSORS) -> str:
-        return (f"{self.path.name} lacks the plant interface (inputs legForce[1..6], outputs "
-                f"sensorAccel[1..{n_sensors}], platformAccel[1..6]): {', '.join(wrong[:6])}"
-                f"{', ...' if len(wrong) > 6 else ''}")
-
-    def _sensors_of(self, inst: Instance) -> int:
-        """The initialised plant's nSensors (6 if it has no such parameter), checked: 6..MAX_SENSORS."""
-        if not inst.has("nSensors"):
-            return MIN_SENSORS
-        v = inst.vars["nSensors"]
-        n = inst.get_integers(["nSensors"])[0] if v.type in ("Integer", "Enumeration") else \
-            inst.get_reals(["nSensors"])[0]
-        if not (MIN_SENSORS <= n <= MAX_SENSORS and n == int(n)):
-            raise PlantError("--param", f"{self.path.name}: nSensors = {n:g} is not a number of accelerometers "
-                                        f"({MIN_SENSORS}..{MAX_SENSORS})")
-        return int(n)
-
-    def _unknown_text(self, inst: Instance, unknown: list[str]) -> str:
-        hints = []
-        for n in unknown:
-            if f"{n}[1]" in inst.vars:
-                size = sum(1 for v in inst.vars if v.startswith(f"{n}[") and "," not in v)
-                hints.append(f"{n!r} is an array of {size}: give {n}=[a,b,...]")
-            elif n in inst.vars:
-                hints.append(f"{n!r} is not a parameter (its causality is {inst.vars[n].causality})")
-            else:
-                hints.append(f"no parameter {n!r}")
-        return f"{self.path.name}: " + "; ".join(hints)
-
-    def validate(self) -> None:
-        """Instantiate and initialise the plant once with the parameters, then free it."""
-        self._open(0.0).close()
-
-    # ---- a session -----------------------------------------------------------------
-
-    def start(self, sample_period: float, start_time: float = 0.0) -> np.ndarray:
-        """Instantiate and initialise the plant at ``start_time`` (s) with zero leg forces.
-
-        Returns the initial reading, shape (channels,): sensorAccel[1..nSensors] then platformAccel.
-        Raises :class:`PlantError` if the plant cannot be started.
-        """
-        self.stop()
-        self.sample_period, self.start_time = float(sample_period), float(start_time)
-        self._step = ctypes.c_double(self.sample_period)
-        self._instance = self._open(self.start_time)
-        return self.reading()
-
-    def reading(self, time_s: float | None = None) -> np.ndarray:
-        """The reading's channels now, shape (channels,)."""
-        inst = self._instance
-        status = inst.get_real(inst.c, self._reading_vr, self._n_reading, self._reading)
-        if status:
-            inst.check(status, "fmi2GetReal", time_s)
-        return self._reading_np.copy()
-
-    def step(self, sample: int, force: np.ndarray) -> np.ndarray:
-        """Hold ``force`` (N, shape (6,)) over sample ``sample``; the reading at its end, shape (channels,).
-
-        Raises :class:`mvp.cosim.instance.FMUError` (with the plant's reason) if a call fails."""
-        inst = self._instance
-        self._force_np[:] = force
-        t = self.start_time + sample * self.sample_period
-        status = inst.set_real(inst.c, self._force_vr, self._n_force, self._force)
-        if status:
-            inst.check(status, "fmi2SetReal", t)
-        status = inst.do_step(inst.c, ctypes.c_double(t), self._step, self._no_set_prior_state)
-        if status:
-            inst.check(status, "fmi2DoStep", t)
-        return self.reading(t)
-
-    def stop(self) -> None:
-        """Terminate and free the current plant instance, if any (after an FMU error: free only)."""
-        inst, self._instance = self._instance, None
-        if inst is not None:
-            inst.close()
-
-    def close(self) -> None:
-        """Free the plant, if a session left one."""
-        self.stop()
+def _unknown_hint(variables: dict, name: str) -> str:
+    if f"{name}[1]" in variables:
+        size = sum(1 for v in variables if v.startswith(f"{name}[") and "," not in v)
+        return f"{name!r} is an array of {size}: give {name}=[a,b,...]"
+    if name in variables:
+        return f"{name!r} is not a parameter (its causality is {variables[name].causality})"
+    return f"no parameter {name!r}"

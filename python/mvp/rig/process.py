@@ -6,16 +6,9 @@ SIGKILL). If it refuses its options (an unknown plant parameter, one the plant
 rejects, ...) it exits before listening and :func:`start_emulator` raises
 :class:`~mvp.rig.errors.RigError` with the emulator's one-line reason.
 
-Two engines (``engine=``): ``"python"``, the emulator of :mod:`mvp.rig.emulator`
-(the default of :func:`start_emulator`), and ``"c"``, the same emulator rule for
-rule in C (``fmus/rig/rig_emulator.c``: the same stats, drive log and log lines,
-bit-identical in lockstep; its injected faults follow another seeded pattern),
-which serves 10 kHz in real time. :func:`emulator_for` (a scenario's rig) takes the C
-emulator for real-time mode when it is built, the Python one otherwise; the
-environment variable ``MVP_RIG_ENGINE`` (``python`` or ``c``) overrides that,
-and is also :func:`start_emulator`'s default (so that a test suite can be run
-against either).
-While a ``with start_emulator(...)`` block runs, :func:`rig_for_port` finds the
+The emulator is the C program ``fmus/build/mvp-rig-emulator`` (``fmus/rig/rig_emulator.c``,
+started through ``python -m mvp.rig``, which checks the options first), in lockstep and in
+real time. While a ``with start_emulator(...)`` block runs, :func:`rig_for_port` finds the
 emulator by its port (the master reads its counters for summary.json).
 """
 from __future__ import annotations
@@ -38,10 +31,8 @@ from mvp.rig.faults import Faults
 from mvp.rig.settings import RIG_SETTINGS_DEFAULTS, rig_settings
 
 __all__ = ["ADAPTER_PARAMETERS", "RIG_SETTINGS_DEFAULTS", "RigError", "RigProcess", "emulator_for",
-           "realtime_lead_samples", "rig_settings", "start_emulator", "rig_for_port", "ENGINES", "default_engine"]
+           "realtime_lead_samples", "rig_settings", "start_emulator", "rig_for_port"]
 
-#: the emulator's implementations: ``python -m mvp.rig --engine ...``
-ENGINES = ("python", "c")
 #: emulators running in a ``with start_emulator(...)`` block, by port
 _RUNNING: dict[int, "RigProcess"] = {}
 
@@ -53,9 +44,8 @@ class RigProcess:
     """A running emulator: ``host``, ``port``, ``stats()``, ``stop()``, ``kill()``."""
 
     def __init__(self, process: subprocess.Popen, host: str, port: int, mode: str, sample_period: float,
-                 workdir: Path, engine: str = "python"):
+                 workdir: Path):
         self.process = process
-        self.engine = engine
         self.host = host
         self.port = port
         #: the accelerometers of the emulated plant (its nSensors), as the emulator reported them
@@ -146,8 +136,7 @@ def start_emulator(plant_fmu: str | Path, params: Mapping[str, float | Sequence[
                    max_runtime: float = 3600.0, realtime_factor: float = 1.0,
                    sensor_frame_samples: int = 0, sensor_repeat_frames: int = 3,
                    tolerance: float | None = None, drive_log: bool = False,
-                   workdir: str | Path | None = None, ready_timeout: float = 60.0,
-                   engine: str | None = None) -> Iterator[RigProcess]:
+                   workdir: str | Path | None = None, ready_timeout: float = 60.0) -> Iterator[RigProcess]:
     """Run ``python -m mvp.rig`` for the duration of a ``with`` block.
 
     ``plant_fmu`` is a compiled plant FMU (e.g. ``fmus/build/SimplifiedPlant.fmu``)
@@ -157,18 +146,11 @@ def start_emulator(plant_fmu: str | Path, params: Mapping[str, float | Sequence[
     folder, removed afterwards, unless given). Leaving the block stops the
     emulator (SIGTERM: ramp-down, then exit); so does this process's death.
 
-    ``engine``: ``"python"`` or ``"c"`` (the C emulator, ``fmus/build/mvp-rig-emulator``, for real
-    time at 10 kHz); None: ``MVP_RIG_ENGINE`` from the environment, else ``"python"``.
-
     Raises :class:`~mvp.rig.errors.RigError` if the emulator exits before listening
     (its options or the plant's parameters refused: the message is its reason).
     """
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be 'lockstep' or 'realtime', not {mode!r}")
-    if engine is None:
-        engine = _engine_from_environment() or "python"
-    if engine not in ENGINES:
-        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, not {engine!r}")
     faults = faults or Faults()
     tmp = None
     if workdir is None:
@@ -190,8 +172,7 @@ def start_emulator(plant_fmu: str | Path, params: Mapping[str, float | Sequence[
                "--latency": repr(faults.latency), "--jitter": repr(faults.jitter), "--loss": repr(faults.loss),
                "--duplicate": repr(faults.duplicate), "--reorder": repr(faults.reorder),
                "--corrupt": repr(faults.corrupt), "--seed": faults.seed,
-               "--parent-pid": os.getpid(),          # the emulator stops when this process is gone
-               "--engine": engine}
+               "--parent-pid": os.getpid()}          # the emulator stops when this process is gone
     if tolerance is not None:
         options["--tolerance"] = repr(tolerance)
     if watchdog_timeout:
@@ -206,7 +187,7 @@ def start_emulator(plant_fmu: str | Path, params: Mapping[str, float | Sequence[
     log = open(workdir / "rig.log", "w")
     process = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
     log.close()
-    rig = RigProcess(process, host, 0, mode, float(sample_period), workdir, engine)
+    rig = RigProcess(process, host, 0, mode, float(sample_period), workdir)
     try:
         deadline = time.monotonic() + ready_timeout
         while not ready.exists():
@@ -231,23 +212,6 @@ def start_emulator(plant_fmu: str | Path, params: Mapping[str, float | Sequence[
 def rig_for_port(port: int) -> RigProcess | None:
     """The emulator of a running ``with start_emulator(...)`` block listening on ``port``, if any."""
     return _RUNNING.get(int(port))
-
-
-def _engine_from_environment() -> str | None:
-    chosen = os.environ.get("MVP_RIG_ENGINE", "").strip().lower()
-    if chosen and chosen not in ENGINES:
-        raise ValueError(f"MVP_RIG_ENGINE must be one of {', '.join(ENGINES)}, not {chosen!r}")
-    return chosen or None
-
-
-def default_engine(mode: str) -> str:
-    """The engine :func:`emulator_for` runs: ``MVP_RIG_ENGINE`` if set, else the C emulator in
-    real-time mode (when it is built), else the Python one."""
-    chosen = _engine_from_environment()
-    if chosen:
-        return chosen
-    from mvp.paths import BUILD_DIR
-    return "c" if mode == "realtime" and (BUILD_DIR / "mvp-rig-emulator").is_file() else "python"
 
 
 def _start_error(returncode: int, log: str) -> RigError:
@@ -275,13 +239,12 @@ def realtime_lead_samples(sample_period: float, faults: Faults, realtime_factor:
 def _summary(stats: dict, returncode: int | None) -> str:
     if not stats:
         return f"mvp.rig: the emulator left no counters (exit code {returncode}: killed?)"
-    engine = " (the C emulator)" if stats.get("engine") == "c" else ""
     rig, faults = stats.get("rig", {}), stats.get("faults", {})
     injected = ", ".join(f"{k} {v}" for k, v in sorted(faults.items())
                          if k.split("_")[0] in ("dropped", "duplicated", "reordered", "corrupted") and k.count("_") == 1)
     return (f"mvp.rig: emulator done: {stats.get('sessions', 0)} session(s), {rig.get('samples_stepped', 0)} samples, "
             f"{rig.get('frames_rejected', 0)} invalid frames, {rig.get('samples_command_late', 0)} samples with a late "
-            f"command, {rig.get('watchdog_trips', 0)} watchdog trips{engine}; injected: {injected or 'nothing'}")
+            f"command, {rig.get('watchdog_trips', 0)} watchdog trips; injected: {injected or 'nothing'}")
 
 
 def _plant_values(scenario) -> dict:
@@ -302,8 +265,7 @@ def emulator_for(scenario, workdir: str | Path | None = None, report=None) -> It
     itself, then ``rig.plant``) with the plant's start values of the scenario
     (``[plant.parameters]`` and the accelerometers of ``[sensors]``: its nSensors,
     which the emulator reports and the adapter's start values carry), at the
-    scenario's communication step as its sample period; in real-time mode the C
-    emulator (:func:`default_engine`). When the block ends, ``report`` (default:
+    scenario's communication step as its sample period. When the block ends, ``report`` (default:
     print to stderr) gets a one-line summary of the rig's counters.
     """
     from mvp.paths import built_fmu
@@ -319,7 +281,7 @@ def emulator_for(scenario, workdir: str | Path | None = None, report=None) -> It
     with start_emulator(plant_fmu, params, mode=cfg["mode"], sample_period=sample_period,
                         faults=faults, watchdog_timeout=cfg["watchdog_timeout"],
                         ramp_down_time=cfg["ramp_down_time"], realtime_factor=cfg["realtime_factor"],
-                        workdir=workdir, engine=default_engine(cfg["mode"])) as rig:
+                        workdir=workdir) as rig:
         values = rig.adapter_parameters()
         if cfg["mode"] == "realtime":
             lead = cfg["command_lead_samples"] or realtime_lead_samples(sample_period, faults, cfg["realtime_factor"])

@@ -1,43 +1,71 @@
-"""The MVP6 wire protocol in Python: frame encode/decode mirroring ``fmus/adapter/frame.c``.
+"""Test oracle: the MVP6 frame codec in Python, the twin of ``fmus/adapter/frame.c``.
 
-The specification is ``fmus/adapter/PROTOCOL.md``; this module is its Python
-half (the rig emulator uses it, the tests compare it with the C codec).
+The specification is ``fmus/adapter/PROTOCOL.md``. The product has one codec, the C one
+(the adapter FMU and the rig emulator, ``fmus/rig/rig_emulator.c``, both use it); this one
+exists for the tests: to speak the protocol to the emulator over a real socket
+(``tests/test_rig_emulator.py``'s client), to check the C codec frame for frame
+(``tests/test_protocol.py``), and to build invalid frames (:func:`corrupt`).
+
+The frame's constants (version, sizes, limits, kinds, modes, configuration indices, status
+codes) are read from ``fmus/adapter/frame.h``, where they are defined once; the header's
+layout (:data:`HEADER`) and the magic are PROTOCOL.md's, checked against the C codec.
 
 A frame carries ``values``, a float64 array of shape ``(n, c)``: ``n`` samples
 of ``c`` channels starting at sample index ``first_sample``. On the wire
-everything is little-endian; a frame is ``32 + 8*n*c`` bytes.
-
-Version 2: a rig has ``nSensors`` accelerometers (6..:data:`MAX_SENSORS`), so a
-sensor sample is ``c = nSensors + 6`` channels (:func:`sensor_channels`): the
-accelerometers, then the six ``platformAccel``. A session's ``c`` is agreed in
-the handshake (the configuration vector's ``SENSOR_CHANNELS``); the decoder
-accepts any ``c`` of that range, the session layer only the session's.
+everything is little-endian; a frame is ``32 + 8*n*c`` bytes. A rig has ``nSensors``
+accelerometers (6..``MAX_SENSORS``), so a sensor sample is ``c = nSensors + 6`` channels
+(:func:`sensor_channels`): the accelerometers, then the six ``platformAccel``.
 """
 from __future__ import annotations
 
 import enum
+import random
+import re
 import struct
 import zlib
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from mvp.contract import MAX_SENSORS
+FRAME_H = Path(__file__).resolve().parents[2] / "fmus" / "adapter" / "frame.h"
+
+
+def _frame_h_constants(path: Path = FRAME_H) -> dict[str, int]:
+    """Every ``#define MVP_X <integer>`` and ``MVP_X = <integer>`` enumerator of frame.h."""
+    text = re.sub(r"/\*.*?\*/", " ", path.read_text(), flags=re.S)
+    found = {name: int(value, 0) for name, value in re.findall(r"#define\s+(MVP_\w+)\s+(0x[0-9A-Fa-f]+|\d+)u?\b", text)}
+    found.update({name: int(value, 0) for name, value in re.findall(r"\b(MVP_\w+)\s*=\s*(0x[0-9A-Fa-f]+|\d+)", text)})
+    return found
+
+
+_H = _frame_h_constants()
+
+
+def _enum(name: str, prefix: str, *, besides: tuple[str, ...] = ()) -> type[enum.IntEnum]:
+    members = {k[len(prefix):]: v for k, v in _H.items() if k.startswith(prefix) and k not in besides}
+    if not members:
+        raise RuntimeError(f"{FRAME_H}: no {prefix}* constants")
+    return enum.IntEnum(name, members)
+
 
 MAGIC = b"MVP6"
-VERSION = 2
+VERSION = _H["MVP_FRAME_VERSION"]
 HEADER = struct.Struct("<4sBBHIIqHH")   # magic version kind status session sequence first_sample n c
-HEADER_BYTES = HEADER.size               # 28
-OVERHEAD_BYTES = HEADER_BYTES + 4        # header + CRC-32
-MAX_SAMPLES = 1024
-MAX_CHANNELS = 64
-MAX_VALUES = 4096
+HEADER_BYTES = _H["MVP_FRAME_HEADER_BYTES"]
+OVERHEAD_BYTES = _H["MVP_FRAME_OVERHEAD_BYTES"]
+MAX_SAMPLES = _H["MVP_FRAME_MAX_SAMPLES"]
+MAX_CHANNELS = _H["MVP_FRAME_MAX_CHANNELS"]
+MAX_VALUES = _H["MVP_FRAME_MAX_VALUES"]
 MAX_FRAME_BYTES = OVERHEAD_BYTES + 8 * MAX_VALUES
 
-COMMAND_CHANNELS = 6    # leg forces (N)
-PLATFORM_CHANNELS = 6   # platformAccel[1..6] (m/s², rad/s²), after the accelerometers in a sensor sample
-MIN_SENSORS = 6         # accelerometers a rig has at least (as many as the DOFs); at most MAX_SENSORS
-CONFIG_VALUES = 8
+COMMAND_CHANNELS = _H["MVP_COMMAND_CHANNELS"]     # leg forces (N)
+PLATFORM_CHANNELS = _H["MVP_PLATFORM_CHANNELS"]   # platformAccel[1..6], after the accelerometers
+MIN_SENSORS = _H["MVP_MIN_SENSORS"]
+MAX_SENSORS = _H["MVP_MAX_SENSORS"]
+CONFIG_VALUES = _H["MVP_CONFIG_VALUES"]
+SENSOR_STATUS_RAMPING = _H["MVP_SENSOR_STATUS_RAMPING"]
+SENSOR_STATUS_COMMAND_LATE = _H["MVP_SENSOR_STATUS_COMMAND_LATE"]
 
 
 def sensor_channels(n_sensors: int) -> int:
@@ -49,51 +77,11 @@ def sensor_channels(n_sensors: int) -> int:
 #: the channel counts a SENSOR frame may have (12..18 for 6..12 accelerometers)
 SENSOR_CHANNELS_RANGE = range(sensor_channels(MIN_SENSORS), sensor_channels(MAX_SENSORS) + 1)
 
-
-class Kind(enum.IntEnum):
-    HELLO = 1
-    WELCOME = 2
-    REFUSE = 3
-    COMMAND = 4
-    SENSOR = 5
-    BYE = 6
-    FAREWELL = 7
-
-
-class Mode(enum.IntEnum):
-    LOCKSTEP = 0
-    REALTIME = 1
-
-
-class Config(enum.IntEnum):
-    """Index into the configuration vector of HELLO and WELCOME."""
-    SAMPLE_PERIOD = 0          # s
-    COMMAND_CHANNELS = 1
-    SENSOR_CHANNELS = 2
-    MODE = 3
-    MAX_SAMPLES_PER_FRAME = 4
-    START_TIME = 5             # s
-    WATCHDOG_TIMEOUT = 6       # s (rig)
-    RAMP_DOWN_TIME = 7         # s (rig)
-
-
-class Refuse(enum.IntEnum):
-    SAMPLE_PERIOD = 1
-    CHANNELS = 2
-    MODE = 3
-    BUSY = 4
-    CONFIG = 5
-
-
-class Farewell(enum.IntEnum):
-    BYE = 0
-    WATCHDOG = 1
-    RIG_ERROR = 2
-    UNKNOWN_SESSION = 3
-
-
-SENSOR_STATUS_RAMPING = 0x0001
-SENSOR_STATUS_COMMAND_LATE = 0x0002
+Kind = _enum("Kind", "MVP_KIND_")
+Mode = _enum("Mode", "MVP_MODE_")
+Config = _enum("Config", "MVP_CONFIG_", besides=("MVP_CONFIG_VALUES",))          # index into the configuration vector of HELLO and WELCOME
+Refuse = _enum("Refuse", "MVP_REFUSE_")
+Farewell = _enum("Farewell", "MVP_FAREWELL_")
 
 #: (n, the channel counts c may be) of each kind; ``None`` for n means "any n >= 1". The session
 #: layer then takes only its own c (SENSOR: the session's sensor channels, WELCOME: 8 + those).
@@ -197,3 +185,60 @@ def config_vector(sample_period: float, mode: Mode, max_samples_per_frame: int, 
     v[Config.WATCHDOG_TIMEOUT] = watchdog_timeout
     v[Config.RAMP_DOWN_TIME] = ramp_down_time
     return v
+
+
+# ---- invalid frames (what the emulator's corruption fault makes, for the tests to send) --------
+
+CORRUPTIONS = ("bit_flip", "truncate", "version", "checksum", "magic", "shape", "nan")
+
+
+def recrc(data: bytearray) -> bytes:
+    """``data`` with its trailing CRC-32 recomputed."""
+    struct.pack_into("<I", data, len(data) - 4, zlib.crc32(bytes(data[:-4])))
+    return bytes(data)
+
+
+#: a kind whose shape differs from the key's (COMMAND 6 channels, SENSOR 12..18, HELLO and REFUSE 8, ...)
+_WRONG_SHAPE_KIND = {
+    Kind.HELLO: Kind.SENSOR, Kind.WELCOME: Kind.COMMAND, Kind.REFUSE: Kind.SENSOR, Kind.COMMAND: Kind.SENSOR,
+    Kind.SENSOR: Kind.COMMAND, Kind.BYE: Kind.COMMAND, Kind.FAREWELL: Kind.SENSOR,
+}
+
+
+def corrupt(data: bytes, how: str, rng: random.Random) -> bytes:
+    """An invalid variant of the valid frame ``data`` (``how``: one of :data:`CORRUPTIONS`).
+
+    A datagram too short to be a frame is only ever bit-flipped or truncated.
+    """
+    if len(data) < OVERHEAD_BYTES:
+        how = "bit_flip" if data and how != "truncate" else "truncate"
+        if not data:
+            return data
+    b = bytearray(data)
+    if how == "bit_flip":
+        i = rng.randrange(len(b))
+        b[i] ^= 1 << rng.randrange(8)
+        return bytes(b)
+    if how == "truncate":
+        return bytes(b[: rng.randrange(len(b))])
+    if how == "version":
+        b[4] = VERSION + 1 + rng.randrange(250)
+        return recrc(b)
+    if how == "checksum":
+        b[-1 - rng.randrange(4)] ^= 1 + rng.randrange(255)
+        return bytes(b)
+    if how == "magic":
+        b[rng.randrange(4)] ^= 1 + rng.randrange(255)
+        return recrc(b)
+    if how == "shape":
+        # another kind with a correct checksum: its n x c is then the wrong one
+        b[5] = _WRONG_SHAPE_KIND.get(b[5], Kind.COMMAND)
+        return recrc(b)
+    if how == "nan":
+        n, c = struct.unpack_from("<HH", b, 24)
+        if n * c == 0:
+            return corrupt(data, "checksum", rng)
+        i = rng.randrange(n * c)
+        struct.pack_into("<d", b, HEADER_BYTES + 8 * i, float("nan"))
+        return recrc(b)
+    raise ValueError(how)
