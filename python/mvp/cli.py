@@ -77,6 +77,13 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--log-decimation", type=int, default=1,
                    help="keep every N-th sample in series.npz (default 1: full rate)")
     s.add_argument("--quiet", action="store_true", help="no progress lines (the final table is still printed)")
+    s.add_argument("--live", action="store_true",
+                   help="serve the operator's live view (phase, errors, spectrum, leg forces, Abort) on 127.0.0.1 "
+                        "while the campaign runs; the address is printed (python/mvp/live/README.md)")
+    s.add_argument("--port", type=int, default=0, help="the live view's port (default 0: a free one)")
+    s.add_argument("--realtime", type=float, nargs="?", const=1.0, metavar="FACTOR",
+                   help="pace the loop at FACTOR simulated seconds per wall second (default 1 when given "
+                        "without a value; the environment variable MVP_REALTIME does the same)")
     c = sub.add_parser("check", help="validate scenarios (file, FMUs, the FMUs' own checks) without simulating")
     c.add_argument("scenarios", nargs="*", help="names or paths (default: every scenarios/*.toml)")
     c.add_argument("--plant", help="check against this plant instead of the scenario's")
@@ -163,6 +170,13 @@ def _check_options(args) -> None:
         raise ValueError(f"--log-decimation must be an integer >= 1, not {args.log_decimation}")
     if args.out.exists() and not args.out.is_dir():
         raise ValueError(f"--out {args.out} is a file; it must be a directory (or not exist yet)")
+    if not 0 <= args.port <= 65535:
+        raise ValueError(f"--port must be an integer from 0 to 65535, not {args.port}")
+    if args.realtime is not None and not 0 < args.realtime < float("inf"):
+        raise ValueError(f"--realtime must be a positive number of simulated seconds per wall second, "
+                         f"not {args.realtime:g}")
+    if args.master != "fmpy" and (args.live or args.realtime is not None):
+        raise ValueError(f"--{'live' if args.live else 'realtime'} needs the fmpy master, not --master {args.master}")
 
 
 def simulate(args: argparse.Namespace) -> int:
@@ -170,7 +184,7 @@ def simulate(args: argparse.Namespace) -> int:
     from mvp.records import Outcome
     from mvp.writer import RunWriter, check_results_folder, new_run_id
     interrupts = Interrupts().install()
-    writer = None
+    writer = live = None
     try:
         _check_options(args)
         p = _prepare(args.scenario, args.plant, dict(
@@ -195,6 +209,10 @@ def simulate(args: argparse.Namespace) -> int:
               f"{sc.simulation.coupling}, step {p.step_s:g} s, noise "
               + (f"seed {sc.noise.seed}" if sc.noise.enabled else "off") + f"; writing {writer.dir}")
         _print_capability(p)
+        if args.live:
+            from mvp.live import LiveView
+            live = LiveView(p, run, port=args.port).start()
+            print(f"{sc.name}: live view at {live.url} (Abort: POST {live.url}api/abort)", flush=True)
         if sc.sensors.calibration == "self":
             print(f"{sc.name}: calibrating the accelerometers in situ (six patterns at every line) before the "
                   f"campaign", flush=True)
@@ -204,11 +222,22 @@ def simulate(args: argparse.Namespace) -> int:
             if not args.quiet:
                 print(report.progress_line(rec, sc), flush=True)
 
-        result = master.run_closed_loop(sc, p.plant, on_record=on_record, on_start=writer.started, plan=p)
+        extra = {}
+        if args.master == "fmpy":            # the pre-drive phases' lines, the live view, the pacing
+            from mvp.phases import progress_printer
+            printer = None if args.quiet else progress_printer(sc.name, p.controller_values)
+            extra = {"on_progress": _fan_out(printer, live and live.progress), "realtime": args.realtime}
+            if live is not None:
+                extra["operator"] = live.operator
+        result = master.run_closed_loop(sc, p.plant, on_record=on_record, on_start=writer.started, plan=p, **extra)
         writer.run.update({k: v for k, v in result.run.items() if k != "run_id"})   # what the master adds
         o = result.outcome
         if interrupts.signum is not None and o.status == "interrupted":
             o.message = interrupts.describe()
+        if live is not None:
+            live.finish(o.status, o.message, report.format_verdict(sc, result.run["verdict"]).splitlines()
+                        if result.run.get("verdict") else None,
+                        (result.run.get("controller_report") or {}).get("sensors"))
         out = writer.finish(o, result.series, plots=not args.no_plots)
     except (scen.ScenarioError, ValueError) as exc:
         if writer is not None:
@@ -231,6 +260,9 @@ def simulate(args: argparse.Namespace) -> int:
             writer.finish(Outcome(status="interrupted", message=interrupts.describe()), None, plots=False)
         print(f"mvp: {interrupts.describe()}" + (f"; results in {writer.dir}" if writer else ""), file=sys.stderr)
         return interrupts.exit_code()
+    finally:
+        if live is not None:
+            live.close()
     print()
     print(report.format_table(sc, writer.records))
     print(report.format_milestones(sc, writer.records))
@@ -246,6 +278,20 @@ def simulate(args: argparse.Namespace) -> int:
     if o.status not in GOOD_ENDINGS:
         print(f"mvp: {sc.name} ended {o.status}: {o.message}", file=sys.stderr)
     return 0 if o.status in GOOD_ENDINGS else 1
+
+
+def _fan_out(*callbacks):
+    """One callback calling each of ``callbacks`` that is not None (None if none is)."""
+    callbacks = [c for c in callbacks if c]
+    if not callbacks:
+        return None
+    if len(callbacks) == 1:
+        return callbacks[0]
+
+    def each(*args):
+        for c in callbacks:
+            c(*args)
+    return each
 
 
 def _print_capability(p) -> None:

@@ -46,6 +46,7 @@ from mvp.report import line_phasors, max_abs, record_errors, relative_phase_deg,
 from mvp.scenario import Scenario, ScenarioError, check_parameter_names, controller_start_values, plant_start_values
 from mvp.uncertainty import Budget, budget, verdict, verdict_tolerances
 from mvp.cosim import sensor_calibration
+from mvp.cosim.operation import EnableControl, Operator, Progress
 
 __all__ = ["PlantChoice", "resolve_plant", "Plan", "plan", "preflight", "Campaign", "StatusWatch", "RunResult",
            "Log", "GOOD_ENDINGS"]
@@ -397,12 +398,19 @@ class Campaign:
     (the adapter's when the plant is the rig; ``ioDelay`` set from the rig's command lead).
     In the loop: :meth:`record` for each completed acquisition. At the end: :meth:`result`.
     ``on_record(record)`` is called after every acquisition; ``on_start()`` once, when the FMUs
-    are initialised and stepping begins (:meth:`started`)."""
+    are initialised and stepping begins (:meth:`started`); ``on_progress(progress)``
+    (:class:`mvp.cosim.operation.Progress`) after every block of steps and every acquisition.
+    ``operator`` (:class:`mvp.cosim.operation.Operator`): Abort / Hold / Resume requests, applied
+    through the controller's enable input (:meth:`between_blocks`)."""
 
     def __init__(self, p: Plan, master: str, *, on_record: Callable[[IterationRecord], None] | None = None,
-                 on_start: Callable[[], None] | None = None, context=None):
+                 on_start: Callable[[], None] | None = None, context=None,
+                 on_progress: Callable[[Progress], None] | None = None, operator: Operator | None = None):
         self.plan, self.master = p, master
         self.on_record, self.on_start = on_record, on_start
+        self.on_progress = on_progress
+        self.enable_control = (EnableControl(operator, float(p.controller_values.get("rampTime", 0.5)), p.step_s)
+                               if operator is not None else None)
         self.records: list[IterationRecord] = []
         self.events: list[tuple[float, int, int]] = []
         self.noise = p.noise()
@@ -458,6 +466,23 @@ class Campaign:
         if self.on_start is not None:
             self.on_start()
 
+    # ---- between blocks: the heartbeat and the operator --------------------------------
+
+    def between_blocks(self, k: int, status) -> tuple[float | None, bool]:
+        """A master calls this after every block of steps (``k`` steps taken, ``status`` the
+        controller's (iteration, state, acquisitions)): publishes the progress and returns (the value
+        the controller's ``enable`` input (:data:`mvp.cosim.operation.ENABLE_INPUT`) must take before
+        step k, or None to leave it; True when an Abort's ramp-down is over and the run ends with
+        :meth:`aborted_outcome`)."""
+        if self.on_progress is not None:
+            self.on_progress(Progress(k * self.plan.step_s, int(status[0]), int(status[1]), int(status[2])))
+        if self.enable_control is None:
+            return None, False
+        return self.enable_control.after_block(k)
+
+    def aborted_outcome(self, k: int) -> Outcome:
+        return self.enable_control.outcome(k)
+
     # ---- records -------------------------------------------------------------------
 
     def record(self, n_report: int, iteration: int, state: int, controller_outputs: np.ndarray,
@@ -506,6 +531,9 @@ class Campaign:
         self.records.append(rec)
         if self.on_record is not None:
             self.on_record(rec)
+        if self.on_progress is not None:
+            self.on_progress(Progress(rec.time_s, iteration, state, len(self.records), record=rec,
+                                      leg_force_peak_N=np.abs(force).max(axis=0) if len(force) else None))
         return rec
 
     # ---- the end -------------------------------------------------------------------
@@ -568,6 +596,8 @@ class Campaign:
             run["uncertainty_budget"] = self.budget.table()
         if self.records:
             run["verdict"] = record_verdict(self.records[-1], p)
+        if self.enable_control is not None and self.enable_control.events:
+            run["operator"] = self.enable_control.summary()
         return RunResult(records=self.records, series=series, outcome=judged, plant=p.plant, run=run)
 
 

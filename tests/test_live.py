@@ -1,0 +1,180 @@
+"""The operator's live view (``simulate --live``), end to end: a real ``python -m mvp simulate``
+process serving the page on 127.0.0.1, driven over plain HTTP and by headless Chromium.
+
+Both runs are quick-trial2 without noise, paced at a few times real time with many iterations, so that
+the campaign is still going when the test aborts it; the test asserts what the operator relies
+on: the page fills and updates, Abort ramps the drive to zero through the controller's enable
+input within the ramp time, and the run ends "interrupted" with exit status 130, as Ctrl-C does.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mvp.paths import REPO, SCENARIOS_DIR
+
+QUICK = SCENARIOS_DIR / "studies" / "bases" / "quick-trial2.toml"
+CHROMIUM = Path("/usr/bin/chromium")
+ENV = dict(os.environ, PYTHONPATH=str(REPO / "python"))
+#: simulated seconds per wall second: the campaign (without noise, whose errors would end it early by
+#: the controller's step-back guard: 40 levels of 0.7 s) outlasts the test's waits
+PACE = "3"
+
+
+class LiveRun:
+    """``python -m mvp simulate quick-trial2 --live`` in a subprocess; :attr:`url` once it serves."""
+
+    def __init__(self, out: Path, pace: str = PACE):
+        self.out = out
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "mvp", "simulate", str(QUICK), "--live", "--port", "0", "--realtime", pace,
+             "--max-iterations", "40", "--stop-time", "40", "--no-noise", "--no-plots", "--out", str(out)],
+            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            env=ENV)
+        self.lines: list[str] = []
+        self.url = None
+
+    def serving(self) -> "LiveRun":
+        """Wait for the line with the live view's address."""
+        for line in self.proc.stdout:
+            self.lines.append(line)
+            if "live view at " in line:
+                self.url = line.split("live view at ")[1].split()[0]
+                break
+        assert self.url and self.url.startswith("http://127.0.0.1:"), "".join(self.lines)
+        self._reader = threading.Thread(target=lambda: self.lines.extend(self.proc.stdout), daemon=True)
+        self._reader.start()
+        return self
+
+    def get(self, path: str) -> dict:
+        with urllib.request.urlopen(self.url + path.lstrip("/"), timeout=5) as r:
+            return json.loads(r.read())
+
+    def post(self, path: str) -> tuple[int, dict]:
+        req = urllib.request.Request(self.url + path.lstrip("/"), data=b"", method="POST")
+        with urllib.request.urlopen(req, timeout=5) as r:
+            return r.status, json.loads(r.read())
+
+    def wait_for(self, predicate, what: str, timeout_s: float = 30.0) -> dict:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            s = self.get("/api/status")
+            if predicate(s):
+                return s
+            assert self.proc.poll() is None, f"the run ended before {what}:\n" + "".join(self.lines)
+            time.sleep(0.05)
+        raise AssertionError(f"no {what} within {timeout_s} s: {s}")
+
+    def end(self, timeout_s: float = 60.0) -> int:
+        code = self.proc.wait(timeout=timeout_s)
+        self._reader.join(timeout=5)
+        return code
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+    def run_dir(self) -> Path:
+        return (self.out / "quick-trial2" / "latest").resolve()
+
+
+def check_aborted(run: LiveRun, code: int) -> dict:
+    """Exit 130, status interrupted, and the logged drive at zero within the ramp time of the Abort."""
+    assert code == 130, "".join(run.lines)
+    summary = json.loads((run.run_dir() / "summary.json").read_text())
+    assert summary["status"] == "interrupted", summary["message"]
+    assert "aborted by the operator" in summary["message"]
+    op = summary["operator"]
+    abort_s = next(r["time_s"] for r in op["requests"] if r["request"] == "abort")
+    series = np.load(run.run_dir() / "series.npz")
+    t, force = series["time_s"], np.abs(series["leg_force_N"])
+    moving = np.flatnonzero(force.max(axis=1) > 0)
+    step = t[1] - t[0]
+    # the drive is exactly zero once the controller's raised-cosine ramp (rampTime) is over: the
+    # enable input is seen at the next tick, the ramp starts the tick after (two steps of latency)
+    assert t[moving[-1]] <= abort_s + op["ramp_s"] + 2 * step + 1e-9
+    assert t[moving[-1]] >= abort_s + op["ramp_s"] - 2 * step           # ramped, not cut off
+    assert t[-1] > t[moving[-1]]                                         # the log ends at rest
+    assert force[moving[-1] + 1:].max(initial=0.0) == 0.0
+    # and it was driving until the Abort: the peak over the last 0.1 s before it is a real drive
+    before = (t > abort_s - 0.1) & (t <= abort_s)
+    assert force[before].max() > 0.05
+    return summary
+
+
+def test_status_hold_resume_and_abort_over_http(tmp_path):
+    run = LiveRun(tmp_path).serving()
+    try:
+        s = run.wait_for(lambda s: s["acquisitions"] >= 1, "first acquisition")
+        assert s["state"] == "running" and s["scenario"] == "quick-trial2"
+        assert s["phase"].startswith("drive level")
+        assert len(s["table"]) == 3 * 6 and {r["level"] for r in s["table"]} <= {
+            "met", "beyond-tolerance", "warning", "abort"}
+        assert s["max_errors"]["amplitude_pct"] == pytest.approx(
+            max(abs(r["amplitude_error_pct"]) for r in s["table"]), rel=1e-12)
+        assert s["limits"]["tolerance_pct"] == 3.0 and s["limits"]["abort_pct"] == 100.0
+        code, held = run.post("/api/hold")
+        assert code == 202 and held["state"] == "held"
+        s = run.wait_for(lambda s: s["controller_state"] == 8, "the disabled state after Hold")
+        assert s["phase_kind"] == "ramp-down"
+        acquisitions_held = s["acquisitions"]
+        run.post("/api/resume")
+        s = run.wait_for(lambda s: s["acquisitions"] > acquisitions_held, "an acquisition after Resume")
+        assert s["operator"] == {"abort": False, "hold": False}
+        code, aborting = run.post("/api/abort")
+        assert code == 202 and aborting["state"] == "aborting"
+        summary = check_aborted(run, run.end())
+        requests = [r["request"] for r in summary["operator"]["requests"]]
+        assert requests == ["hold", "resume", "abort"]
+    finally:
+        run.kill()
+
+
+def test_browser_sees_the_run_and_aborts_it(tmp_path):
+    if not CHROMIUM.exists():
+        pytest.fail(f"{CHROMIUM} is missing: the live view's test needs Debian's chromium "
+                    f"(apt-get install -y chromium; .ci/run installs it)")
+    from playwright.sync_api import expect, sync_playwright
+    run = LiveRun(tmp_path)                # starts while the browser does
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=["--headless", "--no-sandbox"])
+        try:
+            run.serving()
+            page = browser.new_page()
+            page.goto(run.url)
+            expect(page.locator("#scenario")).to_contain_text("quick-trial2", timeout=20_000)
+            # updates arrive: the acquisitions count grows and the line x DOF table fills
+            acquisitions = page.locator("#acquisitions")
+            expect(acquisitions).not_to_have_text("0", timeout=20_000)
+            first = int(acquisitions.inner_text())
+            page.wait_for_function(f"Number(document.getElementById('acquisitions').textContent) > {first}",
+                                   timeout=20_000)
+            expect(page.locator("#table td[data-level]")).to_have_count(18)
+            expect(page.locator("#history circle").first).to_be_visible()
+            page.click("#abort")
+            expect(page.locator("#state")).to_have_text("aborting", timeout=10_000)
+            code = run.end()
+        finally:
+            run.kill()
+            browser.close()
+    check_aborted(run, code)
+
+
+def test_a_refused_port_is_one_line(tmp_path, capsys):
+    from mvp.cli import main
+    assert main(["simulate", str(QUICK), "--live", "--port", "70000", "--out", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "mvp: --port must be an integer from 0 to 65535, not 70000"]
+    assert main(["simulate", str(QUICK), "--live", "--master", "libcosim", "--out", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == ["mvp: --live needs the fmpy master, not --master libcosim"]
