@@ -97,8 +97,10 @@ def test_settings_that_cannot_work_are_refused(change, words):
 
 
 def test_the_cli_writes_the_measurement(tmp_path, simplified_fmu, controller_fmu):
+    # the former 10 Hz grid: the command's wiring at an eighth of the default's drive time
     r = subprocess.run([sys.executable, "-m", "mvp", "frf", "trial2", "--out", str(tmp_path), "--patterns", "6",
-                        "--settle", "0.3", "--no-plots"], capture_output=True, text=True, timeout=300,
+                        "--settle", "0.3", "--period", "0.1", "--band", "20", "200", "--no-plots"],
+                       capture_output=True, text=True, timeout=300,
                        env={**os.environ, "PYTHONPATH": str(REPO / "python")})
     assert r.returncode == 0, r.stderr
     run = next((tmp_path / "trial2").glob("frf-*"))
@@ -139,3 +141,55 @@ def test_at_the_lines_it_agrees_with_the_controllers_identification(settled, sim
           " achieved:", [f"{100 * e:.3f} %" for e in achieved_err])
     assert np.all(err < 5e-3), err
     assert np.all(achieved_err < 5e-3), achieved_err
+
+
+def test_the_default_grid_reaches_below_the_lines_and_resolves_the_loaded_modes(trial2_plan):
+    """FRFSettings' defaults against trial2's loaded platform (the plant's M, C, K): the band starts
+    below its lowest mode and first line, every mode above 10 Hz has at least six bins in its
+    half-power band (2 zeta f wide), and the drive lasts 24 s."""
+    s, h = frf.FRFSettings(), trial2_plan.step_s
+    plat = model.load_platform(trial2_plan.physics_fmu, **trial2_plan.scenario.plant.parameters)
+    M, C, K = model.mass_matrix(plat), model.damping_matrix(plat), model.stiffness_matrix(plat)
+    A = np.block([[np.zeros((6, 6)), np.eye(6)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    poles = [p for p in np.linalg.eigvals(A) if p.imag > 0]
+    f_mode, zeta = np.abs(poles) / (2 * np.pi), -np.real(poles) / np.abs(poles)
+    n_period, n_settle = s.samples(h)
+    df = 1 / (n_period * h)
+    bins = np.arange(np.ceil(s.f_min_Hz / df), np.floor(s.f_max_Hz / df) + 1) * df
+    assert bins[0] < f_mode.min() and bins[0] < min(LINES) and bins[-1] >= max(LINES)
+    for f, z in zip(f_mode, zeta):
+        if f > 10:
+            assert np.sum(np.abs(bins - f) <= z * f) >= 6, (f, z)
+    assert s.patterns * (n_settle + s.periods * n_period) * h == pytest.approx(24.0)
+
+
+def test_the_figures_share_a_row_scale_unwrap_the_phase_and_mark_the_good_coherence(direct):
+    """What the FRF figures say, read from the figure objects: one y-range per DOF row, the phase
+    drawn is the unwrapped phase (no step of 180 deg or more between neighbouring bins), the lines
+    labelled, and the coherence figure's 1 % random-error level from the number of averages."""
+    import matplotlib.pyplot as plt
+    from mvp import frf_plots
+    lines = list(LINES)
+    for what in ("magnitude", "phase"):
+        fig = frf_plots.frf_matrix(direct, what, direct.true_accel_per_force, lines, (16.7, 19.8), "trial2")
+        grid = np.array(fig.axes[:36]).reshape(6, 6)
+        for row in grid:
+            assert len({ax.get_ylim() for ax in row}) == 1
+        assert grid[0, 0].get_ylabel() == ("Ax [(m/s2)/N]" if what == "magnitude" else "Ax phase [deg]")
+        assert [t.get_text() for t in grid[0, 0].texts] == ["40", "60", "100"]
+        assert fig.get_suptitle().startswith("trial2: FRF")
+        if what == "phase":
+            drawn = np.array([[grid[i, j].lines[0].get_ydata() for j in range(6)] for i in range(6)])
+            drawn = np.moveaxis(drawn, -1, 0)                          # (nf, 6, 6)
+            assert np.all(np.abs(np.diff(drawn, axis=0)) < 180)
+            wrapped = np.degrees(np.angle(direct.accel_per_force))
+            np.testing.assert_allclose(np.cos(np.radians(drawn - wrapped)), 1.0, atol=1e-9)   # the same angles
+            assert np.all(np.abs(drawn[-1]) <= 180)
+        plt.close(fig)
+    fig = frf_plots.coherence(direct, lines, averages=SETTINGS.patterns * SETTINGS.periods)
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "log" and ax.get_ylabel() == "1 - multiple coherence"
+    level = [ln for ln in ax.lines if ln.get_label().startswith("random error")][0]
+    assert level.get_ydata()[0] == pytest.approx(frf.incoherence_for_random_error(0.01, 12))
+    np.testing.assert_allclose(ax.lines[0].get_ydata(), np.clip(1 - direct.coherence[:, 0], 1e-12, None))
+    plt.close(fig)

@@ -94,15 +94,19 @@ def _parser() -> argparse.ArgumentParser:
     f.add_argument("scenario", help="scenario name or path (its plant, noise and lines)")
     f.add_argument("--plant", help="plant instead of the scenario's (as for simulate; rig: through the adapter)")
     f.add_argument("--no-noise", action="store_true", help="no accelerometer noise and no ADC")
-    f.add_argument("--band", type=float, nargs=2, metavar=("F_MIN", "F_MAX"), default=(20.0, 200.0),
-                   help="excited band in Hz (default 20 200)")
-    f.add_argument("--period", type=float, default=0.1, help="multisine period in s: resolution 1/period "
-                                                             "(default 0.1 s, 10 Hz)")
-    f.add_argument("--patterns", type=int, default=8, help="independent drive patterns, >= 6 (default 8)")
-    f.add_argument("--periods", type=int, default=2, help="recorded periods per pattern (default 2)")
-    f.add_argument("--settle", type=float, default=2.0, help="settling per pattern in s (default 2)")
-    f.add_argument("--level", type=float, default=0.5, help="leg force rms in N (default 0.5)")
-    f.add_argument("--seed", type=int, default=0, help="phases' seed (default 0)")
+    from mvp.frf import FRFSettings
+    d = FRFSettings()                   # the defaults live there, with why
+    f.add_argument("--band", type=float, nargs=2, metavar=("F_MIN", "F_MAX"), default=(d.f_min_Hz, d.f_max_Hz),
+                   help=f"excited band in Hz (default {d.f_min_Hz:g} {d.f_max_Hz:g})")
+    f.add_argument("--period", type=float, default=d.period_s, help="multisine period in s: resolution 1/period "
+                                                                    f"(default {d.period_s:g} s, {1 / d.period_s:g} Hz)")
+    f.add_argument("--patterns", type=int, default=d.patterns,
+                   help=f"independent drive patterns, >= 6 (default {d.patterns})")
+    f.add_argument("--periods", type=int, default=d.periods, help=f"recorded periods per pattern (default {d.periods})")
+    f.add_argument("--settle", type=float, default=d.settle_s, help=f"settling per pattern in s (default {d.settle_s:g})")
+    f.add_argument("--level", type=float, default=d.leg_force_rms_N,
+                   help=f"leg force rms in N (default {d.leg_force_rms_N:g})")
+    f.add_argument("--seed", type=int, default=d.seed, help=f"phases' seed (default {d.seed})")
     f.add_argument("--out", type=Path, default=RESULTS_DIR, help=f"results directory (default {RESULTS_DIR})")
     f.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     k = sub.add_parser("calibrate", help="calibrate the accelerometers in situ and write a calibration file",
@@ -368,9 +372,12 @@ def measure_frf(args: argparse.Namespace) -> int:
     if not args.no_plots:
         from mvp import frf_plots, plots
         full_model = np.array([model.frf_accel_per_force(ctrl_model, f) for f in result.frequency_Hz])
-        plots.save(frf_plots.frf_matrix(result, "magnitude", full_model, lines), out / "frf_magnitude.png")
-        plots.save(frf_plots.frf_matrix(result, "phase", full_model, lines), out / "frf_phase.png")
-        plots.save(frf_plots.coherence(result, lines), out / "frf_coherence.png")
+        modes = model.modal_frequencies_hz(ctrl_model)
+        title = f"{sc.name} ({p.plant.label})"
+        for what in ("magnitude", "phase"):
+            plots.save(frf_plots.frf_matrix(result, what, full_model, lines, modes, title), out / f"frf_{what}.png")
+        plots.save(frf_plots.coherence(result, lines, settings.patterns * settings.periods, title),
+                   out / "frf_coherence.png")
     for row in table:
         print(f"  {row['frequency_Hz']:g} Hz: measured vs the controller's model: {row['max_amplitude_error_pct']:.2f} %"
               f", {row['max_phase_error_deg']:.2f} deg; coherence >= {row['min_coherence']:.4f}, "

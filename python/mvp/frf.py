@@ -37,17 +37,23 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import csd
 
-__all__ = ["FRFSettings", "FRFResult", "multisine", "h1", "at_frequencies", "line_comparison"]
+__all__ = ["FRFSettings", "FRFResult", "multisine", "h1", "at_frequencies", "line_comparison",
+           "incoherence_for_random_error"]
 
 
 @dataclass(frozen=True)
 class FRFSettings:
-    """How to excite (see the module docstring); times in s, forces in N."""
-    f_min_Hz: float = 20.0
+    """How to excite (see the module docstring); times in s, forces in N. The defaults (2-200 Hz
+    every 2 Hz) reach below the first line and the loaded platform's modes: trial2's (10 kg) are
+    at 5.0, 8.6, 16.7 and 19.8 Hz with damping ratios 0.10-0.41, so its upper modes' half-power
+    bands (2 zeta f, 12-16 Hz wide) hold six bins or more, while the 5.0 Hz pair (1 Hz wide) is
+    sampled, not resolved (``period_s = 2`` samples it four times finer, for twice the drive
+    time); 8 patterns x (2 s settling + 2 periods) are 24 s of drive (17.6 s at the former
+    0.1 s period)."""
+    f_min_Hz: float = 2.0
     f_max_Hz: float = 200.0
-    period_s: float = 0.1
+    period_s: float = 0.5
     patterns: int = 8
     periods: int = 2
     settle_s: float = 2.0
@@ -116,6 +122,7 @@ def h1(force_N: np.ndarray, response: np.ndarray, recorded: np.ndarray, step_s: 
     """The H1 estimate at ``frequency_Hz`` from the recorded samples: (H (nf, 6, 6), multiple
     coherence (nf, 6), cond(Gxx) (nf,)). ``force_N`` and ``response`` are (n, 6), row k the force
     held over [t_k, t_k+1) and the response at t_k; ``recorded`` selects whole periods."""
+    from scipy.signal import csd          # here: the command line reads FRFSettings' defaults without scipy
     x, y = force_N[recorded], response[recorded]
     fs = 1.0 / step_s
     kw = dict(fs=fs, window="boxcar", nperseg=n_period, noverlap=0, detrend=False, axis=0,
@@ -131,6 +138,19 @@ def h1(force_N: np.ndarray, response: np.ndarray, recorded: np.ndarray, step_s: 
     with np.errstate(invalid="ignore", divide="ignore"):
         coherence = np.where(gyy > 0, explained / gyy, np.nan)
     return H, coherence, np.linalg.cond(gxx)
+
+
+def incoherence_for_random_error(relative_error: float, averages: int, inputs: int = 6) -> float:
+    """The 1 - coherence at which the H1 estimate's normalised random error of |H|,
+    sqrt((1 - g2) / (2 n g2)) (Bendat and Piersol, Random Data, ch. 9, the ordinary coherence in
+    place of the partial ones), equals ``relative_error``, with n = ``averages`` - ``inputs`` degrees
+    of freedom (the averages beyond those that fit the six legs; every period of every pattern is
+    an average). Below it, the random error of |H| is smaller."""
+    n = averages - inputs
+    if n < 1:
+        raise ValueError(f"frf: {averages} averages leave no degree of freedom beyond {inputs} inputs")
+    x = 2 * n * relative_error ** 2
+    return x / (1 + x)
 
 
 def at_frequencies(result: FRFResult, frequency_Hz) -> np.ndarray:
