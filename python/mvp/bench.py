@@ -44,19 +44,24 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import dataclasses
 import json
 import os
 import platform
 import sys
+import tempfile
 import time
+from pathlib import Path
 
-from mvp import contract
+from mvp import contract, report
 from mvp import scenario as scen
 from mvp.cosim import core as stepping_core
 from mvp.cosim import fmpy_master as master
 from mvp.cosim import campaign
 from mvp.cosim.campaign import controller_fmu, resolve_plant
 from mvp.cosim.instance import Instance
+from mvp.cosim.libcosim_master import benchmark, format_benchmark
+from mvp.integration import composite
 
 GOAL_WALL_S = 10.0
 GOAL_OVERHEAD = 0.10
@@ -180,8 +185,6 @@ def rig_runs(runs: int, lead: int | None = None, factor: float | None = None,
     """``runs`` campaigns of the real-time rig scenario ``name`` (its ``[rig]`` command lead and
     clock factor replaced when given), one after the other: whether each met the paper's 3 % /
     1 deg, the rig's samples with a late command, the master's lateness behind the rig's clock."""
-    import dataclasses
-    from mvp import report
     sc = scen.load(name)
     rig = dict(sc.rig)
     if lead is not None:
@@ -261,9 +264,6 @@ def format_figures(r: dict) -> str:
 def composite_host_row(name: str = "trial2", steps: int = 5000) -> str:
     """The closed-loop composite FMU alone, per step in libcosim and in fmpy (best of three each,
     alternating): what the composite costs a host (issue: within 2x)."""
-    import tempfile
-    from pathlib import Path
-    from mvp.integration import composite
     with tempfile.TemporaryDirectory(prefix="mvp-bench-") as d:
         fmu = composite.build(scen.load(name).with_overrides(noise=False), Path(d) / "MVPClosedLoop.fmu")
         costs = {"fmpy": [], "libcosim": []}
@@ -325,7 +325,6 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(format_figures(r))
     if not args.no_libcosim:
-        from mvp.cosim.libcosim_master import benchmark, format_benchmark
         print("  other master      " + format_benchmark(benchmark(args.scenario)))
         print("  composite guest   " + composite_host_row(args.scenario))
     if not args.no_prototype and args.scenario == "trial2" and not args.plant:

@@ -27,6 +27,14 @@ sensors: a six-channel run is the same bits whatever ``width``. Channels 7..12
 have their own stream, ``PCG64(seed).jumped()`` (about 2.1e38 draws further on,
 so never overlapping the first), drawn ``(BLOCK_SAMPLES, 6)`` at a time whatever
 ``channels``: channel k's noise does not depend on how many channels follow it.
+
+A twin in C, on purpose: the stepping core (``fmus/core/stepping_core.c``,
+``apply_noise``) applies :meth:`AccelerometerNoise.apply_at`'s arithmetic (scale, add,
+round half to even, clip, back to m/s2) to blocks this class draws
+(:class:`mvp.cosim.core.NoiseFeed`), so that the fmpy master's loop stays in C; the
+libcosim master, the open-loop runs and the FRF use this class directly. The draws are
+made only here; ``tests/test_core.py`` and ``tests/test_libcosim_master.py`` pin the two
+together bit for bit (see ``fmus/core/README.md``).
 """
 from __future__ import annotations
 

@@ -12,10 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
+from mvp import frf, model
 from mvp.contract import PLANT_INPUTS, PLANT_OUTPUTS, start_values, vector
+from mvp.cosim.campaign import Campaign
 from mvp.cosim.instance import Instance
 from mvp.paths import built_fmu
 from mvp.records import Series
+from mvp.report import line_phasors as cosine_phasors
+from mvp.report import targets
 
 #: DOF labels of the characterisation tables (x y z translations, rx ry rz rotations)
 DOF_NAMES = ("x", "y", "z", "rx", "ry", "rz")
@@ -80,7 +84,6 @@ def line_phasors(signal: np.ndarray, time_s: np.ndarray, f_hz: float) -> np.ndar
     of periods. Returns (k,) phasors P = A e^{j phi} for lines A sin(wt + phi):
     j times the cosine-convention phasor of :func:`mvp.report.line_phasors`.
     """
-    from mvp.report import line_phasors as cosine_phasors
     return 1j * cosine_phasors(time_s, signal, [f_hz])[0]
 
 
@@ -97,7 +100,6 @@ def initial_forces(platform, freqs_hz: np.ndarray, targets: np.ndarray) -> np.nd
 
     ``targets`` (nL, 6) are sine-convention phasors A e^{j phi} of the 6-DOF accelerations.
     """
-    from mvp import model
     return np.array([model.frf_force_per_accel(platform, f) @ a for f, a in zip(freqs_hz, targets)])
 
 
@@ -116,8 +118,6 @@ def feedforward_force(scenario, time_s: np.ndarray, fmu: Path | None = None) -> 
     (``[controller.model]`` over the plant defaults of ``fmu``), with a raised-cosine onset of
     ``initial_ramp_s``: leg forces (n, 6) in N. This is not the controller: no measurement,
     no iteration; it reproduces the paper's Table 3 experiment in open loop."""
-    from mvp import model
-    from mvp.report import targets
     known = model.parameter_defaults(fmu)       # the controller's model may also set e.g. ioDelay
     platform = model.load_platform(fmu, **{k: v for k, v in scenario.controller.model.items() if k in known})
     freqs, amplitude, phase_deg = targets(scenario)
@@ -167,8 +167,6 @@ def measure_frf(p, settings=None, noise: bool = True):
     frequency response (:class:`mvp.frf.FRFResult`): from the accelerometers through the
     scenario's noise and ADC (``noise``) and the sensor map of the plant, as the controller
     sees the rig, and from the true ``platformAccel``."""
-    from mvp import frf, model
-    from mvp.cosim.campaign import Campaign
     s = settings or frf.FRFSettings()
     h = p.step_s
     force, freqs, recorded = frf.multisine(s, h)

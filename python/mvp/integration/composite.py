@@ -102,7 +102,6 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-from fmpy import read_model_description
 from fmpy.container_fmu import Configuration, write_configuration
 from fmpy.container_fmu.config import Component, Connection
 from fmpy.model_description import (Category, CoSimulation, DefaultExperiment, ModelDescription, ModelVariable,
@@ -111,7 +110,7 @@ from fmpy.model_description import (Category, CoSimulation, DefaultExperiment, M
 from mvp import paths
 from mvp.contract import MAX_SENSORS, vector
 from mvp.cosim.campaign import calibrated, plan as make_plan
-from mvp.cosim.instance import Instance
+from mvp.cosim.instance import Instance, model_description, model_variables
 from mvp.scenario import Scenario
 
 LOADS_MODEL = "MountingLoads"
@@ -169,9 +168,9 @@ def configuration(scenario: Scenario, mounting_height_m: float = 0.0) -> tuple[C
     for f in files.values():
         if not f.exists():
             raise FileNotFoundError(f"{f} does not exist (run `make fmus`)")
-    mds = {k: read_model_description(str(f)) for k, f in files.items()}
+    mds = {k: model_description(f) for k, f in files.items()}
     comps = {k: Component(name=k, filename=files[k], modelDescription=mds[k]) for k in files}
-    var = {k: {v.name: v for v in md.modelVariables} for k, md in mds.items()}
+    var = {k: model_variables(f) for k, f in files.items()}
 
     h = scenario.simulation.step_s
     md = ModelDescription(fmiVersion="2.0", modelName="MVPClosedLoop",
@@ -318,9 +317,8 @@ def simulate(fmu: Path | str, stop_time_s: float, step_s: float,
 
     ``inputs`` maps a Real input (e.g. ``"enable"``) to a function of time: its value at
     t_k is set before the step from t_k (and at t_0 in initialization mode)."""
-    md = read_model_description(str(fmu))
-    input_vrs = {v.name: v.valueReference for v in md.modelVariables if v.causality == "input"}
-    unknown = sorted(set(inputs or {}) - set(input_vrs))
+    md = model_description(fmu)
+    unknown = sorted(n for n in inputs or {} if getattr(model_variables(fmu).get(n), "causality", None) != "input")
     if unknown:
         raise ValueError(f"{Path(fmu).name} has no input(s) {', '.join(unknown)}")
     schedule = list((inputs or {}).items())

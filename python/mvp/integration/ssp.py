@@ -39,11 +39,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from fmpy import read_model_description
-
 from mvp.contract import MAX_SENSORS, vector
 from mvp.cosim.campaign import Plan
 from mvp.cosim.campaign import calibrated, plan as make_plan
+from mvp.cosim.instance import model_description, model_variables, value_references
 from mvp.scenario import Scenario
 
 NS = {
@@ -80,10 +79,10 @@ def _format(value: Any, kind: str) -> str:
     return repr(float(value))
 
 
-def _component(elements: ET.Element, name: str, fmu_name: str, md, values: dict[str, Any]) -> None:
-    """One ``ssd:Component``: connectors (connected inputs/outputs, observable outputs and the
-    bound parameters) and an inline parameter set with ``values``."""
-    variables = {v.name: v for v in md.modelVariables}
+def _component(elements: ET.Element, name: str, fmu: Path, values: dict[str, Any]) -> None:
+    """One ``ssd:Component`` of the FMU file ``fmu``: connectors (connected inputs/outputs,
+    observable outputs and the bound parameters) and an inline parameter set with ``values``."""
+    md, variables, fmu_name = model_description(fmu), model_variables(fmu), Path(fmu).name
     comp = ET.SubElement(elements, _q("ssd", "Component"),
                          {"name": name, "type": FMU_MIME, "source": f"resources/{fmu_name}"})
     connectors = ET.SubElement(comp, _q("ssd", "Connectors"))
@@ -128,9 +127,8 @@ def system_structure(p: Plan) -> ET.ElementTree:
                       "the project's masters apply between plant and controller." if noise.enabled else ""))
     system = ET.SubElement(root, _q("ssd", "System"), {"name": scenario.name, "description": description})
     elements = ET.SubElement(system, _q("ssd", "Elements"))
-    _component(elements, "controller", controller_fmu.name, read_model_description(str(controller_fmu)),
-               p.controller_values)
-    _component(elements, "plant", plant_fmu.name, read_model_description(str(plant_fmu)), p.plant_values)
+    _component(elements, "controller", controller_fmu, p.controller_values)
+    _component(elements, "plant", plant_fmu, p.plant_values)
     connections = ET.SubElement(system, _q("ssd", "Connections"))
     for src, out, dst, inp, size in CONNECTIONS:
         for a, b in zip(vector(out, size), vector(inp, size)):
@@ -213,8 +211,7 @@ def simulate_with_libcosim(path: Path | str, stop_time_s: float, step_s: float |
         if n_lines is None:
             n_lines = int(next(p.find(_q("ssv", "Integer")).get("value") for p in ssd.iter(_q("ssv", "Parameter"))
                                if p.get("name") == "nLines"))
-        md = read_model_description(str(Path(tmp) / controller_source))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
+        variables = model_variables(Path(tmp) / controller_source)
     if step_s is None:
         execution = CosimExecution.from_ssp_file(str(path))
         step_ns = None
@@ -229,10 +226,12 @@ def simulate_with_libcosim(path: Path | str, stop_time_s: float, step_s: float |
         execution.add_observer(observer)
         reals = vector("measAmp", 6 * n_lines) + vector("measPhase", 6 * n_lines)
         integers = ["state", "iteration", "acquisitions"]
-        for n in reals:
-            observer.start_time_series(index, vr[n], CosimVariableType.REAL)
-        for n in integers:
-            observer.start_time_series(index, vr[n], CosimVariableType.INTEGER)
+        real_vrs = value_references(variables, reals, owner="controller")
+        integer_vrs = value_references(variables, integers, owner="controller")
+        for vr in real_vrs:
+            observer.start_time_series(index, vr, CosimVariableType.REAL)
+        for vr in integer_vrs:
+            observer.start_time_series(index, vr, CosimVariableType.INTEGER)
         stop_ns = round(stop_time_s * lm.NS_PER_S)
         if not execution.simulate_until(stop_ns):
             raise RuntimeError(f"libcosim stopped before {stop_time_s} s: {lm._last_error()}")
@@ -244,9 +243,9 @@ def simulate_with_libcosim(path: Path | str, stop_time_s: float, step_s: float |
         raw = lm._Raw(execution, observer, observer, None)
         samples = lm._Samples(raw, raw.every_step, 1)
         values = np.zeros((1, len(reals)))
-        samples.reals(index, [vr[n_] for n_ in reals], n, 1, values)
+        samples.reals(index, real_vrs, n, 1, values)
         ints = (lm.ctypes.c_int * 3)()
-        samples.latest_integers(index, [vr[n_] for n_ in integers], n, ints)
+        samples.latest_integers(index, integer_vrs, n, ints)
         k = 6 * n_lines
         return {"measAmp": values[0, :k].reshape(n_lines, 6), "measPhase": values[0, k:].reshape(n_lines, 6),
                 "state": ints[0], "iteration": ints[1], "acquisitions": ints[2], "time_s": n * step_ns / lm.NS_PER_S}
