@@ -1,8 +1,9 @@
 /* stepping_core.c - the master's hot loop in C (see stepping_core.h and README.md).
  *
  * Read top-down: the clock, the noise and ADC, the timing log, then the two
- * couplings (Gauss-Seidel, plant first; Jacobi), each a copy of the Python
- * loop of python/mvp/cosim/fmpy_master.py, call for call.
+ * couplings (Gauss-Seidel, plant first; Jacobi): the fmpy master's one loop.
+ * The tests' reference loop in Python (tests/oracles/python_loop.py) makes the
+ * same calls in the same order; tests/test_core.py compares the two bit for bit.
  *
  * Compiled with -ffp-contract=off (CMakeLists.txt): `clean * inv + noise`
  * must be a multiplication then an addition, as in Python, never a fused

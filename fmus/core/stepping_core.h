@@ -1,18 +1,20 @@
 /* stepping_core.h - the master's hot loop in C: plant + controller FMUs, the
  * accelerometer noise and ADC, the log, and real-time pacing (README.md here).
  *
- * The Python master (python/mvp/cosim/fmpy_master.py, through
- * python/mvp/cosim/core.py) loads and initialises the FMUs, lays out the bus
- * (one float64 row of the log, columns LOG_COLUMNS), draws the noise and hands
+ * The Python master (python/mvp/cosim/fmpy_master.py; its loop
+ * python/mvp/cosim/stepping.py, through the binding python/mvp/cosim/core.py)
+ * loads and initialises the FMUs, lays out the bus (one float64 row of the
+ * log, columns LOG_COLUMNS), draws the noise and hands
  * this core everything by pointer: the FMI functions of each FMU's shared
  * library, the components, the value references, the bus, the log rows, the
  * noise values. mvp_core_run() then steps until the block end, a change of
  * the controller's status outputs, or an FMI error, and returns to Python,
  * which keeps orchestrating (status watch, records, the end of the run).
  *
- * Each step makes exactly the calls of the Python loop, in the same order,
- * with the same arguments, and the same float operations on the noise, so
- * that a run is bit for bit the Python loop's.
+ * Each step makes exactly the calls of the tests' Python reference loop
+ * (tests/oracles/python_loop.py), in the same order, with the same arguments,
+ * and the same float operations on the noise as python/mvp/noise.py, so that
+ * a run is bit for bit the reference's.
  *
  * No allocation, no global state; the FMUs' own callbacks (their logger)
  * run on the calling thread.
