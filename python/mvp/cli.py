@@ -87,7 +87,10 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="validate scenarios (file, FMUs, the FMUs' own checks) without simulating")
     c.add_argument("scenarios", nargs="*", help="names or paths (default: every scenarios/*.toml)")
     c.add_argument("--plant", help="check against this plant instead of the scenario's")
-    sub.add_parser("list", help="list the scenarios")
+    ls = sub.add_parser("list", help="list the scenarios (--runs: the runs under --out, and which were abandoned)")
+    ls.add_argument("--runs", action="store_true", help="list the runs and studies' runs under --out with their "
+                                                        "status; a run whose process is gone says abandoned")
+    ls.add_argument("--out", type=Path, default=RESULTS_DIR, help=f"results directory (default {RESULTS_DIR})")
     f = sub.add_parser("frf", help="measure the plant's (or the rig's) 6x6 FRF with a multisine, before a test",
                        description="Broadband FRF: periodic multisine leg drives, the H1 estimator with coherence "
                                    "(mvp.frf); compared at the scenario's lines with the controller's model.")
@@ -204,6 +207,7 @@ def simulate(args: argparse.Namespace) -> int:
             sc = p.scenario
         master = _load_master(args.master)
         check_results_folder(Path(args.out) / sc.name, f"--out {args.out}")
+        _note_abandoned(Path(args.out) / sc.name, "the next run of " + sc.name)
         run = {"run_id": new_run_id(p.plant.label, sc.noise.seed), "master": args.master,
                "command": " ".join(["python -m mvp"] + sys.argv[1:]) if sys.argv else ""}
         writer = RunWriter(sc, run, args.out, log_decimation=args.log_decimation,
@@ -279,6 +283,8 @@ def simulate(args: argparse.Namespace) -> int:
     if o.status == "interrupted":
         print(f"mvp: {o.message}; results in {out}", file=sys.stderr)
         return interrupts.exit_code()
+    if writer.problem:                   # a full disk at the end: what went where
+        return _fail(writer.problem, 1)
     if o.status not in GOOD_ENDINGS:
         print(f"mvp: {sc.name} ended {o.status}: {o.message}", file=sys.stderr)
     return 0 if o.status in GOOD_ENDINGS else 1
@@ -296,6 +302,14 @@ def _fan_out(*callbacks):
         for c in callbacks:
             c(*args)
     return each
+
+
+def _note_abandoned(scenario_dir: Path, found_by: str) -> None:
+    """Mark the runs under ``scenario_dir`` whose process is gone as abandoned (mvp.liveness), and say so."""
+    from mvp import liveness
+    for run_dir, reason in liveness.abandoned_runs(scenario_dir):
+        liveness.mark_abandoned(run_dir, found_by)
+        print(f"mvp: note: {run_dir} was abandoned: {reason}; its summary now says so", file=sys.stderr)
 
 
 def _print_capability(p) -> None:
@@ -331,7 +345,7 @@ def measure_frf(args: argparse.Namespace) -> int:
     import numpy as np
     from mvp import frf, model
     from mvp.cosim.openloop import measure_frf as run
-    from mvp.writer import check_results_folder, new_run_id, write_json
+    from mvp.writer import _atomic, check_results_folder, new_run_id, write_json
     interrupts = Interrupts().install()
     try:
         if args.out.exists() and not args.out.is_dir():
@@ -360,24 +374,46 @@ def measure_frf(args: argparse.Namespace) -> int:
     model_H = np.array([model.frf_accel_per_force(ctrl_model, f) for f in on_bins])
     table = frf.line_comparison(result, on_bins, model_H) if on_bins else []
     out = Path(args.out) / sc.name / ("frf-" + new_run_id(p.plant.label, settings.seed))
-    out.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out / "frf.npz", frequency_Hz=result.frequency_Hz, accel_per_force=result.accel_per_force,
-                        coherence=result.coherence, condition=result.condition,
-                        true_accel_per_force=result.true_accel_per_force)
-    write_json(out / "summary.json", {"scenario": sc.name, "plant_fmu": str(p.plant.fmu),
-                                      "settings": settings, "noise": not args.no_noise,
-                                      "against_the_controllers_model": table,
-                                      "min_coherence": float(np.nanmin(result.coherence)),
-                                      "max_condition": float(result.condition.max())})
-    if not args.no_plots:
-        from mvp import frf_plots, plots
-        full_model = np.array([model.frf_accel_per_force(ctrl_model, f) for f in result.frequency_Hz])
-        modes = model.modal_frequencies_hz(ctrl_model)
-        title = f"{sc.name} ({p.plant.label})"
-        for what in ("magnitude", "phase"):
-            plots.save(frf_plots.frf_matrix(result, what, full_model, lines, modes, title), out / f"frf_{what}.png")
-        plots.save(frf_plots.coherence(result, lines, settings.patterns * settings.periods, title),
-                   out / "frf_coherence.png")
+
+    def write_frf(out: Path) -> None:
+        out.mkdir(parents=True, exist_ok=True)
+        arrays = dict(frequency_Hz=result.frequency_Hz, accel_per_force=result.accel_per_force,
+                      coherence=result.coherence, condition=result.condition,
+                      true_accel_per_force=result.true_accel_per_force)
+
+        def savez(tmp: Path) -> None:
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+        _atomic(out / "frf.npz", savez)
+        write_json(out / "summary.json", {"scenario": sc.name, "plant_fmu": str(p.plant.fmu),
+                                          "settings": settings, "noise": not args.no_noise,
+                                          "against_the_controllers_model": table,
+                                          "min_coherence": float(np.nanmin(result.coherence)),
+                                          "max_condition": float(result.condition.max())})
+        if not args.no_plots:
+            from mvp import frf_plots, plots
+            full_model = np.array([model.frf_accel_per_force(ctrl_model, f) for f in result.frequency_Hz])
+            modes = model.modal_frequencies_hz(ctrl_model)
+            title = f"{sc.name} ({p.plant.label})"
+            for what in ("magnitude", "phase"):
+                plots.save(frf_plots.frf_matrix(result, what, full_model, lines, modes, title), out / f"frf_{what}.png")
+            plots.save(frf_plots.coherence(result, lines, settings.patterns * settings.periods, title),
+                       out / "frf_coherence.png")
+
+    try:
+        write_frf(out)
+    except OSError as exc:               # late (a full disk): the measurement is not lost, it goes elsewhere
+        from mvp.writer import fallback_folder
+        elsewhere = fallback_folder(sc.name, out.name)
+        try:
+            write_frf(elsewhere)
+        except OSError as again:
+            return _fail(f"could not write the FRF in {out} ({exc.strerror or exc}) nor in {elsewhere} "
+                         f"({again.strerror or again}): the measurement is lost", 1)
+        for row in table:
+            print(f"  {row['frequency_Hz']:g} Hz: measured vs the controller's model: "
+                  f"{row['max_amplitude_error_pct']:.2f} %, {row['max_phase_error_deg']:.2f} deg")
+        return _fail(f"could not write the FRF in {out} ({exc.strerror or exc}); written to {elsewhere} instead", 1)
     for row in table:
         print(f"  {row['frequency_Hz']:g} Hz: measured vs the controller's model: {row['max_amplitude_error_pct']:.2f} %"
               f", {row['max_phase_error_deg']:.2f} deg; coherence >= {row['min_coherence']:.4f}, "
@@ -432,6 +468,28 @@ def list_scenarios() -> int:
     return 2 if broken else 0
 
 
+def list_runs(out: Path) -> int:
+    """The runs under ``out`` (``<scenario>/<run-id>`` and ``studies/<study>/<run-id>``), oldest
+    first, with their status; a run that says starting or running but whose process is gone is
+    listed as abandoned (mvp.liveness), with why."""
+    import json
+    from mvp import liveness
+    folders = sorted(p.parent for p in Path(out).glob("*/*/summary.json")) + sorted(
+        p.parent for p in Path(out).glob("studies/*/*/summary.json"))
+    for d in folders:
+        if d.is_symlink():
+            continue
+        try:
+            s = json.loads((d / "summary.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            print(f"{d.relative_to(out)}  unreadable summary ({exc})")
+            continue
+        reason = liveness.abandoned(s)
+        status = f"abandoned ({s.get('status')} but {reason})" if reason else s.get("status", "(an FRF)")
+        print(f"{d.relative_to(out)}  {status}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """The command line; a scenario error a tool did not catch is one line and exit code 2, an
     interruption no command caught one line and 128 + the signal (``python -m mvp`` installs the
@@ -459,6 +517,8 @@ def _main(argv: list[str]) -> int:
         return measure_frf(args)
     if args.command == "calibrate":
         return calibrate(args)
+    if args.runs:
+        return list_runs(args.out)
     return list_scenarios()
 
 

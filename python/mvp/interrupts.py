@@ -9,12 +9,18 @@ SIGHUP); ``restore()`` puts the previous handlers back. ``Interrupts.received`` 
 first signal any of them received in this process: ``python -m mvp`` installs one before
 it imports anything (a Ctrl-C while the modules load), the commands install their own,
 and what no command caught ends at the top with the signal's exit code.
+
+``with deferred():`` holds those signals back for a block that must not be cut in the
+middle (a Dask cluster's start: cut there, it leaves half-started processes and tracebacks
+at exit) and delivers the first one to the handlers in place once the block is done.
 """
 from __future__ import annotations
 
+import contextlib
 import signal
+import threading
 
-__all__ = ["Interrupts"]
+__all__ = ["Interrupts", "deferred"]
 
 
 class Interrupts:
@@ -53,3 +59,26 @@ class Interrupts:
     def describe(self) -> str:
         signum = self._signal()
         return "interrupted by " + (signal.Signals(signum).name if signum else "the user")
+
+
+@contextlib.contextmanager
+def deferred():
+    """Hold SIGINT, SIGTERM and SIGHUP back during the block (in the main thread; elsewhere
+    signals cannot be handled anyway), then re-raise the first received, so that the
+    handlers that were in place see it as the block ends."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received: list[int] = []
+
+    def hold(signum, frame) -> None:
+        received.append(signum)
+
+    previous = {s: signal.signal(s, hold) for s in Interrupts.SIGNALS}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+        if received:
+            signal.raise_signal(received[0])

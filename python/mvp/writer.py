@@ -11,16 +11,19 @@ summary.json is standard JSON: NaN and infinities are written as null.
 from __future__ import annotations
 
 import datetime as _dt
+import errno
 import json
 import math
 import os
+import shutil
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from mvp import lab_files
+from mvp import lab_files, liveness
 from mvp.paths import RESULTS_DIR
 from mvp.records import IterationRecord, Outcome, Series
 from mvp.report import format_milestones, format_table, summary
@@ -28,7 +31,7 @@ from mvp.report_html import report_html
 from mvp.scenario import Scenario
 
 __all__ = ["RunWriter", "write_json", "write_text", "write_series", "write_mat", "read_series", "new_run_id",
-           "link_latest"]
+           "link_latest", "check_results_folder", "fallback_folder", "RESULTS_ROOM_BYTES"]
 
 
 
@@ -127,9 +130,24 @@ def link_latest(run_dir: Path) -> None:
         raise
 
 
-def check_results_folder(folder: Path, option: str = "--out", latest: bool = True) -> None:
+#: free space a run needs in its folder before it starts: the summary twice over (it is
+#: rewritten atomically, the old copy stays until the new one is complete) with room to spare.
+#: The series and the figures come at the end; what does not fit then is written elsewhere
+#: (:func:`fallback_folder`) and the summary says so.
+RESULTS_ROOM_BYTES = 64 * 1024
+
+#: errors of a write that found no room: no space, over a file-size limit, over a quota
+_NO_ROOM = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)
+
+
+def _no_room(exc: OSError) -> bool:
+    return exc.errno in _NO_ROOM
+
+
+def check_results_folder(folder: Path, option: str = "--out", latest: bool = True,
+                         room: int = RESULTS_ROOM_BYTES) -> None:
     """Make ``folder`` (a scenario's results folder, ``<out>/<scenario>``) if it does not exist and
-    check that a file can be written in it and (``latest``) that its ``latest`` link can be
+    check that ``room`` bytes can be written in it and (``latest``) that its ``latest`` link can be
     replaced: ValueError naming the path and what was expected, before anything runs
     (``option`` names where the path came from)."""
     folder = Path(folder)
@@ -138,18 +156,38 @@ def check_results_folder(folder: Path, option: str = "--out", latest: bool = Tru
             if not p.is_dir():
                 raise ValueError(f"{option}: {p} is a file; expected a directory there (or nothing)")
             break
+    probe = None
     try:
         folder.mkdir(parents=True, exist_ok=True)
         fd, probe = tempfile.mkstemp(prefix=".write-test.", suffix=".tmp", dir=folder)
-        os.close(fd)
-        os.unlink(probe)
+        try:
+            left = room                     # real bytes: a full disk refuses them (or takes fewer)
+            while left > 0:
+                written = os.write(fd, b"\0" * min(left, 1 << 16))
+                if written <= 0:
+                    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+                left -= written
+        finally:
+            os.close(fd)
     except OSError as exc:
+        if _no_room(exc):
+            raise ValueError(f"{option}: no room in {folder} ({exc.strerror or exc}); expected at least "
+                             f"{room // 1024} KB free for the run's summary") from None
         raise ValueError(f"{option}: cannot write in {folder} ({exc.strerror or exc}); expected a writable "
                          f"directory") from None
+    finally:
+        if probe is not None:
+            Path(probe).unlink(missing_ok=True)
     link = folder / "latest"
     if latest and link.is_dir() and not link.is_symlink():
         raise ValueError(f"{option}: {link} is a directory; expected the link to the newest run there (or "
                          f"nothing): move it away")
+
+
+def fallback_folder(*parts: str) -> Path:
+    """Where results that could not be written in their own folder go instead:
+    ``<system temp>/mvp-unwritten/<parts...>`` (``TMPDIR`` chooses the system temp)."""
+    return Path(tempfile.gettempdir(), "mvp-unwritten", *parts)
 
 
 def new_run_id(plant_label: str, seed: int) -> str:
@@ -164,7 +202,15 @@ class RunWriter:
     ``add(record)`` rewrites summary.json after every iteration; ``finish`` writes the
     final summary, the series, the figures and the text table. ``results/<scenario>/latest``
     points at the newest run that started stepping (``started()``, the masters' ``on_start``):
-    a run refused before stepping keeps its folder (its summary says why) but not ``latest``."""
+    a run refused before stepping keeps its folder (its summary says why) but not ``latest``.
+
+    The summary records the process writing the run (``process``: pid, host, start time;
+    :mod:`mvp.liveness` tells an abandoned run from a live one). A full disk: at the start
+    (the first summaries) a ValueError, the folder and ``latest`` as they were; during the
+    run a warning, the campaign goes on; at the end each file that does not fit is written
+    to :func:`fallback_folder` instead, the summary lists it (``files_not_written``,
+    ``files_written_to``) and ``problem`` says so in one line. A summary that no longer fits
+    is replaced by a short one (status, message, those lists, where the full one is)."""
 
     def __init__(self, scenario: Scenario, run: dict[str, Any], results_dir: Path | None = None,
                  log_decimation: int = 1, sensor_to_dof: np.ndarray | None = None):
@@ -179,56 +225,187 @@ class RunWriter:
             n += 1
             self.dir = base / f"{run_id}-{n}"
         self.run["run_id"] = self.dir.name
+        self.run["process"] = liveness.this_process()
         self.dir.mkdir(parents=True)
         self.log_decimation = log_decimation
         self.sensor_to_dof = sensor_to_dof      # 6 x nSensors, for the controller's view in the spectrum figure
         self._base = base
         self.finished = False
-        self._write_summary(Outcome(status="starting"))
+        self.not_written: list[str] = []        # files that did not fit in self.dir
+        self.lost: list[str] = []               # ... nor in the fallback folder
+        self.elsewhere: Path | None = None      # where the files that did not fit went
+        self.problem: str | None = None         # one line saying so (None: everything written)
+        self._write_error: OSError | None = None
+        self._previous_latest: str | None = None
+        self._refused = False
+        try:
+            self._write_summary(Outcome(status="starting"))
+        except OSError as exc:                  # nothing written: no folder left behind
+            shutil.rmtree(self.dir, ignore_errors=True)
+            raise ValueError(f"cannot write {self.dir / 'summary.json'} ({exc.strerror or exc}); expected a "
+                             f"writable directory with room for the results") from None
 
     def started(self) -> None:
-        """Stepping began: ``latest`` points here, summary.json says "running"."""
-        self._link_latest(self._base)
-        self._write_summary(Outcome(status="running"))
+        """Stepping began: ``latest`` points here, summary.json says "running". If that cannot be
+        written (a full disk): ``latest`` back as it was, the summary an error (if it fits) and
+        ValueError: nothing was computed yet, the run is refused as an unwritable output is."""
+        try:
+            self._previous_latest = os.readlink(self._base / "latest")
+        except OSError:
+            self._previous_latest = None
+        try:
+            self._link_latest(self._base)
+            self._write_summary(Outcome(status="running"))
+        except OSError as exc:
+            message = (f"cannot write {self.dir / 'summary.json'} as the run starts ({exc.strerror or exc}); "
+                       f"expected room for the results")
+            self._restore_latest()
+            self._store_summary(Outcome(status="error", message=message))
+            self.finished = self._refused = True
+            raise ValueError(message) from None
 
     def _link_latest(self, base: Path) -> None:
         link_latest(self.dir)
 
+    def _restore_latest(self) -> None:
+        """``latest`` back to the run it named before this one started (or none)."""
+        link = self._base / "latest"
+        try:
+            if os.readlink(link) != self.dir.name:
+                return
+        except OSError:
+            return
+        try:
+            if self._previous_latest is not None:
+                link_latest(self._base / self._previous_latest)
+                return
+        except OSError:
+            pass
+        link.unlink(missing_ok=True)
+
     def _write_summary(self, outcome: Outcome) -> None:
-        write_json(self.dir / "summary.json", summary(self.scenario, self.records, outcome, self.run))
+        write_json(self.dir / "summary.json", self._summary(outcome))
+
+    def _summary(self, outcome: Outcome) -> dict[str, Any]:
+        content = summary(self.scenario, self.records, outcome, self.run)
+        if self.not_written:
+            content.update(files_not_written=list(self.not_written), files_written_to=self.elsewhere,
+                           files_lost=list(self.lost))
+        return content
+
+    def _store_summary(self, outcome: Outcome) -> str | None:
+        """Write the summary whatever the disk: in full (atomically); else in full to the fallback
+        folder and a short one here, in place of the old one; else none here (and ``latest`` back
+        as it was), so that no summary is left saying "running". Returns "full", "short" or None."""
+        content = self._summary(outcome)
+        try:
+            write_json(self.dir / "summary.json", content)
+            return "full"
+        except OSError as exc:
+            self._write_error = self._write_error or exc
+        full = None
+        try:
+            folder = self._fallback()
+            write_json(folder / "summary.json", content)
+            full = folder / "summary.json"
+        except OSError:
+            pass
+        short = {k: content.get(k) for k in ("scenario", "run_id", "command", "process", "status", "message",
+                                             "simulated_time_s", "iterations_done")}
+        short.update(files_not_written=list(self.not_written) + ["summary.json (this is a short one)"],
+                     files_written_to=self.elsewhere if full else None, full_summary=full)
+        (self.dir / "summary.json").unlink(missing_ok=True)      # the stale one makes room for the short one
+        try:
+            write_json(self.dir / "summary.json", short)
+            return "short"
+        except OSError:
+            (self.dir / "summary.json").unlink(missing_ok=True)
+            self._restore_latest()
+            return None
+
+    def _fallback(self) -> Path:
+        if self.elsewhere is None:
+            self.elsewhere = fallback_folder(self.scenario.name, self.dir.name)
+        self.elsewhere.mkdir(parents=True, exist_ok=True)
+        return self.elsewhere
 
     def add(self, record: IterationRecord, outcome: Outcome | None = None) -> None:
-        """Keep ``record`` and rewrite summary.json."""
+        """Keep ``record`` and rewrite summary.json (a full disk: a warning, once; the campaign goes on)."""
         self.records.append(record)
-        self._write_summary(outcome or Outcome(status="running", simulated_time_s=record.time_s))
+        try:
+            self._write_summary(outcome or Outcome(status="running", simulated_time_s=record.time_s))
+        except OSError as exc:
+            if self._write_error is None:
+                print(f"mvp: warning: cannot update {self.dir / 'summary.json'} ({exc.strerror or exc}); the "
+                      f"campaign goes on, its results are written at the end where they fit", file=sys.stderr)
+            self._write_error = exc
 
     def _channels(self) -> int:
         """Accelerometer channels in use (the controller's map's width, else the scenario's count)."""
         return self.sensor_to_dof.shape[1] if self.sensor_to_dof is not None else self.scenario.sensors.channels
 
+    def _files(self, outcome: Outcome, series: Series | None, plots: bool) -> list[tuple[str, Any]]:
+        """(name, write(folder)) of every file after the summary, in the order they are written."""
+        files: list[tuple[str, Any]] = [
+            ("table.txt", lambda d: write_text(d / "table.txt", format_table(self.scenario, self.records) + "\n"
+                                               + format_milestones(self.scenario, self.records))),
+            ("table.csv", lambda d: write_text(d / "table.csv", lab_files.table_csv(self.scenario, self.records)))]
+        if series is not None and len(series):
+            stored = series.decimated(self.log_decimation)
+            files += [("series.npz", lambda d: write_series(d / "series.npz", stored)),
+                      ("series.mat", lambda d: write_mat(d / "series.mat", lab_files.series_content(
+                          self.scenario, stored, self._channels())))]
+            if plots:
+                from mvp import plots as _plots
+                files.append(("figures", lambda d: _plots.write_all(d, self.scenario, self.records, series,
+                                                                    self.sensor_to_dof)))
+        files.append(("report.html", lambda d: write_text(d / "report.html", report_html(
+            self._summary(outcome), d, series.events if series is not None else None))))
+        return files
+
+    def _write_elsewhere(self, name: str, write, exc: OSError) -> None:
+        """``name`` did not fit here: write it to the fallback folder (``lost`` if it fails there too)."""
+        self._write_error = self._write_error or exc
+        try:
+            written = write(self._fallback())
+        except OSError:
+            written = None
+            self.lost.append(name)
+        if name == "figures" and written:     # the figures that are not here
+            self.not_written += [p.name for p in written if not (self.dir / p.name).exists()]
+        else:
+            self.not_written.append(name)
+
     def finish(self, outcome: Outcome, series: Series | None, plots: bool = True) -> Path:
         """Write everything that is left; returns the run directory. The final summary comes
         first; an interruption while writing the table, the series or the figures is recorded
-        in it (status "interrupted", the campaign's own ending in the message) and re-raised."""
-        self._write_summary(outcome)
+        in it (status "interrupted", the campaign's own ending in the message) and re-raised.
+        A file that does not fit is written to the fallback folder (``problem`` says where)."""
+        if self._refused:                       # refused as it started (started()): said so already
+            return self.dir
+        stored = self._store_summary(outcome)
         self.finished = True
         try:
-            write_text(self.dir / "table.txt", format_table(self.scenario, self.records)
-                       + "\n" + format_milestones(self.scenario, self.records))
-            write_text(self.dir / "table.csv", lab_files.table_csv(self.scenario, self.records))
-            if series is not None and len(series):
-                write_series(self.dir / "series.npz", series.decimated(self.log_decimation))
-                write_mat(self.dir / "series.mat", lab_files.series_content(
-                    self.scenario, series.decimated(self.log_decimation), self._channels()))
-                if plots:
-                    from mvp import plots as _plots
-                    _plots.write_all(self.dir, self.scenario, self.records, series, self.sensor_to_dof)
-            write_text(self.dir / "report.html", report_html(summary(self.scenario, self.records, outcome, self.run),
-                                                             self.dir, series.events if series is not None else None))
+            for name, write in self._files(outcome, series, plots):
+                try:
+                    write(self.dir)
+                except OSError as exc:
+                    self._write_elsewhere(name, write, exc)
+            if self.not_written or stored != "full":
+                stored = self._store_summary(outcome)
         except KeyboardInterrupt as exc:
-            self._write_summary(Outcome(
+            self._store_summary(Outcome(
                 status="interrupted", message=f"interrupted while writing the results ({exc or 'SIGINT'}); "
                 f"the campaign had ended: {outcome.status} ({outcome.message})",
                 simulated_time_s=outcome.simulated_time_s, wall_time_s=outcome.wall_time_s, steps=outcome.steps))
             raise
+        if self.not_written or stored != "full":
+            why = self._write_error.strerror or str(self._write_error)
+            what = ", ".join(self.not_written) or "summary.json"
+            where = (f"written to {self.elsewhere} instead" if self.elsewhere and not self.lost else
+                     f"{', '.join(self.lost) or 'they'} could not be written anywhere (no room in "
+                     f"{self.elsewhere} either)")
+            summary_note = {"full": "", "short": "; summary.json there is a short one",
+                            None: "; no summary could be written there"}[stored]
+            self.problem = f"could not write {what} in {self.dir} ({why}): {where}{summary_note}"
         return self.dir

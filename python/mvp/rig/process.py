@@ -25,6 +25,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator, Mapping, Sequence
 
+from mvp.liveness import owned_tempdir
 from mvp.rig.adapter_interface import ADAPTER_PARAMETERS
 from mvp.rig.errors import RigError
 from mvp.rig.faults import Faults
@@ -154,7 +155,7 @@ def start_emulator(plant_fmu: str | Path, params: Mapping[str, float | Sequence[
     faults = faults or Faults()
     tmp = None
     if workdir is None:
-        tmp = tempfile.TemporaryDirectory(prefix="mvp-rig-")
+        tmp = owned_tempdir("mvp-rig-")          # and a killed run's folder removed (mvp.liveness)
         workdir = tmp.name
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)

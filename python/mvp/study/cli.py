@@ -8,13 +8,18 @@ milestone. ``--sample ID`` runs one sample alone, in this process, and prints it
 (the identical row the study has for it).
 
 Exit status: 0 when every sample has a row (whatever the campaigns' outcomes), 2 for a
-bad study file or option (nothing runs), 1 when the cluster fails the study, 128 + the
+bad study file or option, an output folder without room, or a run another process is
+running (two ``--resume`` at once: the run's lock, :meth:`StudyRun.lock`; nothing runs),
+1 when the cluster fails the study or its files cannot be written (a full disk), 128 + the
 signal number when interrupted (130 for Ctrl-C, 143 for SIGTERM): the finished samples
-are kept and ``--resume`` continues the run.
+are kept and ``--resume`` continues the run (also one whose process was killed: it says
+"abandoned").
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
+import errno
 import json
 import math
 import os
@@ -105,7 +110,7 @@ def finish(study, run, status: str, run_info: dict, plots: bool = True) -> dict:
     summary = stats.summary(study, rows, {"run_id": run.id, "status": status, **run_info})
     if plots and rows and status == "complete":
         from mvp.study import plots as study_plots
-        study_plots.write_all(run.dir, summary, rows, study.parameter_columns())
+        study_plots.write_all(run.dir, summary, rows, study.parameter_columns(), study_plots.parameter_labels(study))
         files["figures"] = list(study_plots.FIGURES)
     summary["files"] = files
     write_json(run.dir / "summary.json", summary)
@@ -148,11 +153,14 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(args, argv, interrupts: Interrupts) -> int:
     from mvp.study import spec, stats
-    from mvp.study.store import RunError, StudyRun, options_of, resume_target
+    from mvp.study.store import RunError, StudyRun, options_of, resume_target, study_dir
+    from mvp.writer import check_results_folder
     try:
         study = spec.load(args.study)
         if args.sample is not None:
             return _run_one(study.with_options(seed=args.seed, samples=args.samples), args.sample, interrupts)
+        if not args.check:
+            check_results_folder(study_dir(args.out, study.name), f"--out {args.out}")
         if args.resume is not None:
             directory, meta = resume_target(args.out, study.name, args.resume or None)
             opts = options_of(meta)
@@ -163,6 +171,7 @@ def _main(args, argv, interrupts: Interrupts) -> int:
                                    f"(a resumed run keeps them; start a new run for other values)")
             study = study.with_options(**opts)
             run = StudyRun.open(study, directory, meta)
+            _note_abandoned(run)
         else:
             study = study.with_options(seed=args.seed, samples=args.samples)
             if args.check:
@@ -174,11 +183,50 @@ def _main(args, argv, interrupts: Interrupts) -> int:
             from mvp.cosim import campaign
             campaign.preflight(campaign.plan(study.base))      # the FMUs accept the base's values
             run = StudyRun.create(study, args.out, args.run_id, _command(argv))
-    except (ScenarioError, RunError) as exc:
+    except (ScenarioError, RunError, ValueError) as exc:
         return _fail(str(exc))
+    except OSError as exc:               # the run's folder cannot be made (a full disk after the check)
+        return _fail(f"cannot write the run under {args.out} ({exc.strerror or exc}); expected a writable "
+                     f"directory with room for the results")
     except KeyboardInterrupt:
         return _fail(interrupts.describe(), interrupts.exit_code())
-    return _run_study(study, run, args, argv, interrupts)
+    try:
+        return _run_study(study, run, args, argv, interrupts)
+    finally:
+        run.unlock()
+
+
+def _note_abandoned(run) -> None:
+    """A resumed run whose summary still says running was abandoned: its lock was free, so the
+    process that ran it is gone (killed, crashed, a lost machine)."""
+    from mvp import liveness
+    try:
+        previous = json.loads((run.dir / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return
+    if previous.get("status") in liveness.LIVE_STATUSES:
+        reason = liveness.gone(previous.get("process")) or "its process is gone (the run's lock was free)"
+        print(f"mvp study: note: run {run.id} was abandoned while {previous['status']}: {reason}; resuming it",
+              file=sys.stderr)
+
+
+def _finish_anyway(study, run, status: str, run_info: dict) -> dict | None:
+    """The summary of a run that stopped early, whatever the disk: in full; else a short one in
+    place of the old (which would still say running); else none (``--resume`` needs none)."""
+    from mvp.writer import write_json
+    try:
+        return finish(study, run, status, run_info, plots=False)
+    except OSError:
+        pass
+    (run.dir / "summary.json").unlink(missing_ok=True)
+    short = {"study": study.name, "run_id": run.id, "status": status, "message": run_info.get("message", ""),
+             "process": run_info.get("process"), "resume": run_info.get("resume"),
+             "files_not_written": ["summary.json (this is a short one)"]}
+    try:
+        write_json(run.dir / "summary.json", short)
+    except OSError:
+        (run.dir / "summary.json").unlink(missing_ok=True)
+    return None
 
 
 def _run_study(study, run, args, argv, interrupts: Interrupts) -> int:
@@ -191,8 +239,9 @@ def _run_study(study, run, args, argv, interrupts: Interrupts) -> int:
               f"or not UTF-8 JSON: line {', '.join(map(str, run.skipped[:5]))}"
               f"{', ...' if len(run.skipped) > 5 else ''}); a sample without a row runs again", file=sys.stderr)
     todo = [i for i in range(study.samples) if i not in done]
+    from mvp.liveness import this_process
     run_info = {"command": _command(argv), "resume": f"python -m mvp study {args.study} --out {args.out} "
-                                                    f"--resume {run.id}"}
+                                                    f"--resume {run.id}", "process": this_process()}
     bar = None
     timing = engine.Timing()
     started = time.perf_counter()
@@ -219,16 +268,29 @@ def _run_study(study, run, args, argv, interrupts: Interrupts) -> int:
         run.close()
         run_info["timing"] = {**timing.as_dict(), "wall_s": time.perf_counter() - started}
         run_info["message"] = interrupts.describe()
-        summary = finish(study, run, "interrupted", run_info, plots=False)
-        print(f"mvp study: {interrupts.describe()}: {summary['completed']} of {study.samples} samples kept in "
+        _finish_anyway(study, run, "interrupted", run_info)
+        kept = len([i for i in run.rows(kinds) if i < study.samples])
+        print(f"mvp study: {interrupts.describe()}: {kept} of {study.samples} samples kept in "
               f"{run.store}; continue with: {run_info['resume']}", file=sys.stderr)
         return interrupts.exit_code()
+    except OSError as exc:               # a full disk: the store keeps what was appended before
+        if exc.errno not in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.EROFS):
+            raise
+        if bar is not None:
+            bar.close()
+        with contextlib.suppress(OSError):
+            run.close()
+        kept = len([i for i in run.rows(kinds) if i < study.samples])
+        run_info["message"] = f"writing the results failed: {exc.strerror or exc}"
+        _finish_anyway(study, run, "failed", run_info)
+        return _fail(f"cannot write the results in {run.dir} ({exc.strerror or exc}): {kept} of {study.samples} "
+                     f"samples are kept in {run.store.name}; free some space, then: {run_info['resume']}", 1)
     except engine.EngineError as exc:
         if bar is not None:
             bar.close()
         run.close()
         run_info["message"] = str(exc)
-        finish(study, run, "failed", run_info, plots=False)
+        _finish_anyway(study, run, "failed", run_info)
         return _fail(f"{exc}; the finished samples are kept: {run_info['resume']}", 1)
     print()
     for line in summary["headline"]:

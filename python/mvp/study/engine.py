@@ -23,6 +23,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterator
 
+from mvp.interrupts import deferred
+from mvp.study.resources import keep_resource_tracker
 from mvp.study.sampling import sample_values
 from mvp.study.spec import Study
 from mvp.study.store import StudyRun
@@ -100,10 +102,12 @@ def cluster(workers: int | None, scheduler: str | None, *, verbose: bool = False
                 client.close(timeout=10)
         return
     import dask
+    keep_resource_tracker()      # the tracker's loss mid-study costs no tracebacks (mvp.study.resources)
     settings = dask.config.set(LOCAL_CLUSTER_CONFIG)
     try:
-        local = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                             silence_logs=level, preload=["mvp.study.worker_setup"])
+        with deferred():         # a signal while the workers start is handled once they have (no half-started nanny)
+            local = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                                 silence_logs=level, preload=["mvp.study.worker_setup"])
     except BaseException:
         settings.__exit__(None, None, None)
         raise

@@ -11,7 +11,11 @@
 - ``samples.parquet`` (one row per sample, sorted by id), ``summary.json`` and the
   figures, written atomically at the end (summary.json also on interruption, status
   ``interrupted``);
-- ``<out>/studies/<study>/latest`` points at the newest run that started.
+- ``<out>/studies/<study>/latest`` points at the newest run that started;
+- ``.lock``: held (``fcntl.flock``) by the process running the run, which it names; a second
+  process that would run the same run (two ``--resume`` at once) gets :class:`RunLocked`.
+  The kernel releases it when that process dies, however it dies, so a run whose summary says
+  ``running`` but whose lock is free was abandoned.
 
 A run is resumed (``--resume [RUN_ID]``) only when its fingerprint equals the study's
 as loaded now with the run's seed and number of samples (same file, base scenario and
@@ -20,6 +24,7 @@ FMUs); otherwise :class:`RunError` says what changed.
 from __future__ import annotations
 
 import datetime as _dt
+import fcntl
 import json
 import math
 import os
@@ -29,13 +34,20 @@ from typing import Any, Iterable
 from mvp.study.spec import Study
 from mvp.writer import _atomic, link_latest, write_json
 
-__all__ = ["RunError", "StudyRun", "new_run_id", "study_dir", "read_rows", "write_parquet", "read_table"]
+__all__ = ["RunError", "RunLocked", "StudyRun", "new_run_id", "study_dir", "read_rows", "write_parquet", "read_table"]
 
 STATE_COMPLETE = "complete"
 
 
 class RunError(ValueError):
     """A run that cannot be made or resumed as asked."""
+
+
+class RunLocked(RunError):
+    """Another process is running this run."""
+
+
+LOCK_FILE = ".lock"
 
 
 def study_dir(out: Path, study_name: str) -> Path:
@@ -106,6 +118,35 @@ class StudyRun:
         self.store = self.dir / "samples.jsonl"
         self.skipped: list[int] = []       # lines of the store the last rows() skipped
         self._fh = None
+        self._lock = None
+
+    def lock(self) -> None:
+        """Take the run's lock for this process (until :meth:`unlock` or its exit), or raise
+        :class:`RunLocked` naming the process that holds it."""
+        from mvp.liveness import this_process
+        fh = open(self.dir / LOCK_FILE, "a+", encoding="utf-8")
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            holder = fh.read().strip() or "a process that did not say which"
+            fh.close()
+            raise RunLocked(f"run {self.id} is being run by another process ({holder}); this one does nothing: "
+                            f"wait for that one to end, or stop it and resume again") from None
+        p = this_process()
+        try:
+            fh.seek(0)
+            fh.truncate()
+            fh.write(f"pid {p['pid']} on {p['host']}, started {p['started']}\n")
+            fh.flush()
+        except OSError:                  # a full disk: the lock holds all the same
+            pass
+        self._lock = fh
+
+    def unlock(self) -> None:
+        if self._lock is not None:
+            self._lock.close()           # closing the file releases the flock
+            self._lock = None
 
     # ---- making and opening ------------------------------------------------------------
 
@@ -126,11 +167,13 @@ class StudyRun:
                 n += 1
                 directory = base / f"{rid}-{n}"
         directory.mkdir(parents=True)
+        run = cls(study, directory, {})
+        run.lock()
         meta = {"run_id": directory.name, "fingerprint": study.fingerprint, "created":
                 _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="microseconds"), "command": command,
                 **study.describe()}
         write_json(directory / "study.json", meta)
-        run = cls(study, directory, meta)
+        run.meta = meta
         run.store.touch()
         _fsync_dir(directory)
         return run
@@ -146,7 +189,9 @@ class StudyRun:
             what = ", ".join(changed) if changed else "the base scenario's content or the FMUs (their GUIDs)"
             raise RunError(f"cannot resume {directory.name}: the study differs from the one that run was started "
                            f"with ({what}); start a new run instead")
-        return cls(study, directory, meta)
+        run = cls(study, directory, meta)
+        run.lock()
+        return run
 
     # ---- the store -----------------------------------------------------------------------
 
