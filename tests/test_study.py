@@ -386,3 +386,21 @@ def test_shipped_studies_load():
     for name in names:
         s = spec.load(name)
         assert s.samples >= 1 and s.draws
+
+
+def test_the_figures_name_the_drawn_quantities_with_their_units(study, serial):
+    """The errors-against-parameters figure labels its axes with physical names and the plant FMU's
+    units (payloadInertia[1] is the payload's Ixx in kg m²), not the columns' names."""
+    import matplotlib.pyplot as plt
+    from mvp.study import plots
+    labels = plots.parameter_labels(study)
+    assert labels["payloadMass"] == "payload mass [kg]"
+    assert [labels[f"payloadInertia[{i}]"] for i in (1, 2, 3)] == [f"payload inertia {a} [kg m²]"
+                                                                   for a in ("Ixx", "Iyy", "Izz")]
+    assert labels["legStiffness"] == "leg stiffness [N/m]" and labels["legDamping"] == "leg damping [N s/m]"
+    fig = plots.errors_vs_parameters(list(serial.values()), study.parameter_columns(), "t", labels)
+    xlabels = {ax.get_xlabel() for ax in fig.axes if ax.get_visible()}
+    assert xlabels == {labels[c] for c in study.parameter_columns() if c != "noise_seed"}
+    assert {ax.get_ylabel() for ax in fig.axes if ax.get_ylabel()} == {"final true |amplitude error| [%]",
+                                                                       "final true |phase error| [deg]"}
+    plt.close(fig)

@@ -13,6 +13,7 @@ writes one atomically, :func:`write_all` both next to summary.json.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -27,7 +28,8 @@ from mvp import report  # noqa: E402
 from mvp.cosim.campaign import GOOD_ENDINGS  # noqa: E402
 from mvp.study.stats import milestone_key  # noqa: E402
 
-__all__ = ["iterations_cdf", "errors_vs_parameters", "save", "write_all", "FIGURES"]
+__all__ = ["iterations_cdf", "errors_vs_parameters", "parameter_labels", "axis_label", "save", "write_all",
+           "FIGURES"]
 
 FIGURES = ("iterations_cdf.png", "errors_vs_parameters.png")
 
@@ -58,6 +60,50 @@ def iterations_cdf(summary: dict[str, Any]):
     return fig
 
 
+def pretty_unit(unit: str) -> str:
+    """A Modelica unit string as an axis reads it: ``kg.m2`` -> ``kg m²``, ``N.s/m`` -> ``N s/m``."""
+    return re.sub(r"(?<=[A-Za-z])([23])\b", lambda m: "²³"[int(m.group(1)) - 2], unit.replace(".", " "))
+
+
+def _words(name: str) -> str:
+    """``payloadComHeight`` -> ``payload CoM height``: the camelCase name in words."""
+    words = re.findall(r"[A-Z]?[a-z]+|[A-Z]+(?![a-z])|\d+", name)
+    return " ".join({"com": "CoM"}.get(w.lower(), w.lower()) for w in words)
+
+
+#: element names of three-element arrays by unit: principal moments along the axes of {P}, positions
+_ELEMENTS = {"kg.m2": ("Ixx", "Iyy", "Izz"), "m": ("x", "y", "z")}
+
+
+def axis_label(column: str, unit: str) -> str:
+    """The axis label of a study column (``payloadInertia[1]`` in ``kg.m2`` -> ``payload inertia Ixx
+    [kg m²]``; a dimensionless one ``[-]``)."""
+    base, _, index = column.partition("[")
+    element = ""
+    if index:
+        index = index.rstrip("]")
+        names = _ELEMENTS.get(unit)
+        element = names[int(index) - 1] if names and index.isdigit() and int(index) <= 3 else f"({index})"
+    return f"{_words(base)}{' ' + element if element else ''} [{pretty_unit(unit) or '-'}]"
+
+
+def parameter_labels(study) -> dict[str, str]:
+    """Column -> axis label of every drawn quantity of ``study`` (a :class:`mvp.study.spec.Study`):
+    names and units from the plant FMU's model description (the Modelica declarations), the noise
+    density's unit from :class:`mvp.scenario.NoiseSpec`."""
+    from fmpy import read_model_description
+
+    from mvp.cosim.campaign import resolve_plant
+    units: dict[str, str] = {}
+    for v in read_model_description(str(resolve_plant(study.base.plant.fmu).fmu)).modelVariables:
+        units.setdefault(v.name.split("[")[0], v.unit or (v.declaredType.unit if v.declaredType else None) or "")
+    labels = {"noise_density": "accelerometer noise density [(m/s²)/√Hz]", "noise_seed": "noise seed"}
+    for column in study.parameter_columns():
+        if column not in labels:
+            labels[column] = axis_label(column, units.get(column.split("[")[0], ""))
+    return labels
+
+
 _PLAIN = matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}")
 _SPARSE = matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "25" else "")
 
@@ -65,9 +111,12 @@ _SPARSE = matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0]
 PANELS_PER_ROW = 6
 
 
-def errors_vs_parameters(rows: Sequence[dict[str, Any]], parameter_columns: Sequence[str], title: str = ""):
+def errors_vs_parameters(rows: Sequence[dict[str, Any]], parameter_columns: Sequence[str], title: str = "",
+                         labels: dict[str, str] | None = None):
     """Final true amplitude and phase error (a pair of rows of panels) against each drawn value
-    (the noise seed, a label rather than a value, is left out)."""
+    (the noise seed, a label rather than a value, is left out); ``labels`` (column -> axis label,
+    :func:`parameter_labels`) names the x axes, else the columns do."""
+    labels = labels or {}
     cols = [c for c in parameter_columns if c != "noise_seed"] or ["sample"]
     n = len(cols)
     per_row = min(n, PANELS_PER_ROW)
@@ -84,8 +133,8 @@ def errors_vs_parameters(rows: Sequence[dict[str, Any]], parameter_columns: Sequ
     for index, c in enumerate(cols):
         g, j = divmod(index, per_row)
         x = np.array([_f(r[c]) for r in rows])
-        for i, (y, tol, label) in enumerate(((amp, tol_a, "final true |amplitude error| (%)"),
-                                             (ph, tol_p, "final true |phase error| (deg)"))):
+        for i, (y, tol, label) in enumerate(((amp, tol_a, "final true |amplitude error| [%]"),
+                                             (ph, tol_p, "final true |phase error| [deg]"))):
             ax = grid[2 * g + i, j]
             ax.scatter(x[good], y[good], s=8, color="C0", label="converged / max-iterations")
             if (~good).any():
@@ -100,12 +149,14 @@ def errors_vs_parameters(rows: Sequence[dict[str, Any]], parameter_columns: Sequ
             ax.grid(True, lw=0.3)
             if j == 0:
                 ax.set_ylabel(label, fontsize=8)
-            ax.set_xlabel(c, fontsize=8)
+            ax.set_xlabel(labels.get(c, c), fontsize=8)
             ax.tick_params(labelsize=7)
     grid[0, 0].legend(fontsize=7, loc="best")
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    # fixed margins: tight_layout's measuring of the log axes' minor ticks costs seconds
+    fig.subplots_adjust(left=0.55 / fig.get_figwidth() + 0.04, right=0.99, bottom=0.08 / groups, top=1 - 0.3 / (3 * groups),
+                        wspace=0.3, hspace=0.45)
     return fig
 
 
@@ -124,9 +175,10 @@ def save(fig, path: Path, dpi: int = 110) -> Path:
 
 
 def write_all(directory: Path, summary: dict[str, Any], rows: Sequence[dict[str, Any]],
-              parameter_columns: Sequence[str]) -> list[Path]:
-    """Both figures in ``directory``."""
+              parameter_columns: Sequence[str], labels: dict[str, str] | None = None) -> list[Path]:
+    """Both figures in ``directory`` (``labels``: see :func:`errors_vs_parameters`)."""
     directory = Path(directory)
     return [save(iterations_cdf(summary), directory / FIGURES[0]),
             save(errors_vs_parameters(rows, parameter_columns, f"{summary['study']}: final errors against the "
-                                      f"drawn values ({summary['completed']} samples)"), directory / FIGURES[1])]
+                                      f"drawn values ({summary['completed']} samples)", labels),
+                 directory / FIGURES[1])]
