@@ -10,10 +10,8 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 import tomllib
 from pathlib import Path
 
@@ -232,41 +230,8 @@ def _alive(pid: int) -> bool:
     return state not in ("Z", "X")
 
 
-@pytest.mark.serial                 # the signal comes after a delay: run alone (Makefile)
-@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP])
-def test_sigterm_and_sighup_stop_the_rig_run_like_ctrl_c(tmp_path, simplified_fmu, controller_fmu, adapter_fmu,
-                                                         signum):
-    path = quick_toml(tmp_path, iterations=20, edit=lambda d: d["simulation"].update(stop_time_s=100.0))
-    out = tmp_path / "res"
-    p = subprocess.Popen([sys.executable, "-m", "mvp", "simulate", str(path), "--out", str(out), "--plant", "rig",
-                          "--no-plots"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
-    try:
-        deadline = time.monotonic() + 120
-        emulators: list[int] = []
-        while time.monotonic() < deadline:      # wait until it steps (summary "running") with its emulator
-            rs = runs(out)
-            if rs and (rs[0] / "summary.json").exists() and summary(rs[0])["status"] == "running":
-                emulators = _children(p.pid)
-                if emulators:
-                    break
-            time.sleep(0.2)
-        assert emulators, "the campaign never started stepping"
-        p.send_signal(signum)
-        stdout, stderr = p.communicate(timeout=60)
-    finally:
-        if p.poll() is None:
-            p.kill()
-    assert p.returncode == 128 + signum, (p.returncode, stderr)
-    assert "Traceback" not in stderr, stderr
-    s = summary(runs(out)[0])
-    assert s["status"] == "interrupted" and signal.Signals(signum).name in s["message"]
-    no_temporaries(out)
-    deadline = time.monotonic() + 10
-    while any(_alive(e) for e in emulators) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert not any(_alive(e) for e in emulators), "the rig emulator outlived the master"
-    # the emulator ramped down and said goodbye: its summary line is printed by the master
-    assert "emulator done" in stderr
+# SIGTERM and SIGHUP during a rig run, and signals while the adapter waits on a stalled or
+# connecting rig: tests/test_adapter_interrupts.py (the runs at once, serially)
 
 
 # ---------------------------------------------------------------------------

@@ -7,6 +7,12 @@
  * asks the rig to ramp its drive to zero. Safety on this side: every leg force
  * is clamped to +-forceLimit, and a non-finite force is never sent (the
  * session ends, the rig ramps down).
+ *
+ * Signals (rig_link.h): a signal the master handles (Ctrl-C, SIGTERM) while
+ * the adapter waits for the rig ends fmi2DoStep at once with fmi2Discard (the
+ * step is not done; the instance is in "step failed", where fmi2Terminate is
+ * allowed and says BYE), and fmi2ExitInitializationMode with fmi2Error (no
+ * session is open). The master's own handler then decides what happens.
  */
 #include <math.h>
 #include <stdio.h>
@@ -119,6 +125,7 @@ fmi2Status model_exit_initialization(ModelData *data, const Runtime *rt)
 
     data->rt = rt;
     int rc = mvp_link_open(link);
+    if (rc == MVP_LINK_INTERRUPTED) runtime_log(rt, fmi2Error, "logStatusError", "%s", link->error);
     publish(data);
     data->rt = NULL;
     return rc == 0 ? fmi2OK : fmi2Error;
@@ -149,9 +156,10 @@ fmi2Status model_do_samples(ModelData *data, uint32_t samples, const Runtime *rt
     }
     data->rt = rt;
     int rc = mvp_link_step(&data->link, force, (int)samples);
+    if (rc == MVP_LINK_INTERRUPTED) runtime_log(rt, fmi2Discard, "logStatusWarning", "%s", data->link.error);
     publish(data);
     data->rt = NULL;
-    return rc == 0 ? fmi2OK : fmi2Error;
+    return rc == 0 ? fmi2OK : rc == MVP_LINK_INTERRUPTED ? fmi2Discard : fmi2Error;
 }
 
 fmi2Status model_terminate(ModelData *data, const Runtime *rt)

@@ -162,7 +162,8 @@ static int unseen_in_window(const mvp_link *link)
 }
 
 /* Wait at most timeout_s for the next valid, new frame of this session into
- * link->frame. Returns 1 (a frame), 0 (timeout) or -1 (socket error).
+ * link->frame. Returns 1 (a frame), 0 (timeout), -1 (socket error) or
+ * MVP_LINK_INTERRUPTED (a handled signal arrived).
  * Invalid and foreign frames are counted and skipped; duplicates are counted
  * and skipped. */
 static int receive(mvp_link *link, double timeout_s)
@@ -174,6 +175,7 @@ static int receive(mvp_link *link, double timeout_s)
         if (left < 0) left = 0;
         char err[256];
         long len = mvp_udp_receive(&link->udp, link->datagram, sizeof link->datagram, left, err, sizeof err);
+        if (len == MVP_UDP_INTERRUPTED) return MVP_LINK_INTERRUPTED;
         if (len < 0) {
             note(link, MVP_LOG_ERROR, "rig link: %s", err);
             return -1;
@@ -192,6 +194,14 @@ static int receive(mvp_link *link, double timeout_s)
         return 1;
     }
     return 0;
+}
+
+/* The reason of an interrupted wait, kept in link->error (logged by the caller, which knows
+ * whether the master treats it as an error). */
+static int interrupted(mvp_link *link, const char *waiting_for)
+{
+    snprintf(link->error, sizeof link->error, "interrupted by a signal while waiting for %s", waiting_for);
+    return MVP_LINK_INTERRUPTED;
 }
 
 void mvp_link_init(mvp_link *link)
@@ -287,6 +297,11 @@ int mvp_link_open(mvp_link *link)
         }
         double until = earlier(next_resend, start + s->connect_timeout);
         int got = receive(link, until - now);
+        if (got == MVP_LINK_INTERRUPTED) {
+            link->open = 1;           /* the rig may have accepted: one BYE ends a session it opened */
+            mvp_link_abort(link);
+            return interrupted(link, "the rig's answer to the handshake (one BYE sent, best effort)");
+        }
         if (got < 0) {
             mvp_udp_close(&link->udp);
             return -1;
@@ -345,6 +360,7 @@ static int lockstep_exchange(mvp_link *link, const double force[MVP_COMMAND_CHAN
             return -1;
         }
         int got = receive(link, earlier(next_resend, start + s->reply_timeout) - now);
+        if (got == MVP_LINK_INTERRUPTED) return interrupted(link, "the rig's sensor samples (the step is not done)");
         if (got < 0) return -1;
         if (got == 0) {
             if (mvp_monotonic_s() >= next_resend) {
@@ -452,6 +468,7 @@ static int realtime_step(mvp_link *link, const double force[MVP_COMMAND_CHANNELS
         double until = start + s->reply_timeout;
         if (give_up_at >= 0 && give_up_at < until) until = give_up_at;
         int got = receive(link, until - now);
+        if (got == MVP_LINK_INTERRUPTED) return interrupted(link, "the rig's sensor samples (the step is not done)");
         if (got < 0) return -1;
         if (got == 0) continue;
         if (link->frame.kind == MVP_KIND_FAREWELL) {
@@ -493,7 +510,7 @@ int mvp_link_step(mvp_link *link, const double force[MVP_COMMAND_CHANNELS], int 
         rc = realtime ? realtime_step(link, force, n) : lockstep_exchange(link, force, n);
         done += n;
     }
-    if (rc != 0) mvp_link_abort(link);
+    if (rc == MVP_LINK_FAILED) mvp_link_abort(link);   /* interrupted: open, for mvp_link_close's BYE */
     return rc;
 }
 
@@ -513,6 +530,7 @@ int mvp_link_close(mvp_link *link)
         double now = mvp_monotonic_s();
         if (now - start >= timeout) break;
         int got = receive(link, earlier(next_resend, start + timeout) - now);
+        if (got == MVP_LINK_INTERRUPTED) continue;       /* the goodbye is the clean-up: bounded, not cut short */
         if (got < 0) break;
         if (got == 0) {
             if (mvp_monotonic_s() >= next_resend) {

@@ -7,6 +7,13 @@
  *
  * No FMI here: the adapter model (adapter_model.c) calls these. Every wait is
  * bounded by a timeout; an error leaves a message in link->error.
+ *
+ * Signals. A signal the process handles (the master's Ctrl-C or SIGTERM) ends
+ * the wait of mvp_link_open and mvp_link_step at once with
+ * MVP_LINK_INTERRUPTED (the reason in link->error), so that the master's
+ * handler runs then, not after the rig's reply or the timeout. An interrupted
+ * step leaves the session open, for mvp_link_close to say BYE; the goodbye
+ * itself is not cut short by a signal (it is bounded by its timeout).
  */
 #ifndef MVP_RIG_LINK_H
 #define MVP_RIG_LINK_H
@@ -52,6 +59,9 @@ typedef struct {
     int rig_status;                  /* status bits of the SENSOR frames received in the last step, OR-ed */
 } mvp_link_counters;
 
+/* What mvp_link_open and mvp_link_step return. */
+enum { MVP_LINK_OK = 0, MVP_LINK_FAILED = -1, MVP_LINK_INTERRUPTED = -2 };
+
 /* Log levels of the link's messages. */
 enum mvp_log_level { MVP_LOG_INFO = 0, MVP_LOG_WARNING = 1, MVP_LOG_ERROR = 2 };
 typedef void (*mvp_link_logger)(void *context, int level, const char *message);
@@ -95,7 +105,10 @@ typedef struct {
 } mvp_link;
 
 /* Connect and shake hands. On success (0) link->reading holds the rig's
- * reading at t0. On failure (-1) link->error says why; nothing stays open. */
+ * reading at t0. On failure (-1) link->error says why; nothing stays open.
+ * Interrupted by a signal (MVP_LINK_INTERRUPTED): one BYE for the session,
+ * best effort (a rig whose WELCOME is still on its way ends it), and nothing
+ * stays open. */
 int mvp_link_open(mvp_link *link);
 
 /* Make a link that owns nothing (call before anything else, e.g. on zeroed memory). */
@@ -103,10 +116,13 @@ void mvp_link_init(mvp_link *link);
 
 /* Hold force[0..5] (N, already limited) over the next `samples` samples.
  * On success (0) link->reading holds the sensor sample at the end of the
- * last one. On failure (-1) the session is closed with a best-effort BYE. */
+ * last one. On failure (-1) the session is closed with a best-effort BYE.
+ * Interrupted by a signal (MVP_LINK_INTERRUPTED) the step is not done and the
+ * session stays open: mvp_link_close then ends it. */
 int mvp_link_step(mvp_link *link, const double force[MVP_COMMAND_CHANNELS], int samples);
 
-/* End the session: BYE until FAREWELL or the reply timeout. Returns 0 when the
+/* End the session: BYE until FAREWELL or the reply timeout plus the rig's
+ * ramp-down time (signals do not shorten that wait). Returns 0 when the
  * rig confirmed (its drive is at zero), -1 otherwise (it will still ramp down
  * by its watchdog). Safe to call on a closed link. */
 int mvp_link_close(mvp_link *link);

@@ -79,7 +79,9 @@ long mvp_udp_receive(mvp_udp *udp, uint8_t *buf, size_t capacity, double timeout
         struct pollfd pfd = {udp->fd, POLLIN, 0};
         int ready = poll(&pfd, 1, wait_ms);
         if (ready < 0) {
-            if (errno == EINTR) continue;
+            /* A handled signal (the master's Ctrl-C, SIGTERM): return, so that the master's
+             * handler runs now, not after the rig's reply or the timeout */
+            if (errno == EINTR) return MVP_UDP_INTERRUPTED;
             snprintf(err, errlen, "poll: %s", strerror(errno));
             return -1;
         }
@@ -93,7 +95,8 @@ long mvp_udp_receive(mvp_udp *udp, uint8_t *buf, size_t capacity, double timeout
             udp->port_unreachable = 1; /* nobody listens there (yet): like silence */
             continue;
         }
-        if (errno == EINTR || errno == EAGAIN || errno == EWOULDBLOCK) continue;
+        if (errno == EINTR) return MVP_UDP_INTERRUPTED;
+        if (errno == EAGAIN || errno == EWOULDBLOCK) continue;
         snprintf(err, errlen, "recv: %s", strerror(errno));
         return -1;
     }

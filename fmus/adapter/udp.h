@@ -25,9 +25,14 @@ int mvp_udp_open(mvp_udp *udp, const char *address, int port, char *err, size_t 
 /* Send one datagram. Returns 0, or -1 (the datagram is lost, as on a network). */
 int mvp_udp_send(mvp_udp *udp, const uint8_t *data, size_t len);
 
+/* What mvp_udp_receive returns when a signal the process handles arrived while it waited. */
+#define MVP_UDP_INTERRUPTED (-2)
+
 /* Wait at most timeout_s (>= 0) for one datagram and copy it to buf.
  * Returns its length (datagrams longer than capacity are truncated to it),
- * 0 if none arrived in time, -1 on a socket error (err filled). */
+ * 0 if none arrived in time, -1 on a socket error (err filled), or
+ * MVP_UDP_INTERRUPTED when a signal with a handler interrupted the wait
+ * (EINTR: the master's Ctrl-C or SIGTERM; the caller decides whether to stop). */
 long mvp_udp_receive(mvp_udp *udp, uint8_t *buf, size_t capacity, double timeout_s, char *err, size_t errlen);
 
 void mvp_udp_close(mvp_udp *udp);

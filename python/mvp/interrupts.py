@@ -10,6 +10,15 @@ first signal any of them received in this process: ``python -m mvp`` installs on
 it imports anything (a Ctrl-C while the modules load), the commands install their own,
 and what no command caught ends at the top with the signal's exit code.
 
+Signals inside C callbacks. Python runs a signal's handler at the next Python code, and while
+an FMU's call is in C that is the FMU's log callback if it logs: a KeyboardInterrupt raised
+there reaches only ctypes, which prints "Exception ignored on calling ctypes callback" and drops
+it. So a function C calls back is marked with :meth:`Interrupts.callback`; a signal handled while
+one runs is kept (:attr:`Interrupts.pending`) and :meth:`Interrupts.raise_pending`, called once
+the FMI call has returned (``mvp.cosim.instance.Instance.check``, after each block of the
+stepping core), raises its KeyboardInterrupt there. The status is decided where it always was: by
+the code that catches that KeyboardInterrupt.
+
 ``with deferred():`` holds those signals back for a block that must not be cut in the
 middle (a Dask cluster's start: cut there, it leaves half-started processes and tracebacks
 at exit) and delivers the first one to the handlers in place once the block is done.
@@ -27,6 +36,10 @@ class Interrupts:
     SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
     #: the first signal any instance received in this process (None: none yet)
     received: int | None = None
+    #: that signal, when it was handled inside a C callback and its KeyboardInterrupt is still to come
+    pending: int | None = None
+    #: code objects of the functions C calls back (:meth:`callback`)
+    _callbacks: set = set()
 
     def __init__(self):
         self.signum: int | None = None
@@ -46,6 +59,24 @@ class Interrupts:
             self.signum = signum
             if Interrupts.received is None:
                 Interrupts.received = signum
+            if _inside_callback(frame):
+                Interrupts.pending = signum           # ctypes would drop the exception: raised later
+                return
+            raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    @classmethod
+    def callback(cls, function):
+        """Mark ``function`` as one that C calls back (a decorator): a signal handled while it (or
+        what it calls) runs is kept for :meth:`raise_pending`."""
+        cls._callbacks.add(function.__code__)
+        return function
+
+    @staticmethod
+    def raise_pending() -> None:
+        """Raise the KeyboardInterrupt of a signal handled inside a C callback, once (nothing when
+        there is none): for the code that called into C, after the call returned."""
+        signum, Interrupts.pending = Interrupts.pending, None
+        if signum is not None:
             raise KeyboardInterrupt(signal.Signals(signum).name)
 
     def _signal(self) -> int | None:
@@ -59,6 +90,15 @@ class Interrupts:
     def describe(self) -> str:
         signum = self._signal()
         return "interrupted by " + (signal.Signals(signum).name if signum else "the user")
+
+
+def _inside_callback(frame) -> bool:
+    """Whether ``frame`` (where the handler runs) is in a function marked by Interrupts.callback."""
+    while frame is not None:
+        if frame.f_code in Interrupts._callbacks:
+            return True
+        frame = frame.f_back
+    return False
 
 
 @contextlib.contextmanager

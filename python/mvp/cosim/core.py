@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from mvp.contract import MAX_SENSORS
+from mvp.interrupts import Interrupts
 from mvp.cosim.campaign import LOG_COLUMNS
 from mvp.paths import BUILD_DIR
 from mvp.noise import AccelerometerNoise
@@ -305,6 +306,7 @@ class SteppingCore:
             self.noise.clipped += c.clipped - before
         if c.stop == STOP_BAD_CALL:
             raise RuntimeError("the stepping core refused its arguments (a bug in mvp.cosim.core)")
+        Interrupts.raise_pending()             # a Ctrl-C an FMU's log callback saw during the block
         return k
 
     @property

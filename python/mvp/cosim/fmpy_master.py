@@ -126,16 +126,27 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
             for inst in instances.values():
                 inst.close()           # the adapter says BYE: the rig ramps down and ends the session
         if p.plant.rig:
-            _add_rig_stats(result, cp.plant_values, cp.rig_sessions)
+            _add_rig_stats(result, cp.plant_values, cp.rig_sessions, instances.get("plant"))
         return result
 
 
-def _add_rig_stats(result: RunResult, adapter_values: dict, sessions: int = 1) -> None:
+def _add_rig_stats(result: RunResult, adapter_values: dict, sessions: int = 1,
+                   adapter: Instance | None = None) -> None:
     """The rig emulator's own counters (and, from the C emulator, its clock's lateness histogram)
-    as the run's ``rig`` entry, once the session has ended (an emulator this process started)."""
+    as the run's ``rig`` entry, once the session has ended (an emulator this process started);
+    ``rig_goodbye``: whether the rig confirmed the end of the session (the adapter's fmi2Terminate)."""
+    wait = 2.0
+    if adapter is not None and adapter.terminate_status is not None:
+        confirmed = adapter.terminate_status == 0          # OK: its FAREWELL came, the drive is at zero
+        result.run["rig_goodbye"] = (
+            "confirmed: the rig ramped its drive to zero and ended the session" if confirmed else
+            "not confirmed within replyTimeout + the rig's ramp-down time: the rig's watchdog ramps its drive down")
+        wait = wait if confirmed else 0.0                  # a rig that did not answer writes no counters now
+    elif adapter is None:
+        wait = 0.0                                         # the adapter never opened this campaign's session
     rig = rig_for_port(adapter_values.get("rigPort", 0))
     if rig is None:
         return
-    stats = rig.stats_after_sessions(sessions)
+    stats = rig.stats_after_sessions(sessions, timeout=wait)
     if stats:
         result.run["rig"] = {"engine": stats.get("engine", "python"), **stats}

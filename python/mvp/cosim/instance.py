@@ -44,6 +44,8 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.logging import addLoggerProxy
 from fmpy.simulation import apply_start_values
 
+from mvp.interrupts import Interrupts
+
 __all__ = ["FMUError", "FMULog", "Instance", "STATUS", "model_description", "model_variables", "value_references"]
 
 STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
@@ -145,6 +147,7 @@ _LOGS: dict[int, FMULog] = {}
 _next_key = iter(range(1, 1 << 62))
 
 
+@Interrupts.callback              # a Ctrl-C handled in here is raised by the next status check
 def _dispatch(env, instance_name, status, category, message) -> None:
     log = _LOGS.get(env or 0)
     if log is not None:
@@ -185,6 +188,8 @@ class Instance:
         self.name, self.path = name, fmu
         self.failed = False            # an FMI call returned Error/Fatal: no fmi2Terminate then
         self._instantiated = self._terminated = False
+        #: what fmi2Terminate returned in :meth:`close` (0 OK, 1 Warning; None: not called, or it failed)
+        self.terminate_status: int | None = None
         self._unzipdir = None
         self.log = log or FMULog()
         if not fmu.is_file():
@@ -234,18 +239,21 @@ class Instance:
         instance failed)."""
         if status > 1:
             self.failed = self.failed or status >= 3
+            Interrupts.raise_pending()       # a signal the FMU's log callback saw: the run was interrupted
             raise FMUError(self.name, call, STATUS.get(status, str(status)), time_s, self.log.problems())
 
     def _fmi(self, call, what: str, time_s: float | None = None):
         """Run one of fmpy's wrapped calls, turning its exception into :class:`FMUError`."""
         try:
-            return call()
+            result = call()
         except FMICallException as exc:
             self.check(int(getattr(exc, "status", 3)) or 3, what, time_s)
             raise   # pragma: no cover - a Warning never raises
         except OSError as exc:          # a crash inside the library that ctypes caught
             self.failed = True
             raise FMUError(self.name, what, "Fatal", time_s, self.log.problems() + [str(exc)]) from None
+        Interrupts.raise_pending()
+        return result
 
     # ---- the Pythonic layer -----------------------------------------------------------
 
@@ -306,7 +314,7 @@ class Instance:
             if self._instantiated:
                 if not self.failed and not self._terminated:
                     with contextlib.suppress(Exception):
-                        self.slave.terminate()
+                        self.terminate_status = int(self.slave.terminate())
                 with contextlib.suppress(Exception):
                     self.slave.fmi2FreeInstance(self.slave.component)
                 self._instantiated = False
