@@ -1,13 +1,15 @@
 """Figures of a campaign (matplotlib, PNG). The numbers come from :mod:`mvp.report`.
 
-- :func:`time_response`: the six accelerations while one drive level is applied
-  (ramp, settling, acquisition window shaded), like the paper's Fig. 5, with a
-  zoom on the end of that window against the target;
+- :func:`time_response`: the six accelerations over the run as a peak-hold envelope
+  (every drive level F_j labelled, its acquisition window shaded, the noise check
+  marked), like the paper's Fig. 5, with a zoom of three periods of the lowest line
+  at the end of the final drive's window against the target;
 - :func:`amplitude_vs_iteration`, :func:`phase_vs_iteration`: every line and DOF
   against iteration, like Figs. 6-7; :func:`errors_vs_iteration`: the largest
   errors on a log scale with the milestones;
 - :func:`spectrum`: amplitude spectrum of the achieved accelerations over the
-  last acquisition window, like Figs. 9-10.
+  last acquisition window, like Figs. 9-10, and each line's amplitude against
+  its target with the verdict's tolerance bands.
 
 Each function takes data and returns a ``matplotlib.figure.Figure``;
 :func:`write_all` saves them atomically next to summary.json.
@@ -23,6 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mvp import report  # noqa: E402
+from mvp.contract import STATES  # noqa: E402
 from mvp.records import IterationRecord, Series  # noqa: E402
 from mvp.scenario import DOF_NAMES, DOF_UNITS, Scenario  # noqa: E402
 from mvp.uncertainty import verdict_tolerances  # noqa: E402
@@ -71,6 +74,7 @@ def time_response(scenario: Scenario, series: Series, records: list[IterationRec
     f, _, _ = report.targets(scenario)
     te, lo, hi = envelope(series.time_s, series.platform_accel, zoom)
     shown = [r for r in records if r.time_s <= series.time_s[-1] + 1e-9]
+    quiet = _state_spans(series, "noiseCheck")
 
     fig, axes = plt.subplots(6, 2, figsize=(13, 11), sharex="col", gridspec_kw={"width_ratios": [2.2, 1]})
     for d in range(6):
@@ -82,6 +86,9 @@ def time_response(scenario: Scenario, series: Series, records: list[IterationRec
             final = r.iteration == rec.iteration
             ax.axvspan(r.time_s - window, r.time_s, color="0.7" if final else "0.88", zorder=0, lw=0,
                        label=("acquisition windows (darker: the zoomed one)" if final else None))
+        for k, (t0, t1) in enumerate(quiet):
+            ax.axvspan(t0, t1, color="C1", alpha=0.12, lw=0, zorder=0,
+                       label="noise check (drive off)" if k == 0 and d == 0 else None)
         ax.set_ylabel(f"{DOF_NAMES[d]} [{DOF_UNITS[d]}]")
         ax.grid(True, lw=0.3)
         az = axes[d, 1]
@@ -97,7 +104,8 @@ def time_response(scenario: Scenario, series: Series, records: list[IterationRec
     for r in shown:                       # drive level F_j is measured in the window that ends at r.time_s
         top.annotate(f"F{r.iteration}", (r.time_s - 0.5 * window, 1.0), xycoords=("data", "axes fraction"),
                      xytext=(0, 2), textcoords="offset points", ha="center", va="bottom", fontsize=8)
-    top.legend(loc="lower left", fontsize=7, ncol=3)
+    handles, labels = top.get_legend_handles_labels()       # below the panels: over them it hides the run
+    axes[-1, 0].legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.32), fontsize=7, ncol=4)
     axes[0, 1].legend(loc="upper right", fontsize=7)
     axes[-1, 0].set_xlabel("time [s]")
     axes[-1, 1].set_xlabel("time [s]")
@@ -107,6 +115,14 @@ def time_response(scenario: Scenario, series: Series, records: list[IterationRec
                  f"and at the final drive F{rec.iteration} against the target (right)", fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def _state_spans(series: Series, name: str) -> list[tuple[float, float]]:
+    """(start, end) in s of every stretch the controller spent in the state ``name`` (Controller.mo's
+    state names, :data:`mvp.contract.STATES`), from the series' state changes."""
+    code = next((c for c, st in STATES.items() if st.name == name), None)
+    ev = list(series.events) + [(float(series.time_s[-1]), -1, -1)]
+    return [(t0, t1) for (t0, _, s0), (t1, _, _) in zip(ev, ev[1:]) if s0 == code and t1 > t0]
 
 
 def _target_waveform(scenario: Scenario, rec: IterationRecord, t: np.ndarray) -> np.ndarray:
