@@ -23,13 +23,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 pytest.importorskip("Basilisk")
 
-from mvp import report, scenario  # noqa: E402
+from mvp import paths, report, scenario  # noqa: E402
 from mvp.cosim import fmpy_master  # noqa: E402
 from mvp.integration import basilisk as bsk  # noqa: E402
 
@@ -228,7 +233,7 @@ def test_the_composite_runs_inside_basilisk_as_on_its_own(composite_mount, trial
     accelerations as the composite stepped alone (it has no base input)."""
     from mvp.integration import composite
     sc = scenario.load(trial2_at_once).with_overrides(noise=False)
-    fmu = composite.build(sc, bsk.paths.BUILD_DIR / "MVPClosedLoop-trial2-at-once.fmu")
+    fmu = composite.build(sc, paths.BUILD_DIR / "MVPClosedLoop-trial2-at-once.fmu")
     alone = composite.simulate(fmu, MOUNT_S, 1e-4)
     got = composite_mount.log["platform"]
     assert np.max(np.abs(alone["platformAccel"])) > 1e-4
@@ -260,3 +265,29 @@ def test_the_example_configs_load():
         cfg = bsk.load(path)
         assert cfg.name == path.stem
         assert all(hm.source for hm in cfg.harmonics)
+
+
+# ---------------------------------------------------------------------------
+# the documented campaign: the figures the integration README gives, from the command it names
+
+INTEGRATION_README = Path(__file__).resolve().parents[1] / "python" / "mvp" / "integration" / "README.md"
+DOCUMENTED = re.compile(r"with noise, the MVP reached\s+\*\*([\d.]+) % / ([\d.]+)°\*\*")
+LAST_LINE = re.compile(r"MVP after iteration 3: max \|amplitude error\| ([\d.]+) %, max \|phase error\| ([\d.]+) deg")
+
+
+def test_the_documented_profile_campaign(tmp_path, simplified_fmu, controller_fmu):
+    """``python -m mvp basilisk profile hr16-four-wheels --simulate`` ends with the figures the README
+    states, to their printed digits (the run is deterministic: fixed seed, fixed Basilisk steps),
+    exit 0, and its last line is the result."""
+    doc = DOCUMENTED.search(INTEGRATION_README.read_text(encoding="utf-8"))
+    assert doc, f"{INTEGRATION_README}: the paragraph with the documented figures is gone"
+    expected = doc.group(1, 2)
+    args = [sys.executable, "-m", "mvp", "basilisk", "profile", "hr16-four-wheels", "--simulate", "--no-plot",
+            "--out", str(tmp_path)]
+    run = subprocess.run(args, capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "python")})
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    last = LAST_LINE.search(run.stdout.strip().splitlines()[-1])
+    assert last, run.stdout[-2000:]
+    digits = [len(e.split(".")[1]) for e in expected]
+    assert (f"{float(last.group(1)):.{digits[0]}f}", f"{float(last.group(2)):.{digits[1]}f}") == expected

@@ -199,7 +199,7 @@ def law_settings(params: dict, platform: model.Platform, sensor_to_dof: np.ndarr
         ident_min_snr=params.get("identMinSnr", 10.0), ident_max_cond=params.get("identMaxCond", 1000.0),
         warn_err_pct=params.get("warnErrPct", 50.0), abort_err_pct=params.get("abortErrPct", 100.0),
         growth_tol_pct=params.get("growthTolPct", 0.5), stall_iterations=params.get("stallIterations", 3),
-        window_max_factor=params.get("windowMaxFactor", 16))
+        window_max_factor=params.get("windowMaxFactor", 16), upper_radius_m=platform.upperRadius)
 
 
 # ---- the closed loop ------------------------------------------------------------------------

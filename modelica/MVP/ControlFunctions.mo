@@ -1668,22 +1668,33 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     end for;
   end phaseCiDeg;
 
-  function guardErrorsPct "100 (measured - target)/max(target, a tenth of the line's largest target): the guards' amplitude errors"
+  function guardErrorsPct "100 (measured - target)/max(target, a tenth of the line's largest target in the DOF's own unit): the guards' amplitude errors"
+    // Translations (m/s2) and rotations (rad/s2) are compared within their own group: a
+    // rotation's size in m/s2 depends on a length. A line whose targets of one group are all
+    // zero judges that group against the other's largest converted at the upper joint circle
+    // (alpha R_p is the translation a rotation alpha gives there).
     input Real amp[48];
     input Real targetAmp[48];
     input Integer nLines;
+    input Real upperRadius(unit = "m") "R_p: converts between the two groups";
     output Real e[48](each unit = "%");
   protected
-    Real lineMax;
+    Real maxTranslation;
+    Real maxRotation;
+    Real reference;
   algorithm
     for i in 1:8 loop
-      lineMax := 0.0;
-      for c in 1:6 loop
-        lineMax := max(lineMax, targetAmp[(i - 1)*6 + c]);
+      maxTranslation := 0.0;
+      maxRotation := 0.0;
+      for c in 1:3 loop
+        maxTranslation := max(maxTranslation, targetAmp[(i - 1)*6 + c]);
+        maxRotation := max(maxRotation, targetAmp[(i - 1)*6 + c + 3]);
       end for;
       for c in 1:6 loop
-        e[(i - 1)*6 + c] := if i > nLines or lineMax <= 0.0 then 0.0
-          else 100.0*(amp[(i - 1)*6 + c] - targetAmp[(i - 1)*6 + c])/max(targetAmp[(i - 1)*6 + c], 0.1*lineMax);
+        reference := if c <= 3 then (if maxTranslation > 0.0 then maxTranslation else maxRotation*upperRadius)
+          else (if maxRotation > 0.0 then maxRotation else maxTranslation/upperRadius);
+        e[(i - 1)*6 + c] := if i > nLines or reference <= 0.0 then 0.0
+          else 100.0*(amp[(i - 1)*6 + c] - targetAmp[(i - 1)*6 + c])/max(targetAmp[(i - 1)*6 + c], 0.1*reference);
       end for;
     end for;
   end guardErrorsPct;

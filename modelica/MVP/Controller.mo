@@ -685,7 +685,7 @@ equation
 
     // ---- guards and noise-aware finishing (drive-level windows) ----------------------------
     // the guards judge a DOF whose target is below a tenth of its line's largest by that tenth
-    guardErr = ControlFunctions.guardErrorsPct(newAmp, targetAmp, nLines);
+    guardErr = ControlFunctions.guardErrorsPct(newAmp, targetAmp, nLines, upperRadius);
     newGuardErr = ControlFunctions.maxAbs(guardErr);
     errRe = relRe - pre(targetRe);
     errIm = relIm - pre(targetIm);

@@ -48,7 +48,7 @@ TOOLS = {
     "spacecraft": ("mvp.integration.spacecraft", "the spacecraft-level example"),
     "sensors": ("mvp.sensors", "accelerometer layouts: condition number and noise amplification per DOF"),
     "study": ("mvp.study", "robustness study: many campaigns with drawn plant parameters, on Dask"),
-    "basilisk": ("mvp.integration.basilisk", "Basilisk: a test profile from a spacecraft, and the MVP inside one"),
+    "basilisk": ("mvp.integration.basilisk.cli", "Basilisk: a test profile from a spacecraft, and the MVP inside one"),
     "export": ("mvp.fmu.export", "regenerate the source FMUs from modelica/ (make export)"),
     "build": ("mvp.fmu.build", "compile the source FMUs into fmus/build (make fmus)"),
 }

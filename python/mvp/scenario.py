@@ -141,6 +141,7 @@ from typing import Any, Mapping
 from mvp import contract
 from mvp.contract import DOF_NAMES, DOF_UNITS, MAX_LINES, start_values  # noqa: F401  (re-exported)
 from mvp.paths import SCENARIOS_DIR
+from mvp.tables import ScenarioError, Table, field_error, read_toml  # noqa: F401  (ScenarioError re-exported)
 from mvp.rig.settings import RIG_SETTINGS_DEFAULTS, RIG_SETTINGS_RULES, rig_setting_problem
 
 COUPLINGS = ("gauss-seidel", "jacobi")
@@ -159,36 +160,6 @@ MAX_TARGET_PHASE_DEG = 360.0
 #: (settleTime, windowTime, rampTime, initialRampTime) below 1e4 s, tolerances and secantMinStep
 #: below 1e6, forceLimit below 1e9 N, samplePeriod below 1 s
 _FMU_MAX_TIME_S, _FMU_MAX_TOLERANCE, _FMU_MAX_FORCE_N, _FMU_MAX_STEP_S = 1.0e4, 1.0e6, 1.0e9, 1.0
-
-
-class ScenarioError(ValueError):
-    """A scenario file that cannot be run: names the file, the field and what was expected.
-
-    ``origin`` is ``"command line"`` for a value given by :meth:`Scenario.with_overrides` (the
-    field then carries its option, e.g. ``simulation.stop_time_s (--stop-time)``), else None."""
-
-    def __init__(self, path: Path | str, field_name: str, expected: str, got: Any = dataclasses.MISSING,
-                 *, origin: str | None = None):
-        self.path = Path(path)
-        self.field = field_name
-        self.expected = expected
-        self.origin = origin
-        message = f"{self.path}: field '{field_name}'"
-        if origin:
-            message += f" (from the {origin})"
-        message += f": expected {expected}"
-        if got is not dataclasses.MISSING:
-            message += f", got {got!r}"
-        super().__init__(message)
-
-
-def _field_error(path: Path, name: str, expected: str, got: Any = dataclasses.MISSING,
-                 origins: Mapping[str, str] | None = None) -> ScenarioError:
-    """The error for field ``name``, labelled with its command-line option if ``origins`` has it."""
-    option = (origins or {}).get(name)
-    if option:
-        return ScenarioError(path, f"{name} ({option})", expected, got, origin="command line")
-    return ScenarioError(path, name, expected, got)
 
 
 @dataclass(frozen=True)
@@ -360,7 +331,7 @@ class Scenario:
             raw_noise["seed"] = seed
         if noise is not None:
             if not isinstance(noise, bool):
-                raise _field_error(self.path, "noise", "True or False (False: no noise)", noise, origins)
+                raise field_error(self.path, "noise", "True or False (False: no noise)", noise, origins)
             if not noise:
                 raw_noise = dataclasses.asdict(NoiseSpec(seed=raw_noise["seed"]))
         if max_iterations is not None:
@@ -369,10 +340,10 @@ class Scenario:
             raw_simulation["stop_time_s"] = stop_time_s
         if update_law is not None:
             raw_controller["update_law"] = update_law
-        new_plant = _plant(_Table(self.path, "plant", raw_plant, origins))
-        new_controller = _controller(_Table(self.path, "controller", raw_controller, origins))
-        new_simulation = _simulation(_Table(self.path, "simulation", raw_simulation, origins))
-        new_noise = _noise(_Table(self.path, "noise", raw_noise, origins))
+        new_plant = _plant(Table(self.path, "plant", raw_plant, origins))
+        new_controller = _controller(Table(self.path, "controller", raw_controller, origins))
+        new_simulation = _simulation(Table(self.path, "simulation", raw_simulation, origins))
+        new_noise = _noise(Table(self.path, "noise", raw_noise, origins))
         _check_consistency(self.path, new_plant, new_controller, self.lines, new_simulation, self.rig, origins)
         return dataclasses.replace(self, plant=new_plant, controller=new_controller, simulation=new_simulation,
                                    noise=new_noise)
@@ -469,119 +440,6 @@ def warnings(scenario: Scenario) -> list[str]:
 
 
 # ---------------------------------------------------------------------------
-# reading a TOML table field by field
-
-class _Table:
-    """A TOML table being validated: takes fields by name and rejects leftovers. ``origins``
-    maps full field names to the command-line option that gave their value (see with_overrides)."""
-
-    def __init__(self, path: Path, prefix: str, data: Any, origins: Mapping[str, str] | None = None):
-        self.path, self.prefix, self.origins = path, prefix, dict(origins or {})
-        if not isinstance(data, dict):
-            raise _field_error(path, prefix or "<file>", "a table", data, self.origins)
-        self.data = dict(data)
-
-    def _name(self, key: str) -> str:
-        return f"{self.prefix}.{key}" if self.prefix else key
-
-    def error(self, key: str, expected: str, got: Any = dataclasses.MISSING) -> ScenarioError:
-        return _field_error(self.path, self._name(key), expected, got, self.origins)
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def raw(self, key: str, default: Any = dataclasses.MISSING) -> Any:
-        if key not in self.data:
-            if default is dataclasses.MISSING:
-                raise self.error(key, "this field (it is missing)")
-            return default
-        return self.data.pop(key)
-
-    def table(self, key: str, optional: bool = False) -> "_Table":
-        if optional and key not in self.data:
-            return _Table(self.path, self._name(key), {}, self.origins)
-        return _Table(self.path, self._name(key), self.raw(key), self.origins)
-
-    def string(self, key: str, choices: tuple[str, ...] | None = None) -> str:
-        value = self.raw(key)
-        if not isinstance(value, str) or not value.strip():
-            raise self.error(key, "a non-empty string", value)
-        if choices is not None and value not in choices:
-            raise self.error(key, "one of " + ", ".join(repr(c) for c in choices), value)
-        return value
-
-    def number(self, key: str, *, minimum: float | None = None, maximum: float | None = None,
-               strict_minimum: bool = False, strict_maximum: bool = False, default: Any = dataclasses.MISSING,
-               what: str = "a number", why: str = "") -> float:
-        value = self.raw(key, default)
-        bounds = []
-        if minimum is not None:
-            bounds.append(f"{'>' if strict_minimum else '>='} {minimum:g}")
-        if maximum is not None:
-            bounds.append(f"{'<' if strict_maximum else '<='} {maximum:g}")
-        expected = f"{what} {' and '.join(bounds)}" if bounds else what
-        if why:
-            expected += f" ({why})"
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise self.error(key, expected, value)
-        value = float(value)
-        if minimum is not None and (value < minimum or (strict_minimum and value == minimum)):
-            raise self.error(key, expected, value)
-        if maximum is not None and (value > maximum or (strict_maximum and value == maximum)):
-            raise self.error(key, expected, value)
-        return value
-
-    def integer(self, key: str, *, minimum: int | None = None, maximum: int | None = None,
-                default: Any = dataclasses.MISSING) -> int:
-        value = self.raw(key, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(key, "an integer", value)
-        if minimum is not None and value < minimum:
-            raise self.error(key, f"an integer >= {minimum}" + (f" and <= {maximum}" if maximum is not None else ""),
-                             value)
-        if maximum is not None and value > maximum:
-            raise self.error(key, (f"an integer >= {minimum} and" if minimum is not None else "an integer")
-                             + f" <= {maximum}", value)
-        return value
-
-    def vector6(self, key: str, what: str, minimum: float | None = None,
-                maximum: float | None = None, why: str = "") -> tuple[float, ...]:
-        value = self.raw(key)
-        ok = (isinstance(value, list) and len(value) == 6
-              and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value))
-        if not ok:
-            raise self.error(key, f"6 numbers ({what}, finite) in the order {' '.join(DOF_NAMES)}", value)
-        low = minimum if minimum is not None else -math.inf
-        high = maximum if maximum is not None else math.inf
-        if any(not low <= v <= high for v in value):
-            if minimum is not None and maximum is not None:
-                bounds = f"from {minimum:g} to {maximum:g}"
-            else:
-                bounds = f">= {minimum:g}" if minimum is not None else f"<= {maximum:g}"
-            raise self.error(key, f"6 numbers {bounds} ({what}{'; ' + why if why else ''})", value)
-        return tuple(float(v) for v in value)
-
-    def parameters(self) -> dict[str, Any]:
-        """The rest of the table as FMU parameter start values (numbers or arrays of numbers)."""
-        out: dict[str, Any] = {}
-        for key in list(self.data):
-            value = self.data.pop(key)
-            scalar_ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-            array_ok = (isinstance(value, list) and value and all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value))
-            if not (scalar_ok or array_ok):
-                raise self.error(key, "a number or an array of numbers (an FMU parameter value)", value)
-            out[key] = [float(v) for v in value] if isinstance(value, list) else float(value)
-        return out
-
-    def finish(self) -> None:
-        """Reject keys nobody asked for (typos would otherwise be silently ignored)."""
-        if self.data:
-            key = sorted(self.data)[0]
-            raise self.error(key, "no such field (unknown key; check its spelling)")
-
-
-# ---------------------------------------------------------------------------
 # names, paths, files
 
 def is_plain_name(text: Any) -> bool:
@@ -648,13 +506,13 @@ def load(name_or_path: str | Path) -> Scenario:
 # ---------------------------------------------------------------------------
 # the tables: one definition of every field's rule, used for the file and for the overrides
 
-def _plant(t: _Table) -> PlantSpec:
+def _plant(t: Table) -> PlantSpec:
     spec = PlantSpec(fmu=t.string("fmu"), parameters=t.table("parameters", optional=True).parameters())
     t.finish()
     return spec
 
 
-def _controller(t: _Table) -> ControllerSpec:
+def _controller(t: Table) -> ControllerSpec:
     fmu_time = dict(maximum=_FMU_MAX_TIME_S, strict_maximum=True, what="a time in s")
     tolerance = dict(minimum=0.0, maximum=_FMU_MAX_TOLERANCE, strict_maximum=True)
     spec = ControllerSpec(
@@ -684,7 +542,7 @@ def _controller(t: _Table) -> ControllerSpec:
     return spec
 
 
-def _guards(t: _Table) -> dict[str, Any]:
+def _guards(t: Table) -> dict[str, Any]:
     """The optional fields of the noise check, the identification, the guards and the finishing
     (absent: None, the controller FMU's default)."""
     def opt(key, parse, **rule):
@@ -709,27 +567,27 @@ def _guards(t: _Table) -> dict[str, Any]:
     )
 
 
-def _lines(path: Path, raw_lines: Any, top: _Table) -> list[Line]:
+def _lines(path: Path, raw_lines: Any, top: Table) -> list[Line]:
     if not isinstance(raw_lines, list) or not 1 <= len(raw_lines) <= MAX_LINES:
         raise top.error("line", f"1 to {MAX_LINES} [[line]] tables",
                         f"{len(raw_lines)} lines" if isinstance(raw_lines, list) else raw_lines)
     lines = []
     for i, raw in enumerate(raw_lines):
-        lt = _Table(path, f"line[{i + 1}]", raw)
+        lt = Table(path, f"line[{i + 1}]", raw)
         lines.append(Line(
             frequency_Hz=lt.number("frequency_Hz", minimum=0.0, strict_minimum=True, what="a frequency in Hz"),
-            amplitude=lt.vector6("amplitude", "amplitudes, m/s2 and rad/s2", minimum=0.0,
+            amplitude=lt.vector("amplitude", 6, "amplitudes, m/s2 and rad/s2", names=DOF_NAMES, minimum=0.0,
                                  maximum=MAX_TARGET_AMPLITUDE,
                                  why=f"{MAX_TARGET_AMPLITUDE:g} m/s2 is about 100 g, far beyond any "
                                      f"micro-vibration target: mvp.scenario.MAX_TARGET_AMPLITUDE"),
-            phase_deg=lt.vector6("phase_deg", "sine phases in deg", minimum=-MAX_TARGET_PHASE_DEG,
+            phase_deg=lt.vector("phase_deg", 6, "sine phases in deg", names=DOF_NAMES, minimum=-MAX_TARGET_PHASE_DEG,
                                  maximum=MAX_TARGET_PHASE_DEG),
         ))
         lt.finish()
     return lines
 
 
-def _simulation(t: _Table) -> SimulationSpec:
+def _simulation(t: Table) -> SimulationSpec:
     spec = SimulationSpec(
         step_s=t.number("step_s", minimum=0.0, strict_minimum=True, maximum=_FMU_MAX_STEP_S, strict_maximum=True,
                         what="a step in s"),
@@ -740,7 +598,7 @@ def _simulation(t: _Table) -> SimulationSpec:
     return spec
 
 
-def _noise(t: _Table) -> NoiseSpec:
+def _noise(t: Table) -> NoiseSpec:
     spec = NoiseSpec(
         seed=t.integer("seed", minimum=0),
         density=t.number("density", minimum=0.0, what="a noise density in (m/s2)/sqrt(Hz)"),
@@ -756,7 +614,7 @@ def _noise(t: _Table) -> NoiseSpec:
 def parse(data: dict[str, Any], path: Path | str) -> Scenario:
     """Validate the TOML content ``data`` of the file ``path`` into a :class:`Scenario`."""
     path = Path(path)
-    top = _Table(path, "", data)
+    top = Table(path, "", data)
 
     name = top.string("name")
     if not is_plain_name(name):
@@ -793,7 +651,7 @@ def parse(data: dict[str, Any], path: Path | str) -> Scenario:
                     acquisition=acquisition)
 
 
-def _acquisition(t: _Table) -> AcquisitionSpec:
+def _acquisition(t: Table) -> AcquisitionSpec:
     """The ``[acquisition]`` table: the chain between the platform and the samples."""
     spec = AcquisitionSpec(
         delay_samples=t.number("delay_samples", minimum=0.0, maximum=1000.0, what="a delay in samples"),
@@ -816,7 +674,7 @@ def _acquisition(t: _Table) -> AcquisitionSpec:
 SENSOR_PARAMETERS = ("nSensors", "sensorPosition", "sensorDirection")
 
 
-def _sensors(t: _Table) -> SensorSpec:
+def _sensors(t: Table) -> SensorSpec:
     """The ``[sensors]`` table (empty: the defaults, six channels)."""
     if not t.data:
         return SensorSpec()
@@ -871,7 +729,7 @@ def _sensors(t: _Table) -> SensorSpec:
     return spec
 
 
-def _sensor_class(t: _Table) -> dict[str, Any]:
+def _sensor_class(t: Table) -> dict[str, Any]:
     """The sensors' tolerance class and the calibration of ``[sensors]``."""
     keys = ("sensitivity_tolerance", "transverse_tolerance", "misalignment_deg")
     given = [k for k in keys if t.has(k)]
@@ -902,13 +760,13 @@ def _sensor_class(t: _Table) -> dict[str, Any]:
     return out
 
 
-def _sensor_faults(t: _Table, n: int) -> tuple[SensorFault, ...]:
+def _sensor_faults(t: Table, n: int) -> tuple[SensorFault, ...]:
     raw = t.raw("fault", [])
     if not isinstance(raw, list):
         raise t.error("fault", "[[sensors.fault]] tables", raw)
     faults = []
     for i, item in enumerate(raw):
-        ft = _Table(t.path, f"{t.prefix}.fault[{i + 1}]", item, t.origins)
+        ft = Table(t.path, f"{t.prefix}.fault[{i + 1}]", item, t.origins)
         faults.append(SensorFault(
             channel=ft.integer("channel", minimum=1, maximum=n),
             gain=ft.number("gain", minimum=0.0, maximum=10.0, default=1.0),
@@ -920,7 +778,7 @@ def _sensor_faults(t: _Table, n: int) -> tuple[SensorFault, ...]:
     return tuple(faults)
 
 
-def _rig_settings(t: _Table) -> dict[str, Any]:
+def _rig_settings(t: Table) -> dict[str, Any]:
     """The ``[rig]`` table, checked against the rig emulator's settings, their types and their
     ranges (mvp.rig.settings.RIG_SETTINGS_RULES: the modes, probabilities 0..1, a real-time factor
     > 0, times >= 0)."""
@@ -945,7 +803,7 @@ def _check_consistency(path: Path, plant: PlantSpec, c: ControllerSpec, lines: l
     delay below the settling time, enough time for one acquisition (unless the time limit came
     from the command line: a short run on purpose)."""
     def error(name: str, expected: str, got: Any = dataclasses.MISSING) -> ScenarioError:
-        return _field_error(path, name, expected, got, origins)
+        return field_error(path, name, expected, got, origins)
 
     nyquist = 0.5 / s.step_s
     freqs = [ln.frequency_Hz for ln in lines]

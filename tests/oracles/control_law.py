@@ -114,6 +114,7 @@ class LawSettings:
     residual_limit: float = 4.0       # residualLimit: score beyond its square (with a noise check) ...
     sensor_tol_pct: float = 0.5       # sensorTolPct: ... and apparent error beyond it: inconsistent
     sensor_action: int = 1            # sensorAction: 0 warn, 1 warn and exclude
+    upper_radius_m: float = 0.120     # upperRadius: the guards convert rotations and translations there
 
     def __post_init__(self):
         if self.sensor_matrix is None and self.sensor_to_dof is None:
@@ -392,11 +393,19 @@ def confidence_95(measured: np.ndarray, noise_power: np.ndarray, s: LawSettings)
     return amp_ci, np.where(s.target_amp > 0, phase_ci, 0.0)
 
 
-def guard_errors_pct(meas_amp: np.ndarray, target_amp: np.ndarray) -> np.ndarray:
+def guard_errors_pct(meas_amp: np.ndarray, target_amp: np.ndarray, upper_radius_m: float) -> np.ndarray:
     """The guards' amplitude errors: 100 (measured - target)/max(target, a tenth of the line's
-    largest target), so that a DOF with a tiny target is not aborted for a tiny absolute error."""
-    scale = np.maximum(target_amp, 0.1 * target_amp.max(axis=1, keepdims=True))
-    return 100.0 * (meas_amp - target_amp) / scale
+    largest target of the same kind), so that a DOF with a tiny target is not aborted for a tiny
+    absolute error. Translations and rotations are compared within their kind; a line whose
+    targets of one kind are all zero judges that kind against the other's largest, converted at
+    the upper joint circle (alpha R_p)."""
+    largest_translation = target_amp[:, :3].max(axis=1, keepdims=True)
+    largest_rotation = target_amp[:, 3:].max(axis=1, keepdims=True)
+    translation_ref = np.where(largest_translation > 0, largest_translation, largest_rotation * upper_radius_m)
+    rotation_ref = np.where(largest_rotation > 0, largest_rotation, largest_translation / upper_radius_m)
+    reference = np.concatenate([np.repeat(translation_ref, 3, axis=1), np.repeat(rotation_ref, 3, axis=1)], axis=1)
+    scale = np.maximum(target_amp, 0.1 * reference)
+    return np.where(reference > 0, 100.0 * (meas_amp - target_amp) / np.where(scale > 0, scale, 1.0), 0.0)
 
 
 def error_norm_pct(error: np.ndarray, s: LawSettings) -> float:
@@ -743,7 +752,7 @@ def _evaluate(s, run, guard, state, iteration, tick, measured, clock, current, H
     noise_norm = error_norm_pct(np.sqrt(run.noise_power), s)
     grew = (not excluded and iteration >= 1
             and ev.error_norm_pct > guard.best_norm + max(s.growth_tol_pct, 3.0 * noise_norm))
-    guard_err = np.max(np.abs(guard_errors_pct(amp, s.target_amp)))
+    guard_err = np.max(np.abs(guard_errors_pct(amp, s.target_amp, s.upper_radius_m)))
     if guard_err > s.warn_err_pct:
         run.warnings += 1
     if not valid:

@@ -60,7 +60,8 @@ from typing import Any
 
 from mvp import scenario as scen
 from mvp.paths import SCENARIOS_DIR
-from mvp.scenario import Scenario, ScenarioError, _Table
+from mvp.scenario import Scenario, ScenarioError
+from mvp.tables import Table
 
 __all__ = ["StudyError", "Distribution", "Draw", "Study", "load", "parse", "study_path", "available", "STUDIES_DIR",
            "DISTRIBUTIONS"]
@@ -225,30 +226,12 @@ def load(name_or_path: str | Path) -> Study:
     return parse(data, path)
 
 
-class _StudyTable(_Table):
-    """The scenario reader's field rules, raising :class:`StudyError`."""
-
-    def __init__(self, path: Path, prefix: str, data: Any):
-        if not isinstance(data, dict):
-            raise StudyError(path, prefix or "<file>", "a table", data)
-        super().__init__(path, prefix, data)
-
-    def error(self, key: str, expected: str, got: Any = dataclasses.MISSING) -> StudyError:
-        return StudyError(self.path, self._name(key), expected, got)
-
-    def table(self, key: str, optional: bool = False) -> "_StudyTable":
-        if optional and key not in self.data:
-            return _StudyTable(self.path, self._name(key), {})
-        return _StudyTable(self.path, self._name(key), self.raw(key))
-
-    def boolean(self, key: str, default: bool) -> bool:
-        value = self.raw(key, default)
-        if not isinstance(value, bool):
-            raise self.error(key, "true or false", value)
-        return value
+def _study_table(path: Path, prefix: str, data: Any) -> Table:
+    """The scenario reader's field rules (:class:`mvp.tables.Table`), raising :class:`StudyError`."""
+    return Table(path, prefix, data, error_class=StudyError)
 
 
-def _base_scenario(top: _StudyTable, path: Path) -> tuple[str, Scenario]:
+def _base_scenario(top: Table, path: Path) -> tuple[str, Scenario]:
     ref = top.string("base")
     target = ref if scen.is_plain_name(ref) else (path.parent / ref)
     try:
@@ -258,7 +241,7 @@ def _base_scenario(top: _StudyTable, path: Path) -> tuple[str, Scenario]:
                          f"study file) [{exc}]", ref) from None
 
 
-def _distribution(t: _StudyTable, *, array: bool) -> Distribution:
+def _distribution(t: Table, *, array: bool) -> Distribution:
     kind = t.string("distribution", tuple(DISTRIBUTIONS))
     nums = {k: t.number(k) for k in DISTRIBUTIONS[kind]}
     relative = t.boolean("relative", False)
@@ -309,7 +292,7 @@ def _fmu_parameters(model_description) -> tuple[dict[str, float], dict[str, list
     return scalars, {k: [d[i] for i in sorted(d)] for k, d in arrays.items()}, other
 
 
-def _parameters(t: _StudyTable, base: Scenario, model_description, path: Path, model: str) -> list[Draw]:
+def _parameters(t: Table, base: Scenario, model_description, path: Path, model: str) -> list[Draw]:
     """The ``[parameters]`` draws, checked against the plant FMU ``model``'s settable parameters."""
     scalars, arrays, other = _fmu_parameters(model_description)
     known = sorted(scalars) + [f"{k}[{len(v)}]" for k, v in sorted(arrays.items())]
@@ -370,7 +353,7 @@ def _check_range(path: Path, field_name: str, key: str, dist: Distribution, nomi
 def parse(data: dict[str, Any], path: Path | str) -> Study:
     """Validate the TOML content ``data`` of the study file ``path`` into a :class:`Study`."""
     path = Path(path)
-    top = _StudyTable(path, "", data)
+    top = _study_table(path, "", data)
     name = top.string("name")
     if not scen.is_plain_name(name):
         raise top.error("name", "a plain name (ASCII letters, digits, '-' and '_'; it names the results folder)",

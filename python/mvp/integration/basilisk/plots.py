@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from mvp.integration.basilisk.profile import scenario_lines
+from mvp.report import amplitude_spectrum
 from mvp.scenario import DOF_NAMES, DOF_UNITS
 
 
@@ -20,8 +22,6 @@ def profile_figure(p, record=None):
     """Per DOF: the mounting point's amplitude spectrum over the Basilisk window (grey), the candidate
     lines (kept: filled; below their floor or left out: crosses), the floor (dashed), the band, and the
     MVP's achieved amplitudes after its last iteration (open circles, the master's true phasors)."""
-    from mvp.integration.basilisk import scenario_lines
-    from mvp.report import amplitude_spectrum
     plt = _plt()
     cfg = p.config
     h = cfg.spacecraft.step_s
