@@ -22,8 +22,10 @@ __all__ = ["report_html", "FIGURES"]
 FIGURES = (("errors_vs_iteration.png", "Measured and true errors against the iteration"),
            ("amplitude_vs_iteration.png", "Amplitudes against the iteration"),
            ("phase_vs_iteration.png", "Relative phases against the iteration"),
-           ("spectrum.png", "Spectrum at the final drive, with the targets"),
-           ("time_response.png", "Time response at the final drive"))
+           ("spectrum.png", "Spectrum at the final drive, with the targets; below, each line against the "
+                            "tolerance bands"),
+           ("time_response.png", "Time response over the run, every drive level labelled, and at the final drive "
+                                 "against the target"))
 
 _STYLE = """body{font-family:sans-serif;max-width:70em;margin:2em auto;color:#222}
 table{border-collapse:collapse;margin:0.5em 0 1.5em}td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}
