@@ -40,9 +40,7 @@ and instrument amplitudes and their ratio, the transmissibility) and
 from __future__ import annotations
 
 import ctypes
-import math
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,6 +54,7 @@ from mvp.cosim.instance import Instance
 from mvp.report import line_phasors, targets
 from mvp.writer import write_json
 from mvp.scenario import DOF_NAMES, DOF_UNITS, Scenario, ScenarioError, load as load_mvp_scenario, start_values
+from mvp.tables import Table, read_toml
 
 INSTRUMENT_MODEL = "InstrumentOnIsolator"
 #: logged vectors: (key, FMU ("mvp" | "instrument"), variable, size)
@@ -84,35 +83,21 @@ def load(name_or_path: str | Path) -> SpacecraftScenario:
     path = Path(name_or_path)
     if not path.suffix:
         path = SPACECRAFT_DIR / f"{path.name}.toml"
-    if not path.exists():
-        raise ScenarioError(path, "<file>", "an existing spacecraft scenario file")
-    data = tomllib.loads(path.read_text(encoding="utf-8"))
-    known = {"name", "title", "mvp_scenario", "mounting_height_m", "stop_time_s", "assumptions", "instrument"}
-    for key in data:
-        if key not in known:
-            raise ScenarioError(path, key, "no such field (one of: " + ", ".join(sorted(known)) + ")")
-    for key in ("name", "title", "mvp_scenario"):
-        if not isinstance(data.get(key), str) or not data[key].strip():
-            raise ScenarioError(path, key, "a non-empty string", data.get(key))
-    if data["name"] != path.stem:
-        raise ScenarioError(path, "name", f"the file's stem {path.stem!r}", data["name"])
-    numbers = {}
-    for key in ("mounting_height_m", "stop_time_s"):
-        v = data.get(key)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-            raise ScenarioError(path, key, "a number >= 0", v)
-        numbers[key] = float(v)
-    instrument = data.get("instrument", {})
-    if not isinstance(instrument, dict):
-        raise ScenarioError(path, "instrument", "a table of InstrumentOnIsolator parameters", instrument)
-    mvp = load_mvp_scenario(data["mvp_scenario"]).with_overrides(noise=False)
-    steps = numbers["stop_time_s"] / mvp.simulation.step_s
-    if numbers["stop_time_s"] <= 0 or abs(steps - round(steps)) > 1e-6 * steps:
-        raise ScenarioError(path, "stop_time_s", "a positive whole number of the MVP scenario's step_s",
-                            numbers["stop_time_s"])
-    return SpacecraftScenario(name=data["name"], path=path, title=data["title"], mvp=mvp,
-                              mounting_height_m=numbers["mounting_height_m"], stop_time_s=numbers["stop_time_s"],
-                              instrument=instrument, assumptions=tuple(data.get("assumptions", ())))
+    top = Table(path, "", read_toml(path, "spacecraft scenario file"))
+    name, title = top.string("name"), top.string("title")
+    if name != path.stem:
+        raise top.error("name", f"the file's stem {path.stem!r}", name)
+    mvp = load_mvp_scenario(top.string("mvp_scenario")).with_overrides(noise=False)
+    mounting_height_m = top.number("mounting_height_m", minimum=0.0)
+    stop_time_s = top.number("stop_time_s", minimum=0.0, strict_minimum=True)
+    steps = stop_time_s / mvp.simulation.step_s
+    if abs(steps - round(steps)) > 1e-6 * steps:
+        raise top.error("stop_time_s", "a positive whole number of the MVP scenario's step_s", stop_time_s)
+    instrument = top.table("instrument", optional=True).parameters()
+    assumptions = top.strings("assumptions", default=[])
+    top.finish()
+    return SpacecraftScenario(name=name, path=path, title=title, mvp=mvp, mounting_height_m=mounting_height_m,
+                              stop_time_s=stop_time_s, instrument=instrument, assumptions=assumptions)
 
 
 def composite_fmu(sc: SpacecraftScenario) -> Path:
