@@ -163,6 +163,7 @@ def test_a_saturated_adc_is_counted_and_the_run_fails(tmp_path, simplified_fmu, 
     r = mvp("simulate", path, "--out", out, "--no-plots")
     s = summary(runs(out)[0])
     assert s["adc_clipped_samples"] > 0
+    assert s["adc_clipped_channels"][0]["fraction"] > 0.5 and "sensorAccel[" in s["message"]   # which, how often
     assert "clipped" in r.stderr
     assert r.returncode != 0 and s["status"] not in ("max-iterations", "converged"), s["status"]
 

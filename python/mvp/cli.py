@@ -386,6 +386,8 @@ def measure_frf(args: argparse.Namespace) -> int:
                 np.savez_compressed(fh, **arrays)
         _atomic(out / "frf.npz", savez)
         write_json(out / "summary.json", {"scenario": sc.name, "plant_fmu": str(p.plant.fmu),
+                                          "status": "clipped" if result.adc_clipped else "measured",
+                                          "adc_clipped": result.adc_clipped,
                                           "settings": settings, "noise": not args.no_noise,
                                           "against_the_controllers_model": table,
                                           "min_coherence": float(np.nanmin(result.coherence)),
@@ -419,6 +421,8 @@ def measure_frf(args: argparse.Namespace) -> int:
               f", {row['max_phase_error_deg']:.2f} deg; coherence >= {row['min_coherence']:.4f}, "
               f"cond(Gxx) {row['condition']:.3g}")
     print(f"{sc.name}: FRF written to {out}")
+    if result.adc_clipped:               # flagged, not trusted: the summary says "clipped"
+        return _fail(f"frf: {frf.saturation_text(result.adc_clipped)}", 1)
     return 0
 
 

@@ -39,7 +39,10 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["FRFSettings", "FRFResult", "multisine", "h1", "at_frequencies", "line_comparison",
-           "incoherence_for_random_error"]
+           "incoherence_for_random_error", "adc_saturation", "saturation_text", "FIT_FRACTION"]
+
+#: the share of the ADC's full scale the suggested drive level puts the sensors' peak at
+FIT_FRACTION = 0.8
 
 
 @dataclass(frozen=True)
@@ -90,6 +93,7 @@ class FRFResult:
     coherence: np.ndarray              # (nf, 6): multiple coherence of each DOF
     condition: np.ndarray              # (nf,): condition number of Gxx
     true_accel_per_force: np.ndarray | None = None   # from the plant's true platformAccel (simulation only)
+    adc_clipped: dict | None = None    # the ADC clipped during the recording: adc_saturation(); None if not
 
 
 def multisine(s: FRFSettings, step_s: float) -> tuple[np.ndarray, np.ndarray, slice]:
@@ -151,6 +155,39 @@ def incoherence_for_random_error(relative_error: float, averages: int, inputs: i
         raise ValueError(f"frf: {averages} averages leave no degree of freedom beyond {inputs} inputs")
     x = 2 * n * relative_error ** 2
     return x / (1 + x)
+
+
+def adc_saturation(noise, acquired: np.ndarray, clean: np.ndarray, recorded: np.ndarray,
+                   leg_force_rms_N: float) -> dict | None:
+    """Whether the acquisition's ADC (``noise``, an :class:`mvp.noise.AccelerometerNoise`) clipped in
+    the recorded samples of a measurement (None if it did not): ``channels`` (each clipped sensor
+    channel and its fraction of the recorded samples, :meth:`~mvp.noise.AccelerometerNoise.clipped_channels`),
+    ``full_scale`` (m/s2), ``peak`` (the largest clean sensor signal, m/s2) and ``fit_level_N``, the
+    drive level that puts that peak at :data:`FIT_FRACTION` of full scale (the plant is linear: the
+    response scales with the level), rounded down to two digits. A clipped periodic drive stays
+    periodic, so the coherence does not show it; the estimate is still wrong."""
+    if noise is None:
+        return None
+    channels = noise.clipped_channels(acquired[recorded])
+    if not channels:
+        return None
+    full_scale = float(noise.spec.adc_full_scale)
+    peak = float(np.max(np.abs(clean[recorded][:, :noise.channels])))
+    fit = leg_force_rms_N * FIT_FRACTION * full_scale / peak if peak > 0 else leg_force_rms_N
+    digits = 10.0 ** (np.floor(np.log10(fit)) - 1)
+    return {"channels": channels, "full_scale": full_scale, "peak": peak,
+            "fit_level_N": float(np.floor(fit / digits) * digits)}
+
+
+def saturation_text(clipped: dict) -> str:
+    """One line on :func:`adc_saturation`'s finding, with the ``--level`` that would fit."""
+    shown = [f"sensorAccel[{c['channel']}] on {100 * c['fraction']:.1f} %" for c in clipped["channels"][:3]]
+    shown[0] += " of the recorded samples"
+    more = len(clipped["channels"]) - 3
+    return (f"the ADC clipped {', '.join(shown)}{f' and {more} more channels' if more > 0 else ''} (full scale "
+            f"+-{clipped['full_scale']:.4g} m/s2, the sensors' peak {clipped['peak']:.4g} m/s2): "
+            f"the estimate is wrong, however coherent; --level {clipped['fit_level_N']:.2g} would fit "
+            f"(the peak at {100 * FIT_FRACTION:.0f} % of full scale)")
 
 
 def at_frequencies(result: FRFResult, frequency_Hz) -> np.ndarray:

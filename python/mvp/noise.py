@@ -160,3 +160,16 @@ class AccelerometerNoise:
         codes = np.clip(codes, self.code_min, self.code_max) + 0.0   # -0.0 -> 0.0, as round() gives
         out[:, :ch] = codes * self.lsb
         return out
+
+    def clipped_channels(self, acquired: np.ndarray) -> list[dict]:
+        """The channels of ``acquired`` ((n, >= channels): what the ADC gave, m/s2) with samples at the
+        ADC's full scale (its lowest or highest code: clipped, or exactly there), worst first, each
+        ``{"channel": k (sensorAccel[k], 1-based), "fraction": of the n samples}``; [] when none is, or
+        without quantisation (nothing clips then)."""
+        acquired = np.asarray(acquired, dtype=float)
+        if not self.quantise or acquired.size == 0:
+            return []
+        codes = np.rint(acquired[:, :self.channels] * self._inv_lsb)
+        fraction = np.mean((codes >= self.code_max) | (codes <= self.code_min), axis=0)
+        return [{"channel": int(k) + 1, "fraction": float(fraction[k])}
+                for k in np.argsort(-fraction, kind="stable") if fraction[k] > 0]

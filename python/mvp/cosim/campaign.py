@@ -575,13 +575,19 @@ class Campaign:
         judged = judge(outcome, self.records, p)
         if report and sensor_warning(report):
             judged.message += "; " + sensor_warning(report)
+        # which channels, from the acquired log (the count alone comes from the ADC model)
+        clipped_channels = self.noise.clipped_channels(data[:, LOG_COLUMNS["controllerInput"]]) if clipped else []
         if clipped and judged.status in GOOD_ENDINGS + ("diverged",):
-            judged.message += (f"; the ADC clipped {clipped} sensor samples (adc_full_scale = "
+            worst = (f"sensorAccel[{clipped_channels[0]['channel']}] on {100 * clipped_channels[0]['fraction']:.1f} % "
+                     f"of the samples, " if clipped_channels else "")
+            judged.message += (f"; the ADC clipped {clipped} sensor samples ({worst}adc_full_scale = "
                                f"{p.scenario.noise.adc_full_scale:g} m/s2): the measurement is not the motion")
         run = {"master": self.master, "coupling": coupling,
                "plant_fmu": str(p.plant.fmu), "controller_fmu": str(p.controller_fmu),
                "io_delay_s": float(self.controller_values.get("ioDelay", 0.0)),
                "adc_clipped_samples": int(clipped)}
+        if clipped_channels:
+            run["adc_clipped_channels"] = clipped_channels
         if p.plant.rig:
             run["emulated_plant_fmu"] = str(p.physics_fmu)
         if self.link_counters:

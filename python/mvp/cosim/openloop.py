@@ -166,7 +166,8 @@ def measure_frf(p, settings=None, noise: bool = True):
     emulator is started as for a campaign) with :func:`mvp.frf.multisine` and estimate its
     frequency response (:class:`mvp.frf.FRFResult`): from the accelerometers through the
     scenario's noise and ADC (``noise``) and the sensor map of the plant, as the controller
-    sees the rig, and from the true ``platformAccel``."""
+    sees the rig, and from the true ``platformAccel``; ``adc_clipped`` says whether the ADC clipped
+    (:func:`mvp.frf.adc_saturation`)."""
     s = settings or frf.FRFSettings()
     h = p.step_s
     force, freqs, recorded = frf.multisine(s, h)
@@ -180,5 +181,7 @@ def measure_frf(p, settings=None, noise: bool = True):
     measured = series.controller_input[:, :used] @ sensor_to_dof.T
     H, coh, cond = frf.h1(force, measured, recorded, h, freqs, n_period)
     H_true, _, _ = frf.h1(force, series.platform_accel, recorded, h, freqs, n_period)
+    clipped = frf.adc_saturation(cp.noise if noise else None, series.controller_input, series.sensor_accel,
+                                 recorded, s.leg_force_rms_N)
     return frf.FRFResult(frequency_Hz=freqs, accel_per_force=H, coherence=coh, condition=cond,
-                         true_accel_per_force=H_true)
+                         true_accel_per_force=H_true, adc_clipped=clipped)
