@@ -45,12 +45,17 @@ _LIMITED = """
 import resource, signal, sys
 signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
 limit = int(sys.argv[1])
-import mvp.writer as w
-original = w.{hook}
-def limited(*args, **kwargs):
-    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, resource.RLIM_INFINITY))
-    return original(*args, **kwargs)
-w.{hook} = limited
+import mvp.files, mvp.writer
+def limited_from_now_on(original):
+    def limited(*args, **kwargs):
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, resource.RLIM_INFINITY))
+        return original(*args, **kwargs)
+    return limited
+owner, _, attr = "{hook}".rpartition(".")
+for module in (mvp.files, mvp.writer):      # a function both name (write_json) is limited in both
+    target = getattr(module, owner, None) if owner else module
+    if target is not None and hasattr(target, attr):
+        setattr(target, attr, limited_from_now_on(getattr(target, attr)))
 from mvp.cli import main
 sys.exit(main(sys.argv[2:]))
 """
@@ -78,10 +83,7 @@ class SmallDisk:
         if self.tmpfs or self.size is None:
             cmd = [sys.executable, "-m", "mvp", *map(str, args)]
         else:
-            mod, _, attr = hook.rpartition(".")
             code = _LIMITED.format(hook=hook)
-            if mod:
-                code = code.replace(f"w.{hook}", f"w.{mod}.{attr}")
             cmd = [sys.executable, "-c", code, str(self.size), *map(str, args)]
         return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300, **kw)
 

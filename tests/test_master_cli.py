@@ -9,7 +9,7 @@ import tomllib
 
 import numpy as np
 
-from mvp import writer
+from mvp import files as mvp_files
 from mvp import report
 from mvp.paths import REPO, SCENARIOS_DIR
 
@@ -45,6 +45,6 @@ def test_simulate_writes_the_run_and_prints_progress_and_table(tmp_path, simplif
         assert len(it["table"]) == 18
         worst = max(abs(row["amplitude_error_pct"]) for row in it["table"])
         assert worst == it["max_amplitude_error_pct"]
-    series = writer.read_series(run / "series.npz")
+    series = mvp_files.read_series(run / "series.npz")
     assert len(series) == summary["steps"] + 1
     assert np.all(np.isfinite(series.platform_accel))

@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-from mvp import writer
+from mvp import files, writer
 from mvp import report
 from mvp.records import IterationRecord, Outcome, Series
 from mvp.writer import RunWriter
@@ -117,7 +117,7 @@ def test_table_and_figures_from_a_real_open_loop_plant_run(tmp_path, open_loop_t
     for png in ("time_response.png", "amplitude_vs_iteration.png", "phase_vs_iteration.png",
                 "errors_vs_iteration.png", "spectrum.png"):
         assert png in names and (out / png).stat().st_size > 10_000
-    back = writer.read_series(out / "series.npz")
+    back = files.read_series(out / "series.npz")
     assert np.allclose(back.platform_accel, series.platform_accel, rtol=1e-6, atol=1e-9)
     text = report.format_table(s, [rec])
     assert "40 Hz" in text and "target amplitude" in text

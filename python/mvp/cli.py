@@ -189,7 +189,8 @@ def _check_options(args) -> None:
 def simulate(args: argparse.Namespace) -> int:
     from mvp.cosim.campaign import GOOD_ENDINGS
     from mvp.records import Outcome
-    from mvp.writer import RunWriter, check_results_folder, new_run_id
+    from mvp.files import check_results_folder, new_run_id
+    from mvp.writer import RunWriter
     interrupts = Interrupts().install()
     writer = live = None
     try:
@@ -345,7 +346,7 @@ def measure_frf(args: argparse.Namespace) -> int:
     import numpy as np
     from mvp import frf, model
     from mvp.cosim.openloop import measure_frf as run
-    from mvp.writer import _atomic, check_results_folder, new_run_id, write_json
+    from mvp.files import atomic_write as _atomic, check_results_folder, new_run_id, write_json
     interrupts = Interrupts().install()
     try:
         if args.out.exists() and not args.out.is_dir():
@@ -405,7 +406,7 @@ def measure_frf(args: argparse.Namespace) -> int:
     try:
         write_frf(out)
     except OSError as exc:               # late (a full disk): the measurement is not lost, it goes elsewhere
-        from mvp.writer import fallback_folder
+        from mvp.files import fallback_folder
         elsewhere = fallback_folder(sc.name, out.name)
         try:
             write_frf(elsewhere)

@@ -25,6 +25,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from mvp.files import write_json
+
 __all__ = ["this_process", "gone", "abandoned", "mark_abandoned", "abandoned_runs", "owned_tempdir",
            "clean_stale_tempdirs", "LIVE_STATUSES"]
 
@@ -118,7 +120,6 @@ def _read(path: Path) -> dict[str, Any] | None:
 def mark_abandoned(run_dir: Path, found_by: str) -> str | None:
     """If the run in ``run_dir`` is abandoned, rewrite its summary.json as ``abandoned`` (the
     reason and ``found_by`` in the message, everything else kept) and return the reason."""
-    from mvp.writer import write_json
     path = Path(run_dir) / "summary.json"
     s = _read(path)
     reason = abandoned(s) if s is not None else None

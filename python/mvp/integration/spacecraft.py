@@ -52,7 +52,7 @@ from mvp import paths
 from mvp.contract import vector
 from mvp.cosim.instance import Instance
 from mvp.report import line_phasors, targets
-from mvp.writer import write_json
+from mvp.files import write_json
 from mvp.scenario import DOF_NAMES, DOF_UNITS, Scenario, ScenarioError, load as load_mvp_scenario, start_values
 from mvp.tables import Table, read_toml
 

@@ -98,7 +98,7 @@ def finish(study, run, status: str, run_info: dict, plots: bool = True) -> dict:
     from mvp.study import stats
     from mvp.study.store import write_parquet
     from mvp.study.worker import columns
-    from mvp.writer import write_json
+    from mvp.files import write_json
     kinds = columns(study)
     rows = [r for _, r in sorted(run.rows(kinds).items()) if r["sample"] < study.samples]
     files = {"store": "samples.jsonl"}
@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
 def _main(args, argv, interrupts: Interrupts) -> int:
     from mvp.study import spec, stats
     from mvp.study.store import RunError, StudyRun, options_of, resume_target, study_dir
-    from mvp.writer import check_results_folder
+    from mvp.files import check_results_folder
     try:
         study = spec.load(args.study)
         if args.sample is not None:
@@ -213,7 +213,7 @@ def _note_abandoned(run) -> None:
 def _finish_anyway(study, run, status: str, run_info: dict) -> dict | None:
     """The summary of a run that stopped early, whatever the disk: in full; else a short one in
     place of the old (which would still say running); else none (``--resume`` needs none)."""
-    from mvp.writer import write_json
+    from mvp.files import write_json
     try:
         return finish(study, run, status, run_info, plots=False)
     except OSError:

@@ -166,7 +166,7 @@ def _f(v) -> float:
 
 def save(fig, path: Path, dpi: int = 110) -> Path:
     """Write ``fig`` as a PNG at ``path``, atomically, and close it."""
-    from mvp.writer import _atomic
+    from mvp.files import atomic_write as _atomic
     try:
         _atomic(Path(path), lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
     finally:

@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from mvp.study.spec import Study
-from mvp.writer import _atomic, link_latest, write_json
+from mvp.files import atomic_write as _atomic, link_latest, write_json
 
 __all__ = ["RunError", "RunLocked", "StudyRun", "new_run_id", "study_dir", "read_rows", "write_parquet", "read_table"]
 

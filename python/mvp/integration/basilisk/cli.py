@@ -18,7 +18,7 @@ from mvp.integration.basilisk.mount import mount, mount_summary
 from mvp.integration.basilisk.profile import profile, profile_summary, profile_table, write_scenario
 from mvp.plots import save
 from mvp.scenario import DOF_NAMES, DOF_UNITS, ScenarioError
-from mvp.writer import write_json
+from mvp.files import write_json
 
 
 def _write_json(path: Path, data: dict) -> None:
