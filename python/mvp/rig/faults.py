@@ -26,6 +26,3 @@ class Faults:
     reorder: float = 0.0       # probability of holding it back by 2 ms
     corrupt: float = 0.0       # probability of replacing it with an invalid variant
     seed: int = 0
-
-    def any(self) -> bool:
-        return any((self.latency, self.jitter, self.loss, self.duplicate, self.reorder, self.corrupt))
