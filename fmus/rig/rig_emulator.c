@@ -1238,7 +1238,7 @@ static void write_stats(const char *stopped)
     snprintf(tmp, sizeof tmp, "%s.tmp", S.stats_file);
     FILE *f = fopen(tmp, "w");
     if (!f) return;
-    fprintf(f, "{\n \"engine\": \"c\",\n \"rig\": {");
+    fprintf(f, "{\n \"rig\": {");
     int first = 1;
     for (int i = 0; i < N_RIG_COUNTERS; i++) {
         if (!rig_count[i]) continue;

@@ -47,6 +47,7 @@ from mvp.scenario import Scenario, ScenarioError, check_parameter_names, control
 from mvp.uncertainty import Budget, budget, verdict, verdict_tolerances
 from mvp.cosim import sensor_calibration
 from mvp.cosim.operation import EnableControl, Operator, Progress
+from mvp.rig import emulator_for
 
 __all__ = ["PlantChoice", "resolve_plant", "Plan", "plan", "preflight", "Campaign", "StatusWatch", "RunResult",
            "Log", "GOOD_ENDINGS"]
@@ -431,8 +432,7 @@ class Campaign:
         if p.plant.rig or self._context is not None:
             ctx = self._context
             if ctx is None:
-                from mvp.rig import emulator_for
-                ctx = emulator_for(p.scenario)
+                ctx = emulator_for(p.scenario, plant_start_values(p.scenario))
             extra = self._stack.enter_context(ctx)
             if p.plant.rig:
                 self.plant_values = dict(extra)

@@ -149,4 +149,4 @@ def _add_rig_stats(result: RunResult, adapter_values: dict, sessions: int = 1,
         return
     stats = rig.stats_after_sessions(sessions, timeout=wait)
     if stats:
-        result.run["rig"] = {"engine": stats.get("engine", "python"), **stats}
+        result.run["rig"] = dict(stats)

@@ -248,30 +248,23 @@ def _summary(stats: dict, returncode: int | None) -> str:
             f"command, {rig.get('watchdog_trips', 0)} watchdog trips; injected: {injected or 'nothing'}")
 
 
-def _plant_values(scenario) -> dict:
-    """The physics' start values of a scenario (:func:`mvp.scenario.plant_start_values`, scalarised);
-    its ``[plant.parameters]`` for an object that is not a :class:`mvp.scenario.Scenario`."""
-    if not hasattr(scenario, "sensors"):
-        return dict(scenario.plant.parameters)
-    from mvp.scenario import plant_start_values
-    return plant_start_values(scenario)
-
-
 @contextmanager
-def emulator_for(scenario, workdir: str | Path | None = None, report=None) -> Iterator[dict[str, object]]:
+def emulator_for(scenario, plant_values: dict | None = None, workdir: str | Path | None = None,
+                 report=None) -> Iterator[dict[str, object]]:
     """The master's hook for ``PLANT=rig``: run the emulator for ``scenario`` and yield the
     HardwareAdapter start values that point at it.
 
     The emulator runs the scenario's plant (``[plant].fmu``, unless that is the rig
     itself, then ``rig.plant``) with the plant's start values of the scenario
-    (``[plant.parameters]`` and the accelerometers of ``[sensors]``: its nSensors,
-    which the emulator reports and the adapter's start values carry), at the
+    (``plant_values``: the caller's, e.g. :func:`mvp.scenario.plant_start_values`, with the
+    accelerometers of ``[sensors]``: its nSensors, which the emulator reports and the adapter's
+    start values carry; default ``[plant.parameters]`` alone), at the
     scenario's communication step as its sample period. When the block ends, ``report`` (default:
     print to stderr) gets a one-line summary of the rig's counters.
     """
     from mvp.paths import built_fmu
     cfg = rig_settings(scenario)
-    params = _plant_values(scenario)
+    params = dict(scenario.plant.parameters) if plant_values is None else dict(plant_values)
     plant = str(scenario.plant.fmu)
     if plant in ("rig", "HardwareAdapter") or plant.endswith("HardwareAdapter.fmu"):
         plant = cfg["plant"]
