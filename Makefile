@@ -11,7 +11,7 @@ SCENARIO ?= trial2
 PLANT  ?=
 MASTER ?=
 
-.PHONY: venv fmus export test simulate bench study clean
+.PHONY: venv fmus export test simulate bench screenshots study clean
 
 venv: $(VENV)/.installed
 
@@ -35,11 +35,17 @@ test: fmus
 	$(PY) -m pytest -q -n 2 -m "not serial" tests
 	$(PY) -m pytest -q -m serial tests
 
+# LIVE=1 serves the operator's live view (PORT= its port), REALTIME= paces the run (simulated s per wall s)
 simulate: fmus
-	$(PY) -m mvp simulate $(SCENARIO) $(if $(PLANT),--plant $(PLANT)) $(if $(MASTER),--master $(MASTER))
+	$(PY) -m mvp simulate $(SCENARIO) $(if $(PLANT),--plant $(PLANT)) $(if $(MASTER),--master $(MASTER)) \
+		$(if $(LIVE),--live) $(if $(PORT),--port $(PORT)) $(if $(REALTIME),--realtime $(REALTIME))
 
 bench: fmus
 	$(PY) -m mvp bench
+
+# The live view's and report.html's screenshots in python/mvp/live/ (headless Chromium)
+screenshots: fmus
+	$(PY) -m mvp screenshots
 
 # A robustness study (scenarios/studies/<STUDY>.toml) on Dask: SAMPLES=, WORKERS=, SCHEDULER=tcp://host:port
 STUDY ?= payload-uncertainty

@@ -36,6 +36,10 @@ log (lateness histogram, late steps, missed deadlines, the worst stall).
 C rig emulator in real time) N times and prints, for each, whether it met the
 paper's 3 % / 1 deg, the late commands and the master's worst lateness.
 
+A row times the live view (``simulate --live``, :mod:`mvp.live.bench`): the same campaign
+without it, with it and no page open, and with one page reading its events (goal: < 5 % of the
+wall time).
+
 Prints wall time, simulated seconds per wall second and the split, and checks
 the goals (campaign < 10 s wall, master overhead <= 10 % of the wall time with
 the core, at least 15 simulated seconds per wall second).
@@ -305,6 +309,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--factor", type=float, help="with --rig-runs: the rig's clock factor instead of the scenario's")
     p.add_argument("--json", help="also write the figures to this JSON file")
     p.add_argument("--no-libcosim", action="store_true", help="skip the row timing the same campaign under libcosim")
+    p.add_argument("--no-live", action="store_true",
+                   help="skip the row timing the live view's cost (the campaign with and without --live)")
     p.add_argument("--no-prototype", action="store_true",
                    help="skip the row timing the campaign on the virtual prototype (takes minutes)")
     args = p.parse_args(argv)
@@ -327,6 +333,9 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_libcosim:
         print("  other master      " + format_benchmark(benchmark(args.scenario)))
         print("  composite guest   " + composite_host_row(args.scenario))
+    if not args.no_live and not args.plant:
+        from mvp.live.bench import live_view_row
+        print("  live view         " + live_view_row(args.scenario, args.repeat), flush=True)
     if not args.no_prototype and args.scenario == "trial2" and not args.plant:
         print("  virtual prototype " + prototype_row(args.scenario), flush=True)
     if args.json:

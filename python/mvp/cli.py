@@ -21,13 +21,15 @@ a malformed scenario, a bad option or an FMU that rejects the scenario's
 values (nothing is stepped then), 128 + the signal number when interrupted
 (130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP). SIGTERM and SIGHUP are
 handled like Ctrl-C: the loop stops, the rig ramps down, the summary is
-written as "interrupted".
+written as "interrupted". The live view's Abort (``--live``) ends a run the same way, exit status
+130, once the controller has ramped the drive to zero.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import sys
+import time
 from pathlib import Path
 
 from mvp import report
@@ -51,6 +53,7 @@ TOOLS = {
     "basilisk": ("mvp.integration.basilisk.cli", "Basilisk: a test profile from a spacecraft, and the MVP inside one"),
     "export": ("mvp.fmu.export", "regenerate the source FMUs from modelica/ (make export)"),
     "build": ("mvp.fmu.build", "compile the source FMUs into fmus/build (make fmus)"),
+    "screenshots": ("mvp.live.screenshots", "the live view's and report.html's screenshots (make screenshots)"),
 }
 
 
@@ -238,7 +241,15 @@ def simulate(args: argparse.Namespace) -> int:
             extra = {"on_progress": _fan_out(printer, live and live.progress), "realtime": args.realtime}
             if live is not None:
                 extra["operator"] = live.operator
-        result = master.run_closed_loop(sc, p.plant, on_record=on_record, on_start=writer.started, plan=p, **extra)
+        on_start = writer.started
+        if sc.sensors.calibration == "self" and not args.quiet:      # its drives run before the campaign's
+            calibration_began = time.perf_counter()
+
+            def on_start():
+                writer.started()
+                print(f"{sc.name}: calibration done in {time.perf_counter() - calibration_began:.1f} s wall; "
+                      f"the campaign starts", flush=True)
+        result = master.run_closed_loop(sc, p.plant, on_record=on_record, on_start=on_start, plan=p, **extra)
         writer.run.update({k: v for k, v in result.run.items() if k != "run_id"})   # what the master adds
         o = result.outcome
         if interrupts.signum is not None and o.status == "interrupted":
