@@ -72,6 +72,7 @@ from mvp.cosim.instance import FMUError, Instance
 from mvp.cosim.operation import Operator, Progress
 from mvp.cosim.realtime import realtime_factor
 from mvp.cosim.stepping import Stepper, step_with_core
+from mvp.interrupts import Interrupts
 from mvp.records import IterationRecord, Outcome
 from mvp.rig.process import rig_for_port
 from mvp.scenario import Scenario
@@ -125,6 +126,7 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
         finally:
             for inst in instances.values():
                 inst.close()           # the adapter says BYE: the rig ramps down and ends the session
+        Interrupts.raise_pending()     # a signal an FMU's log callback saw while the run ended
         if p.plant.rig:
             _add_rig_stats(result, cp.plant_values, cp.rig_sessions, instances.get("plant"))
         return result
