@@ -1,5 +1,6 @@
-"""The operator's live view (``simulate --live``), end to end: a real ``python -m mvp simulate``
-process serving the page on 127.0.0.1, driven over plain HTTP and by headless Chromium.
+"""The operator's live view (``simulate --live``): the page on 127.0.0.1 driven over plain HTTP
+(the campaign in this process, with Hold, Resume and Abort) and by headless Chromium (a real
+``python -m mvp simulate --live`` process, aborted from the page).
 
 Both runs are quick-trial2 without noise, paced at a few times real time with many iterations, so that
 the campaign is still going when the test aborts it; the test asserts what the operator relies
@@ -89,32 +90,75 @@ class LiveRun:
         return (self.out / "quick-trial2" / "latest").resolve()
 
 
+def check_drive_ramped_to_zero(operator: dict, time_s: np.ndarray, leg_force_N: np.ndarray) -> None:
+    """The logged drive at zero within the ramp time of the Abort (summary.json's ``operator``)."""
+    abort_s = next(r["time_s"] for r in operator["requests"] if r["request"] == "abort")
+    t, force = time_s, np.abs(leg_force_N)
+    moving = np.flatnonzero(force.max(axis=1) > 0)
+    step = t[1] - t[0]
+    # the drive is exactly zero once the controller's raised-cosine ramp (rampTime) is over: the
+    # enable input is seen at the next tick, the ramp starts the tick after (two steps of latency)
+    assert t[moving[-1]] <= abort_s + operator["ramp_s"] + 2 * step + 1e-9
+    assert t[moving[-1]] >= abort_s + operator["ramp_s"] - 2 * step        # ramped, not cut off
+    assert t[-1] > t[moving[-1]]                                             # the log ends at rest
+    assert force[moving[-1] + 1:].max(initial=0.0) == 0.0
+    # and it was driving until the Abort: the peak over the last 0.1 s before it is a real drive
+    before = (t > abort_s - 0.1) & (t <= abort_s)
+    assert force[before].max() > 0.05
+
+
 def check_aborted(run: LiveRun, code: int) -> dict:
     """Exit 130, status interrupted, and the logged drive at zero within the ramp time of the Abort."""
     assert code == 130, "".join(run.lines)
     summary = json.loads((run.run_dir() / "summary.json").read_text())
     assert summary["status"] == "interrupted", summary["message"]
     assert "aborted by the operator" in summary["message"]
-    op = summary["operator"]
-    abort_s = next(r["time_s"] for r in op["requests"] if r["request"] == "abort")
     series = np.load(run.run_dir() / "series.npz")
-    t, force = series["time_s"], np.abs(series["leg_force_N"])
-    moving = np.flatnonzero(force.max(axis=1) > 0)
-    step = t[1] - t[0]
-    # the drive is exactly zero once the controller's raised-cosine ramp (rampTime) is over: the
-    # enable input is seen at the next tick, the ramp starts the tick after (two steps of latency)
-    assert t[moving[-1]] <= abort_s + op["ramp_s"] + 2 * step + 1e-9
-    assert t[moving[-1]] >= abort_s + op["ramp_s"] - 2 * step           # ramped, not cut off
-    assert t[-1] > t[moving[-1]]                                         # the log ends at rest
-    assert force[moving[-1] + 1:].max(initial=0.0) == 0.0
-    # and it was driving until the Abort: the peak over the last 0.1 s before it is a real drive
-    before = (t > abort_s - 0.1) & (t <= abort_s)
-    assert force[before].max() > 0.05
+    check_drive_ramped_to_zero(summary["operator"], series["time_s"], series["leg_force_N"])
     return summary
 
 
-def test_status_hold_resume_and_abort_over_http(tmp_path):
-    run = LiveRun(tmp_path).serving()
+class InProcessRun:
+    """The same campaign in this process (a thread), the live view served as ``--live`` serves it:
+    the plain HTTP test needs no second interpreter."""
+
+    def __init__(self):
+        from mvp import scenario
+        from mvp.cosim import campaign, fmpy_master
+        from mvp.live import LiveView
+        sc = scenario.load(QUICK).with_overrides(max_iterations=40, stop_time_s=40.0, noise=False)
+        p = campaign.plan(sc)
+        self.view = LiveView(p, {"run_id": "test", "master": "fmpy"}).start()
+        self.url = self.view.url
+        self.result = None
+
+        def run():
+            self.result = fmpy_master.run_closed_loop(sc, plan=p, on_progress=self.view.progress,
+                                                      operator=self.view.operator, realtime=float(PACE))
+            self.view.finish(self.result.outcome.status, self.result.outcome.message)
+        self.thread = threading.Thread(target=run, daemon=True)
+        self.thread.start()
+
+    get, post = LiveRun.get, LiveRun.post
+
+    def wait_for(self, predicate, what: str, timeout_s: float = 30.0) -> dict:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            s = self.get("/api/status")
+            if predicate(s):
+                return s
+            assert self.thread.is_alive(), f"the run ended before {what}: {s['phase']}"
+            time.sleep(0.05)
+        raise AssertionError(f"no {what} within {timeout_s} s: {s}")
+
+    def close(self):
+        self.view.operator.abort()
+        self.thread.join(30)
+        self.view.close()
+
+
+def test_status_hold_resume_and_abort_over_http():
+    run = InProcessRun()
     try:
         s = run.wait_for(lambda s: s["acquisitions"] >= 1, "first acquisition")
         assert s["state"] == "running" and s["scenario"] == "quick-trial2"
@@ -134,11 +178,18 @@ def test_status_hold_resume_and_abort_over_http(tmp_path):
         assert s["operator"] == {"abort": False, "hold": False}
         code, aborting = run.post("/api/abort")
         assert code == 202 and aborting["state"] == "aborting"
-        summary = check_aborted(run, run.end())
-        requests = [r["request"] for r in summary["operator"]["requests"]]
-        assert requests == ["hold", "resume", "abort"]
+        run.thread.join(30)
+        s = run.get("/api/status")
+        assert s["state"] == "finished" and s["outcome"]["status"] == "interrupted"
+        with pytest.raises(urllib.error.HTTPError) as refused:       # nothing left to abort
+            run.post("/api/abort")
+        assert refused.value.code == 409
+        r = run.result
+        assert r.outcome.status == "interrupted" and "aborted by the operator" in r.outcome.message
+        assert [q["request"] for q in r.run["operator"]["requests"]] == ["hold", "resume", "abort"]
+        check_drive_ramped_to_zero(r.run["operator"], r.series.time_s, r.series.leg_force_N)
     finally:
-        run.kill()
+        run.close()
 
 
 def test_browser_sees_the_run_and_aborts_it(tmp_path):
@@ -163,7 +214,10 @@ def test_browser_sees_the_run_and_aborts_it(tmp_path):
             expect(page.locator("#table td[data-level]")).to_have_count(18)
             expect(page.locator("#history circle").first).to_be_visible()
             page.click("#abort")
-            expect(page.locator("#state")).to_have_text("aborting", timeout=10_000)
+            # the page shows the end: "aborting" while the drive ramps down (too short to be sure to
+            # see), then the outcome, sent before the server stops
+            expect(page.locator("#state")).to_have_text("finished: interrupted", timeout=30_000)
+            expect(page.locator("#outcometext")).to_contain_text("aborted by the operator")
             code = run.end()
         finally:
             run.kill()
