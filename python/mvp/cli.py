@@ -39,21 +39,21 @@ from mvp.paths import RESULTS_DIR
 
 #: master name -> module with ``run_closed_loop(scenario, plant, *, on_record, on_start, plan)``
 MASTERS = {"fmpy": "mvp.cosim.fmpy_master", "libcosim": "mvp.cosim.libcosim_master"}
-#: verbs handed to another module's ``main(argv)``
+#: verbs handed to a tool's command line: verb -> ("module:function(argv) -> exit code", help)
 TOOLS = {
-    "compare": ("mvp.cosim.libcosim_master", "run a scenario under the fmpy and the libcosim master and compare"),
-    "bench": ("mvp.bench", "time a campaign (make bench)"),
-    "characterise": ("mvp.characterise", "Table 3: the virtual prototype against the simplified plant"),
-    "rig": ("mvp.rig.__main__", "run the rig emulator behind the hardware adapter's protocol"),
-    "ssp": ("mvp.integration.ssp", "export a scenario as an SSP package (and run it in libcosim)"),
-    "composite": ("mvp.integration.composite", "build the closed-loop MVP as one FMU"),
-    "spacecraft": ("mvp.integration.spacecraft", "the spacecraft-level example"),
-    "sensors": ("mvp.sensors", "accelerometer layouts: condition number and noise amplification per DOF"),
-    "study": ("mvp.study", "robustness study: many campaigns with drawn plant parameters, on Dask"),
-    "basilisk": ("mvp.integration.basilisk.cli", "Basilisk: a test profile from a spacecraft, and the MVP inside one"),
-    "export": ("mvp.fmu.export", "regenerate the source FMUs from modelica/ (make export)"),
-    "build": ("mvp.fmu.build", "compile the source FMUs into fmus/build (make fmus)"),
-    "screenshots": ("mvp.live.screenshots", "the live view's and report.html's screenshots (make screenshots)"),
+    "compare": ("mvp.cosim.cli:compare_main", "run a scenario under the fmpy and the libcosim master and compare"),
+    "bench": ("mvp.bench:main", "time a campaign (make bench)"),
+    "characterise": ("mvp.characterise:main", "Table 3: the virtual prototype against the simplified plant"),
+    "rig": ("mvp.rig.__main__:main", "run the rig emulator behind the hardware adapter's protocol"),
+    "ssp": ("mvp.integration.cli:ssp_main", "export a scenario as an SSP package (and run it in libcosim)"),
+    "composite": ("mvp.integration.cli:composite_main", "build the closed-loop MVP as one FMU"),
+    "spacecraft": ("mvp.integration.cli:spacecraft_main", "the spacecraft-level example"),
+    "sensors": ("mvp.sensors:main", "accelerometer layouts: condition number and noise amplification per DOF"),
+    "study": ("mvp.study.cli:main", "robustness study: many campaigns with drawn plant parameters, on Dask"),
+    "basilisk": ("mvp.integration.basilisk.cli:main", "Basilisk: a test profile from a spacecraft, and the MVP inside one"),
+    "export": ("mvp.fmu.cli:export_main", "regenerate the source FMUs from modelica/ (make export)"),
+    "build": ("mvp.fmu.cli:build_main", "compile the source FMUs into fmus/build (make fmus)"),
+    "screenshots": ("mvp.live.screenshots:main", "the live view's and report.html's screenshots (make screenshots)"),
 }
 
 
@@ -522,8 +522,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str]) -> int:
     if argv and argv[0] in TOOLS:
-        module = importlib.import_module(TOOLS[argv[0]][0])
-        return module.main(argv[1:])
+        module, _, function = TOOLS[argv[0]][0].partition(":")
+        return getattr(importlib.import_module(module), function)(argv[1:])
     args = _parser().parse_args(argv)
     if args.command == "simulate":
         return simulate(args)

@@ -525,34 +525,3 @@ def format_benchmark(r: dict[str, Any]) -> str:
     return (f"{r['scenario']} campaign, {r['simulated_time_s']:.2f} s simulated: fmpy master "
             f"({r['fmpy_coupling']}) {r['fmpy_wall_s']:.2f} s wall, libcosim (Jacobi) {r['libcosim_wall_s']:.2f} s "
             f"wall; libcosim / fmpy = {r['ratio_libcosim_over_fmpy']:.2f}")
-
-
-def main(argv: list[str] | None = None) -> int:
-    import argparse
-    import json
-    p = argparse.ArgumentParser(prog="python -m mvp compare",
-                                description="Run a scenario under the fmpy master and under libcosim and compare "
-                                            "the summaries (`python -m mvp bench` times both).")
-    p.add_argument("scenario", nargs="?", default="trial2")
-    p.add_argument("--coupling", default="jacobi", choices=("jacobi", "gauss-seidel"),
-                   help="the fmpy master's coupling (libcosim's is Jacobi)")
-    p.add_argument("--max-iterations", type=int)
-    args = p.parse_args(argv)
-    sc = load(args.scenario).with_overrides(max_iterations=args.max_iterations)
-    r = compare_with_fmpy(sc, args.coupling)
-    print("largest relative differences (summary.json, every iteration, line and DOF):")
-    print(json.dumps(r["differences"], indent=2))
-    print("largest absolute differences of the errors, per iteration:")
-    for d in r["error_differences"]:
-        print("  " + ", ".join(f"{k} {v:.3g}" if k != "iteration" else f"iteration {v}" for k, v in d.items()))
-    for m in ("fmpy", "libcosim"):
-        o = r["outcomes"][m]
-        its = [(e["iteration"], e["max_amplitude_error_pct"], e["max_phase_error_deg"]) for e in r[m]["iterations"]]
-        print(f"{m}: {o.status}, {o.simulated_time_s:.4f} s simulated, {o.wall_time_s:.2f} s wall; "
-              + "; ".join(f"it {i}: {a:.6g} %, {ph:.6g} deg" for i, a, ph in its))
-    return 0
-
-
-if __name__ == "__main__":
-    import sys
-    sys.exit(main())

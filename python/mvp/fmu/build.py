@@ -16,7 +16,6 @@ is newer: ``fmus/build/libmvpcore.so``, the master's stepping core
 """
 from __future__ import annotations
 
-import argparse
 import contextlib
 import os
 import shutil
@@ -144,30 +143,3 @@ def build_core(build_dir: Path = BUILD_DIR) -> list[Path]:
 def source_fmus() -> list[Path]:
     """The committed source FMUs, sorted by name."""
     return sorted(FMUS_DIR.glob("*.fmu"))
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m mvp build", description=__doc__.splitlines()[0])
-    parser.add_argument("models", nargs="*", help="model names (default: every fmus/*.fmu)")
-    parser.add_argument("--force", action="store_true", help="rebuild even if up to date")
-    parser.add_argument("--no-core", action="store_true", help="do not build the stepping core (fmus/core)")
-    args = parser.parse_args(argv)
-    sources = [FMUS_DIR / f"{m}.fmu" for m in args.models] or source_fmus()
-    for src in sources:
-        if not src.exists():
-            print(f"mvp.fmu.build: no source FMU {src}", file=sys.stderr)
-            return 2
-        dst = BUILD_DIR / src.name
-        if not args.force and dst.exists() and dst.stat().st_mtime >= src.stat().st_mtime:
-            continue
-        print(f"mvp.fmu.build: compiling {src.relative_to(FMUS_DIR.parent)} -> {dst.relative_to(FMUS_DIR.parent)}")
-        build_fmu(src, dst)
-    if not args.no_core and not args.models and (args.force or not core_up_to_date()):
-        print(f"mvp.fmu.build: compiling {CORE_DIR.relative_to(FMUS_DIR.parent)} -> "
-              f"{CORE_LIBRARY.relative_to(FMUS_DIR.parent)}, {RIG_EMULATOR.relative_to(FMUS_DIR.parent)}")
-        build_core()
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

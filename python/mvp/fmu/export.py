@@ -14,12 +14,10 @@ Each FMU gets a stamp (:mod:`mvp.fmu.stamps`) of the files it was made from;
 """
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import re
 import subprocess
-import sys
 import tempfile
 import uuid
 from pathlib import Path
@@ -317,33 +315,3 @@ def all_sources() -> dict[str, list[Path]]:
 def check() -> list[str]:
     """Problems with the stamps of every exported FMU (empty: all in step)."""
     return [p for model, srcs in all_sources().items() for p in stamps.check(model, srcs)]
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m mvp.fmu.export", description=__doc__.splitlines()[0])
-    parser.add_argument("models", nargs="*", help="FMUs to export (default: all)")
-    parser.add_argument("--check", action="store_true", help="only check the stamps")
-    args = parser.parse_args(argv)
-    if args.check:
-        problems = check()
-        print("\n".join(problems) or "all source FMUs are in step with their sources")
-        return 1 if problems else 0
-    wanted = args.models or [*MODELICA_MODELS, "Controller", "HardwareAdapter"]
-    for model in wanted:
-        print(f"mvp.fmu.export: {model}", flush=True)
-        if model in MODELICA_MODELS:
-            export_plant(model)
-        elif model == "Controller":
-            from mvp.fmu import controller_export
-            controller_export.export_controller()
-        elif model == "HardwareAdapter":
-            from mvp.fmu import adapter_export
-            adapter_export.export_adapter()
-        else:
-            print(f"mvp.fmu.export: unknown model {model!r}", file=sys.stderr)
-            return 2
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -370,36 +370,3 @@ def host_step_cost_s(fmu: Path | str, host: str, steps: int = 5000, step_s: floa
         return (time.perf_counter() - t0) / steps
     finally:
         execution.stop()
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m mvp composite``: exit 2 (one line) for a scenario that cannot be built, 1 for an
-    FMU that fmpy's validation finds a problem in."""
-    import argparse
-    import sys
-    from fmpy.validation import validate_fmu
-    from mvp.scenario import load
-    p = argparse.ArgumentParser(prog="python -m mvp composite", description=__doc__.splitlines()[0])
-    p.add_argument("scenario")
-    p.add_argument("--out", type=Path, help="the FMU to write (default fmus/build/MVPClosedLoop-<scenario>.fmu)")
-    p.add_argument("--mounting-height", type=float, default=0.0, help="interface point above O (m)")
-    args = p.parse_args(argv)
-    try:
-        sc = load(args.scenario)
-        out = build(sc, args.out or paths.BUILD_DIR / f"MVPClosedLoop-{sc.name}.fmu", args.mounting_height)
-    except (ValueError, OSError) as exc:     # a scenario error (ScenarioError), the rig, a missing FMU, --out
-        print(f"mvp: {exc}", file=sys.stderr)
-        return 2
-    except RuntimeError as exc:              # an FMU failed (an in-situ calibration's drives)
-        print(f"mvp: {str(exc).splitlines()[0]}", file=sys.stderr)
-        return 1
-    problems = validate_fmu(str(out))
-    print(f"{out}: " + ("fmpy's validation found no problem" if not problems else "INVALID"))
-    for problem in problems:
-        print("  " + problem)
-    return 1 if problems else 0
-
-
-if __name__ == "__main__":
-    import sys
-    sys.exit(main())

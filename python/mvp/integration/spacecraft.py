@@ -53,7 +53,7 @@ from mvp.contract import vector
 from mvp.cosim.instance import Instance
 from mvp.report import line_phasors, targets
 from mvp.files import write_json
-from mvp.scenario import DOF_NAMES, DOF_UNITS, Scenario, ScenarioError, load as load_mvp_scenario, start_values
+from mvp.scenario import DOF_NAMES, DOF_UNITS, Scenario, load as load_mvp_scenario, start_values
 from mvp.tables import Table, read_toml
 
 INSTRUMENT_MODEL = "InstrumentOnIsolator"
@@ -294,40 +294,3 @@ def format_table(rows: list[dict[str, Any]]) -> str:
                    f"{r['platform_amplitude']:10.5f} {r['instrument_amplitude']:11.6f} "
                    f"{(r['transmissibility'] or 0):7.4f}")
     return "\n".join(out)
-
-
-def main(argv: list[str] | None = None) -> int:
-    import argparse
-    p = argparse.ArgumentParser(prog="python -m mvp spacecraft", description=__doc__.splitlines()[0])
-    p.add_argument("scenario", nargs="?", default="instrument-on-isolator",
-                   help="a name under scenarios/spacecraft/ or a path")
-    p.add_argument("--master", choices=("fmpy", "libcosim", "both"), default="both")
-    p.add_argument("--stop-time", type=float, help="simulated time instead of the file's (s)")
-    p.add_argument("--no-plot", action="store_true")
-    args = p.parse_args(argv)
-    try:
-        sc = load(args.scenario)
-    except ScenarioError as exc:
-        print(f"mvp.integration.spacecraft: {exc}")
-        return 2
-    if args.stop_time:
-        from dataclasses import replace
-        sc = replace(sc, stop_time_s=args.stop_time)
-    runs = []
-    for master in (("fmpy", "libcosim") if args.master == "both" else (args.master,)):
-        run = run_fmpy(sc) if master == "fmpy" else run_libcosim(sc)
-        out = write_results(sc, run, plot=not args.no_plot)
-        print(f"{sc.name}: {master}, {run.time_s[-1]:.3f} s simulated in {run.wall_time_s:.2f} s wall; {out}")
-        runs.append(run)
-    print(format_table(line_table(sc, runs[-1])))
-    if len(runs) == 2:
-        a, b = runs
-        worst = max(float(np.max(np.abs(a.signals[k] - b.signals[k]))) / max(float(np.max(np.abs(a.signals[k]))), 1e-300)
-                    for k in a.signals)
-        print(f"{sc.name}: fmpy vs libcosim, largest difference of any logged signal / its peak: {worst:.3g}")
-    return 0
-
-
-if __name__ == "__main__":
-    import sys
-    sys.exit(main())

@@ -113,6 +113,8 @@ class RigProcess:
         """Ask the emulator to ramp down and exit (SIGTERM); kill it if it has not after ``timeout`` s."""
         if self.process.poll() is None:
             self.process.send_signal(signal.SIGTERM)
+            # a stopped emulator (SIGSTOP: a stalled rig) gets SIGTERM only once it runs again: let it
+            self.process.send_signal(signal.SIGCONT)
             try:
                 self.process.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
