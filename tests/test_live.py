@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import socket
 import subprocess
 import sys
 import threading
@@ -232,3 +233,11 @@ def test_a_refused_port_is_one_line(tmp_path, capsys):
         "mvp: --port must be an integer from 0 to 65535, not 70000"]
     assert main(["simulate", str(QUICK), "--live", "--master", "libcosim", "--out", str(tmp_path)]) == 2
     assert capsys.readouterr().err.strip().splitlines() == ["mvp: --live needs the fmpy master, not --master libcosim"]
+    with socket.socket() as taken:                 # a port another program serves: refused, nothing written
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        assert main(["simulate", str(QUICK), "--live", "--port", str(port), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"mvp: --port {port}: cannot serve the live view on 127.0.0.1:{port} (Address already in use)"]
+    assert not (tmp_path / "quick-trial2").exists() or not any((tmp_path / "quick-trial2").iterdir())

@@ -214,6 +214,9 @@ def simulate(args: argparse.Namespace) -> int:
         _note_abandoned(Path(args.out) / sc.name, "the next run of " + sc.name)
         run = {"run_id": new_run_id(p.plant.label, sc.noise.seed), "master": args.master,
                "command": " ".join(["python -m mvp"] + sys.argv[1:]) if sys.argv else ""}
+        if args.live:            # its port and the controller's enable input, refused before anything is written
+            from mvp.live import LiveView
+            live = LiveView(p, run, port=args.port)
         writer = RunWriter(sc, run, args.out, log_decimation=args.log_decimation,
                            sensor_to_dof=_sensor_to_dof(p))
         print(f"{sc.name}: {sc.title}")
@@ -221,9 +224,8 @@ def simulate(args: argparse.Namespace) -> int:
               f"{sc.simulation.coupling}, step {p.step_s:g} s, noise "
               + (f"seed {sc.noise.seed}" if sc.noise.enabled else "off") + f"; writing {writer.dir}")
         _print_capability(p)
-        if args.live:
-            from mvp.live import LiveView
-            live = LiveView(p, run, port=args.port).start()
+        if live is not None:
+            live.start()
             print(f"{sc.name}: live view at {live.url} (Abort: POST {live.url}api/abort)", flush=True)
         if sc.sensors.calibration == "self":
             print(f"{sc.name}: calibrating the accelerometers in situ (six patterns at every line) before the "
