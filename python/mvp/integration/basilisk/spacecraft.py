@@ -164,11 +164,24 @@ class SpacecraftRun:
         return np.hstack([lin, self.alpha])
 
 
+def _external_loads(b: dict, sim, hub, source, tag: str, *, effector_priority: int, model_priority: int):
+    """An ``extForceTorque`` on ``hub`` applying ``source``'s force and torque messages; both join
+    the "dyn" task with the priorities given (Basilisk runs the higher number first)."""
+    ext = b["extForceTorque"].ExtForceTorque()
+    ext.ModelTag = tag
+    ext.cmdForceBodyInMsg.subscribeTo(source.forceOutMsg)
+    ext.cmdTorqueInMsg.subscribeTo(source.torqueOutMsg)
+    hub.addDynamicEffector(ext)
+    sim.AddModelToTask("dyn", ext, effector_priority)
+    sim.AddModelToTask("dyn", source, model_priority)
+    return ext
+
+
 def build(cfg: Config, stop_time_s: float, mount_factory: Callable[[dict], Any] | None = None) -> dict:
     """The Basilisk simulation of ``cfg`` (hub, wheels, harmonics; the mount module made by
     ``mount_factory(parts)`` if given), initialised. Returns its parts by name."""
     b = _bsk()
-    messaging, macros, simIncludeRW = b["messaging"], b["macros"], b["simIncludeRW"]
+    messaging, simIncludeRW = b["messaging"], b["simIncludeRW"]
     sc_spec = cfg.spacecraft
     sim = b["SimulationBaseClass"].SimBaseClass()
     sim.SetProgressBar(False)
@@ -212,24 +225,12 @@ def build(cfg: Config, stop_time_s: float, mount_factory: Callable[[dict], Any] 
     if cfg.harmonics:
         harmonics = _wheel_class()(geometry, cfg.harmonics, sc_spec.step_s)
         harmonics.rwSpeedInMsg.subscribeTo(wheels.rwSpeedOutMsg)
-        ext = b["extForceTorque"].ExtForceTorque()
-        ext.ModelTag = "harmonicLoads"
-        ext.cmdForceBodyInMsg.subscribeTo(harmonics.forceOutMsg)
-        ext.cmdTorqueInMsg.subscribeTo(harmonics.torqueOutMsg)
-        hub.addDynamicEffector(ext)
-        sim.AddModelToTask("dyn", ext, 30)
-        sim.AddModelToTask("dyn", harmonics, 5)
+        ext = _external_loads(b, sim, hub, harmonics, "harmonicLoads", effector_priority=30, model_priority=5)
         parts.update(harmonics=harmonics, harmonic_loads=ext)
     if mount_factory is not None:
         module = mount_factory(parts)
         module.scStateInMsg.subscribeTo(hub.scStateOutMsg)
-        ext = b["extForceTorque"].ExtForceTorque()
-        ext.ModelTag = "mountLoads"
-        ext.cmdForceBodyInMsg.subscribeTo(module.forceOutMsg)
-        ext.cmdTorqueInMsg.subscribeTo(module.torqueOutMsg)
-        hub.addDynamicEffector(ext)
-        sim.AddModelToTask("dyn", ext, 31)
-        sim.AddModelToTask("dyn", module, 4)
+        ext = _external_loads(b, sim, hub, module, "mountLoads", effector_priority=31, model_priority=4)
         parts.update(mount=module, mount_loads=ext)
     parts["state_rec"] = hub.scStateOutMsg.recorder()
     parts["wheel_rec"] = wheels.rwSpeedOutMsg.recorder()
