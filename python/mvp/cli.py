@@ -214,6 +214,9 @@ def simulate(args: argparse.Namespace) -> int:
         _note_abandoned(Path(args.out) / sc.name, "the next run of " + sc.name)
         run = {"run_id": new_run_id(p.plant.label, sc.noise.seed), "master": args.master,
                "command": " ".join(["python -m mvp"] + sys.argv[1:]) if sys.argv else ""}
+        if sc.stepped is not None:       # a stepped-sine survey: a campaign per step (mvp.cosim.stepped)
+            from mvp.cosim.stepped import simulate_survey
+            return simulate_survey(args, p, master, interrupts, run)
         if args.live:            # its port and the controller's enable input, refused before anything is written
             from mvp.live import LiveView
             live = LiveView(p, run, port=args.port)
@@ -344,8 +347,15 @@ def check(args: argparse.Namespace) -> int:
         try:
             p = _prepare(name, args.plant, {})
             sc = p.scenario
-            print(f"{sc.path}: ok ({sc.n_lines} line(s), up to {sc.controller.max_iterations} iterations, "
-                  f"{sc.campaign_time_s():g} s)")
+            if sc.stepped is not None:   # a survey: every step's campaign checked as simulate does
+                from mvp.cosim.stepped import step_plans
+                step_plans(p)
+                print(f"{sc.path}: ok (stepped sine, {sc.stepped.n_steps} steps {sc.stepped.frequencies_Hz[0]:g}-"
+                      f"{sc.stepped.frequencies_Hz[-1]:g} Hz, each up to {sc.controller.max_iterations} iterations, "
+                      f"{sc.campaign_time_s():g} s)")
+            else:
+                print(f"{sc.path}: ok ({sc.n_lines} line(s), up to {sc.controller.max_iterations} iterations, "
+                      f"{sc.campaign_time_s():g} s)")
             for w in scen.warnings(sc):
                 print(f"{sc.path}: warning: {w}")
             _print_capability(p)

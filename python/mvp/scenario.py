@@ -53,6 +53,12 @@ The format, with units (every key is required unless marked optional)::
     amplitude = [0.02, 0.02, 0.02, 0.02, 0.02, 0.02]   # Ax Ay Az m/s2, Arx Ary Arz rad/s2 (0..1e3)
     phase_deg = [0, 10, 30, 45, 20, 10]                # sine phase, the paper's relative phase (-360..360)
 
+    [stepped]                           # instead of [[line]]: a stepped-sine survey, one line at a time
+    start_Hz = 20.0                     #   (steps: start/stop/steps_per_octave or frequencies_Hz; the
+    stop_Hz = 200.0                     #   profile in [[stepped.breakpoint]] tables; every key and the
+    steps_per_octave = 6                #   interpolation: mvp.stepped; the run: mvp.cosim.stepped);
+                                        #   simulation.stop_time_s is then each step's limit
+
     [simulation]
     step_s = 1e-4                       # communication step = controller sample period
     stop_time_s = 20.0                  # hard limit on simulated time (>= the first acquisition)
@@ -143,6 +149,8 @@ from mvp.contract import DOF_NAMES, DOF_UNITS, MAX_LINES, start_values  # noqa: 
 from mvp.paths import SCENARIOS_DIR
 from mvp.tables import ScenarioError, Table, field_error, read_toml  # noqa: F401  (ScenarioError re-exported)
 from mvp.rig.settings import RIG_SETTINGS_DEFAULTS, RIG_SETTINGS_RULES, rig_setting_problem
+from mvp import stepped as _stepped
+from mvp.stepped import SteppedSpec
 
 COUPLINGS = ("gauss-seidel", "jacobi")
 
@@ -302,6 +310,8 @@ class Scenario:
     rig: dict[str, Any] = field(default_factory=dict)   # settings of the rig emulator (PLANT=rig)
     sensors: SensorSpec = field(default_factory=SensorSpec)
     acquisition: AcquisitionSpec | None = None    # None: no chain stated, nothing compensated
+    #: a stepped-sine survey (mvp.stepped): ``lines`` is then its first step's line; None: fixed lines
+    stepped: SteppedSpec | None = None
 
     @property
     def n_lines(self) -> int:
@@ -631,8 +641,17 @@ def parse(data: dict[str, Any], path: Path | str) -> Scenario:
 
     plant = _plant(top.table("plant"))
     controller = _controller(top.table("controller"))
-    lines = _lines(path, top.raw("line"), top)
     simulation = _simulation(top.table("simulation"))
+    survey = None
+    if top.has("stepped"):        # a survey: one line at a time, the first step's stands for the file
+        if top.has("line"):
+            raise top.error("line", "no [[line]] tables beside [stepped] (the survey's profile gives each step's "
+                            "line)")
+        survey = _stepped.parse(top.table("stepped"), controller.window_s, simulation.step_s,
+                                MAX_TARGET_AMPLITUDE, MAX_TARGET_PHASE_DEG)
+        lines = [step_line(survey, 0)]
+    else:
+        lines = _lines(path, top.raw("line"), top)
     noise = _noise(top.table("noise")) if top.has("noise") else NoiseSpec()
     rig = _rig_settings(top.table("rig", optional=True))
     sensors = _sensors(top.table("sensors", optional=True))
@@ -648,7 +667,18 @@ def parse(data: dict[str, Any], path: Path | str) -> Scenario:
     return Scenario(name=name, path=path, title=title, source=source,
                     assumptions=tuple(a.strip() for a in assumptions), plant=plant, controller=controller,
                     lines=tuple(lines), simulation=simulation, noise=noise, rig=rig, sensors=sensors,
-                    acquisition=acquisition)
+                    acquisition=acquisition, stepped=survey)
+
+
+def step_line(survey: SteppedSpec, k: int) -> Line:
+    """The line of step ``k`` (0-based) of a stepped survey: its frequency and the profile there."""
+    amplitude, phase = survey.target(k)
+    return Line(frequency_Hz=survey.frequencies_Hz[k], amplitude=amplitude, phase_deg=phase)
+
+
+def step_scenario(scenario: Scenario, k: int) -> Scenario:
+    """The one-line scenario of step ``k`` (0-based) of ``scenario``'s survey: a campaign of its own."""
+    return dataclasses.replace(scenario, lines=(step_line(scenario.stepped, k),))
 
 
 def _acquisition(t: Table) -> AcquisitionSpec:
