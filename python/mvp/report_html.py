@@ -104,7 +104,17 @@ def _sensors(s: dict) -> list[str]:
     rep = (s.get("controller_report") or {}).get("sensors")
     out = []
     if rep:
-        out.append(f"<h2>Accelerometers</h2><pre>{_e(rep)}</pre>")
+        rows = "".join(f"<tr><td>{c['channel']}</td><td style='text-align:left'>{_e(c['status'])}</td>"
+                       f"<td>{c['apparent_error_pct']:.3g}</td><td>{c['score']:.3g}</td></tr>"
+                       for c in rep.get("channels", []))
+        verdict = ("every channel consistent with the others" if not rep.get("warnings") else
+                   f"{rep['warnings']} warning(s); suspect channel {rep.get('suspect_channel') or 'none'}"
+                   + ("; the six DOF could not be determined without it" if rep.get("undetermined") else ""))
+        out.append("<h2>Accelerometers</h2>"
+                   f"<p>The controller's sensor check: {_e(verdict)}; left out: "
+                   f"{_e(', '.join(map(str, rep.get('excluded') or [])) or 'none')}.</p>"
+                   "<table><tr><th>channel</th><th>status</th><th>apparent error %</th>"
+                   f"<th>residual score</th></tr>{rows}</table>")
     cal = s.get("calibration")
     if cal:
         out.append(f"<p>Calibration: {_e(cal['method'])}, class {_e(cal['class'])}, channels left out: "
