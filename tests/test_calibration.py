@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from mvp.cli import tools
 from mvp import calibration as C
 from mvp import model, scenario, sensors
 from mvp.uncertainty import K_SYSTEMATIC
@@ -381,6 +382,6 @@ def test_the_capability_study(targets):
 
 
 def test_the_command_prints_the_capability(capsys):
-    assert sensors.main(["--class", "0.002", "0.002", "0.1", "--scenario", "trial2", "--tolerance", "1", "1"]) == 0
+    assert tools.sensors_main(["--class", "0.002", "0.002", "0.1", "--scenario", "trial2", "--tolerance", "1", "1"]) == 0
     out = capsys.readouterr().out
     assert "capability with the targets of trial2" in out and "sensitivity +-0.2 %" in out

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from mvp.cli import tools
 from mvp import model, sensors
 
 
@@ -66,6 +67,6 @@ def test_a_triaxial_layout_measures_what_it_should(platform):
 
 
 def test_the_command_prints_the_study(capsys):
-    assert sensors.main([]) == 0
+    assert tools.sensors_main([]) == 0
     out = capsys.readouterr().out
     assert "recommended (nSensors = 12)" in out and "upper joint circle: 0.12 m" in out

@@ -46,7 +46,6 @@ the core, at least 15 simulated seconds per wall second).
 """
 from __future__ import annotations
 
-import argparse
 import ctypes
 import dataclasses
 import json
@@ -296,33 +295,17 @@ def prototype_row(name: str = "trial2", prototype: str = "trial2-prototype") -> 
             f"{(wp / max(1, npr)) / (ws / max(1, ns)):.1f} per step")
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m mvp bench", description=__doc__.splitlines()[0])
-    p.add_argument("scenario", nargs="?", default="trial2")
-    p.add_argument("--plant", help="plant instead of the scenario's (as for simulate)")
-    p.add_argument("--repeat", type=int, default=3, help="plain runs (alternating with profiled ones); the fastest is reported")
-    p.add_argument("--realtime", type=float, default=None, metavar="F",
-                   help="also run the campaign paced at F simulated s per wall s and print the timing log")
-    p.add_argument("--rig-runs", type=int, default=0, metavar="N",
-                   help="instead: N campaigns of trial2-rig-realtime (the real-time rig), one line each")
-    p.add_argument("--lead", type=int, help="with --rig-runs: the command lead (samples) instead of the scenario's")
-    p.add_argument("--factor", type=float, help="with --rig-runs: the rig's clock factor instead of the scenario's")
-    p.add_argument("--json", help="also write the figures to this JSON file")
-    p.add_argument("--no-libcosim", action="store_true", help="skip the row timing the same campaign under libcosim")
-    p.add_argument("--no-live", action="store_true",
-                   help="skip the row timing the live view's cost (the campaign with and without --live)")
-    p.add_argument("--no-prototype", action="store_true",
-                   help="skip the row timing the campaign on the virtual prototype (takes minutes)")
-    args = p.parse_args(argv)
-    if args.rig_runs:
-        runs = rig_runs(args.rig_runs, args.lead, args.factor)
+def command(scenario="trial2", plant=None, repeat=3, realtime=None, rig_runs=0, lead=None, factor=None, json_path=None, no_libcosim=False, no_live=False, no_prototype=False) -> int:
+    """``python -m mvp bench``'s work (:mod:`mvp.cli.tools` parses its options); returns the exit code."""
+    if rig_runs:
+        runs = rig_runs(rig_runs, lead, factor)
         print(f"  {sum(r['within'] for r in runs)} of {len(runs)} within 3 % / 1 deg")
-        if args.json:
-            with open(args.json, "w") as fh:
+        if json_path:
+            with open(json_path, "w") as fh:
                 json.dump(runs, fh, indent=2)
         return 0
     try:
-        r = run(args.scenario, args.plant, args.repeat, args.realtime)
+        r = run(scenario, plant, repeat, realtime)
     except scen.ScenarioError as exc:
         print(f"mvp.bench: {exc}", file=sys.stderr)
         return 2
@@ -330,19 +313,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mvp.bench: the stepping core is not available: {exc}", file=sys.stderr)
         return 2
     print(format_figures(r))
-    if not args.no_libcosim:
-        print("  other master      " + format_benchmark(benchmark(args.scenario)))
-        print("  composite guest   " + composite_host_row(args.scenario))
-    if not args.no_live and not args.plant:
+    if not no_libcosim:
+        print("  other master      " + format_benchmark(benchmark(scenario)))
+        print("  composite guest   " + composite_host_row(scenario))
+    if not no_live and not plant:
         from mvp.live.bench import live_view_row
-        print("  live view         " + live_view_row(args.scenario, args.repeat), flush=True)
-    if not args.no_prototype and args.scenario == "trial2" and not args.plant:
-        print("  virtual prototype " + prototype_row(args.scenario), flush=True)
-    if args.json:
-        with open(args.json, "w") as fh:
+        print("  live view         " + live_view_row(scenario, repeat), flush=True)
+    if not no_prototype and scenario == "trial2" and not plant:
+        print("  virtual prototype " + prototype_row(scenario), flush=True)
+    if json_path:
+        with open(json_path, "w") as fh:
             json.dump(r, fh, indent=2)
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

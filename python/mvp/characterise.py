@@ -29,7 +29,6 @@ tables (``--scale``) run with every effect off, so that they show the kinematics
 """
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass
 
 import numpy as np
@@ -196,26 +195,13 @@ def format_table(result: dict) -> str:
     return "\n".join(rows)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m mvp characterise", description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default="sim-table4")
-    parser.add_argument("--effects", action="store_true",
-                        help="only the per-effect table (each effect of the prototype alone, all on, all off)")
-    parser.add_argument("--cosim", action="store_true",
-                        help="add co-simulated rows (every effect on and off) to the per-effect table")
-    parser.add_argument("--scale", type=float, nargs="+", default=None,
-                        help="finite-motion tables at these multiples of the targets, every effect off "
-                             "(default 1 1000 3000 unless --effects)")
-    args = parser.parse_args(argv)
-    print(format_effect_table(effect_table(args.scenario, cosim=args.cosim)))
+def command(scenario="sim-table4", effects=False, cosim=False, scale=None) -> int:
+    """``python -m mvp characterise``'s work (:mod:`mvp.cli.tools` parses its options); returns the exit code."""
+    print(format_effect_table(effect_table(scenario, cosim=cosim)))
     print()
-    scales = args.scale if args.scale is not None else ([] if args.effects else [1.0, 1000.0, 3000.0])
+    scales = scale if scale is not None else ([] if effects else [1.0, 1000.0, 3000.0])
     for scale in scales:
         print("finite motion alone (every effect of the prototype off):")
-        print(format_table(compare(scale, args.scenario, **EFFECTS_OFF)))
+        print(format_table(compare(scale, scenario, **EFFECTS_OFF)))
         print()
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -36,7 +36,6 @@ and marks the DOF a tolerance cannot verify.
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 from typing import Callable
 
@@ -286,29 +285,18 @@ def _scenario_targets(name: str) -> tuple[np.ndarray, tuple[float, float] | None
     return x, tol
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m mvp sensors", description=__doc__.splitlines()[0])
-    parser.add_argument("--class", dest="sensor_class", nargs=3, type=float, metavar=("SENS", "TRANS", "MIS_DEG"),
-                        default=(0.01, 0.01, 0.5),
-                        help="the sensors' tolerance class: sensitivity and transverse (relative) and misalignment "
-                             "(deg) half-widths (default 0.01 0.01 0.5)")
-    parser.add_argument("--scenario", default="trial2", help="the scenario whose targets the capability study "
-                                                             "takes (default trial2)")
-    parser.add_argument("--tolerance", nargs=2, type=float, metavar=("AMP_PCT", "PHASE_DEG"), default=None,
-                        help="the tolerance to verify (default the scenario's, else 1 %% and 1 deg)")
-    parser.add_argument("--noise", type=float, default=1e-5,
-                        help="std of each phasor component of a channel, m/s2 (default 1e-5)")
-    args = parser.parse_args(argv)
+def command(sensor_class=(0.01, 0.01, 0.5), scenario="trial2", tolerance=None, noise=1e-5) -> int:
+    """``python -m mvp sensors``'s work (:mod:`mvp.cli.tools` parses its options); returns the exit code."""
     from mvp import model
     platform = model.load_platform()
     print(format_study(layout_study(platform), platform.upperRadius))
     try:
-        cls = _calibration.SensorClass(*args.sensor_class)
-        targets, scenario_tolerance = _scenario_targets(args.scenario)
+        cls = _calibration.SensorClass(*sensor_class)
+        targets, scenario_tolerance = _scenario_targets(scenario)
     except (ValueError, OSError) as exc:
-        parser.error(str(exc))
-    tolerance = tuple(args.tolerance) if args.tolerance else (scenario_tolerance or (1.0, 1.0))
+        raise ValueError(str(exc)) from None
+    tolerance = tuple(tolerance) if tolerance else (scenario_tolerance or (1.0, 1.0))
     print()
-    print(f"capability with the targets of {args.scenario}:")
-    print(format_capability(capability_study(platform, cls, targets, noise_sigma=args.noise), tolerance))
+    print(f"capability with the targets of {scenario}:")
+    print(format_capability(capability_study(platform, cls, targets, noise_sigma=noise), tolerance))
     return 0

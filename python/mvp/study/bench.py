@@ -1,4 +1,4 @@
-"""Benchmark of the study engine: ``python -m mvp.study.bench [study] [--samples 200]``. Not a test.
+"""Benchmark of the study engine: ``python -m mvp study-bench [study] [--samples 200]``. Not a test.
 
 Runs the same samples (ids 0 .. N-1 of a quick study, default ``quick-payload``) twice
 through the engine the CLI uses (an embedded Dask ``LocalCluster``, the durable store,
@@ -24,12 +24,10 @@ means much beyond it.
 """
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import platform
 import shutil
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -86,15 +84,10 @@ def _same(a: dict[int, dict], b: dict[int, dict]) -> bool:
     return True
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m mvp.study.bench", description=__doc__.split("\n\n")[0])
-    p.add_argument("study", nargs="?", default="quick-payload", help="a study (default quick-payload)")
-    p.add_argument("--samples", type=int, default=200, help="samples per run (default 200)")
-    p.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="worker counts to run (default 1 2)")
-    p.add_argument("--progress", action="store_true", help="show the progress bars")
-    args = p.parse_args(argv)
+def command(study="quick-payload", samples=200, workers=(1, 2), progress=False) -> int:
+    """``python -m mvp study-bench``'s work (:mod:`mvp.cli.tools` parses its options); returns the exit code."""
     from mvp.study import spec
-    study = spec.load(args.study).with_options(samples=args.samples)
+    study = spec.load(study).with_options(samples=samples)
     load0 = os.getloadavg()
     print(f"mvp.study.bench: {study.name}, {study.samples} samples of {study.base.name} "
           f"({platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}; "
@@ -103,9 +96,9 @@ def main(argv: list[str] | None = None) -> int:
     results: dict[int, dict] = {}
     rows: dict[int, dict] = {}
     try:
-        for k in args.workers:
+        for k in workers:
             t0 = time.perf_counter()
-            t, r = run_once(study, k, tmp, quiet=not args.progress)
+            t, r = run_once(study, k, tmp, quiet=not progress)
             results[k], rows[k] = t, r
             print(f"  {k} worker{'s' if k > 1 else ' '}: {t['samples_run']} samples in {t['elapsed_s']:.1f} s "
                   f"(cluster start {t['cluster_start_s']:.1f} s, {time.perf_counter() - t0:.1f} s in all); "
@@ -143,7 +136,3 @@ def main(argv: list[str] | None = None) -> int:
                  f"({os.cpu_count()} CPUs; other work on the machine slows both runs and the speedup)")
     print("\n".join(lines))
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

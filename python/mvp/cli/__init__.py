@@ -42,18 +42,19 @@ MASTERS = {"fmpy": "mvp.cosim.fmpy_master", "libcosim": "mvp.cosim.libcosim_mast
 #: verbs handed to a tool's command line: verb -> ("module:function(argv) -> exit code", help)
 TOOLS = {
     "compare": ("mvp.cosim.cli:compare_main", "run a scenario under the fmpy and the libcosim master and compare"),
-    "bench": ("mvp.bench:main", "time a campaign (make bench)"),
-    "characterise": ("mvp.characterise:main", "Table 3: the virtual prototype against the simplified plant"),
+    "bench": ("mvp.cli.tools:bench_main", "time a campaign (make bench)"),
+    "characterise": ("mvp.cli.tools:characterise_main", "Table 3: the virtual prototype against the simplified plant"),
     "rig": ("mvp.rig.__main__:main", "run the rig emulator behind the hardware adapter's protocol"),
     "ssp": ("mvp.integration.cli:ssp_main", "export a scenario as an SSP package (and run it in libcosim)"),
     "composite": ("mvp.integration.cli:composite_main", "build the closed-loop MVP as one FMU"),
     "spacecraft": ("mvp.integration.cli:spacecraft_main", "the spacecraft-level example"),
-    "sensors": ("mvp.sensors:main", "accelerometer layouts: condition number and noise amplification per DOF"),
+    "sensors": ("mvp.cli.tools:sensors_main", "accelerometer layouts: condition number and noise amplification per DOF"),
+    "study-bench": ("mvp.cli.tools:study_bench_main", "the study engine's benchmark (workers, overhead)"),
     "study": ("mvp.study.cli:main", "robustness study: many campaigns with drawn plant parameters, on Dask"),
     "basilisk": ("mvp.integration.basilisk.cli:main", "Basilisk: a test profile from a spacecraft, and the MVP inside one"),
     "export": ("mvp.fmu.cli:export_main", "regenerate the source FMUs from modelica/ (make export)"),
     "build": ("mvp.fmu.cli:build_main", "compile the source FMUs into fmus/build (make fmus)"),
-    "screenshots": ("mvp.live.screenshots:main", "the live view's and report.html's screenshots (make screenshots)"),
+    "screenshots": ("mvp.cli.tools:screenshots_main", "the live view's and report.html's screenshots (make screenshots)"),
 }
 
 
