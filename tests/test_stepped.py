@@ -144,3 +144,20 @@ def test_the_survey_scenario_and_its_profile():
     np.testing.assert_allclose(p, (np.array([0, 20, 40, 60, 30, 20]) + np.array([0, 30, 60, 90, 45, 30])) / 2)
     a, _ = stepped.profile_at(s, np.array([20.0, 40.0]))
     assert a.shape == (2, 6) and a[1, 2] == pytest.approx(0.05 * (40 / 20) ** (math.log(0.08 / 0.05) / math.log(63 / 20)))
+
+
+def test_every_step_is_preflighted_and_a_refusal_names_the_step(tmp_path, simplified_fmu, controller_fmu, capsys):
+    """A profile whose last step asks more than the force limit allows is refused before anything
+    runs, by `check` as by `simulate`, the message naming the step and its frequency."""
+    from mvp.cli import main
+    text = SURVEY.read_text().replace('name = "survey-stepped"', 'name = "too-strong"')
+    text = text.replace("start_Hz = 20.0\nstop_Hz = 200.0\nsteps_per_octave = 6\n", "frequencies_Hz = [20.0, 200.0]\n")
+    text = text.replace("amplitude = [0.1, 0.1, 0.1, 0.08, 0.08, 0.08]", "amplitude = [50, 50, 50, 40, 40, 40]")
+    path = tmp_path / "too-strong.toml"
+    path.write_text(text)
+    for verb in (["check"], ["simulate", "--out", str(tmp_path / "results")]):
+        assert main([verb[0], str(path), *verb[1:]]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and str(path) in err and "at step 2 of 2 (200 Hz)" in err, err
+        assert "force" in err, err
+    assert not list((tmp_path / "results").glob("too-strong/2*"))          # no run folder: nothing ran
