@@ -216,7 +216,7 @@ def simulate(args: argparse.Namespace) -> int:
         run = {"run_id": new_run_id(p.plant.label, sc.noise.seed), "master": args.master,
                "command": " ".join(["python -m mvp"] + sys.argv[1:]) if sys.argv else ""}
         if sc.stepped is not None:       # a stepped-sine survey: a campaign per step (mvp.cosim.stepped)
-            from mvp.cosim.stepped import simulate_survey
+            from mvp.cli.survey import simulate_survey
             return simulate_survey(args, p, master, interrupts, run)
         if args.live:            # its port and the controller's enable input, refused before anything is written
             from mvp.live import LiveView

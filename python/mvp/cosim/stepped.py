@@ -22,7 +22,8 @@ controller intended (:data:`mvp.cosim.campaign.GOOD_ENDINGS`: an abort, the forc
 failed identification, an FMU error, an interruption) ends the survey there, as a lab stops a
 survey whose step aborted; the steps done are kept.
 
-The run's files (one folder, :class:`SurveyWriter`, a :class:`mvp.writer.RunWriter` whose
+The command line (``simulate`` of a survey) is :mod:`mvp.cli.survey`. The run's files (one
+folder, :class:`SurveyWriter`, a :class:`mvp.writer.RunWriter` whose
 summary and files are the survey's): summary.json (rewritten after every acquisition, atomically)
 with ``steps`` (:func:`mvp.stepped_report.step_entry`) and ``verdict``; table.txt (a line per
 step); steps.csv (a row per step and DOF); stepped_profile.png. No time series is kept: a
@@ -30,21 +31,20 @@ survey's log is one campaign's per step, each freed once its step is judged.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from mvp import report, stepped_report
+from mvp import stepped_report
 from mvp.cosim.campaign import GOOD_ENDINGS, Plan, plan, preflight
 from mvp.files import write_text
 from mvp.records import IterationRecord, Outcome
 from mvp.scenario import Scenario, ScenarioError, step_scenario
 from mvp.writer import RunWriter
 
-__all__ = ["step_plans", "run_survey", "SurveyWriter", "simulate_survey", "StepResult"]
+__all__ = ["step_plans", "run_survey", "SurveyWriter", "StepResult"]
 
 
 def step_plans(p: Plan) -> list[Plan]:
@@ -192,73 +192,3 @@ class SurveyWriter(RunWriter):
                 return [d / "stepped_profile.png"]
             files.append(("figures", figure))
         return files
-
-
-def simulate_survey(args: argparse.Namespace, p: Plan, master, interrupts, run: dict[str, Any]) -> int:
-    """``simulate`` of a scenario with ``[stepped]`` (:mod:`mvp.cli` calls it with the checked plan,
-    the master module, the installed interrupt handlers and the run's identity): the exit codes of
-    ``simulate``."""
-    sc = p.scenario
-    s = sc.stepped
-    if getattr(args, "live", False):
-        raise ValueError("--live follows one campaign; a stepped survey runs one per step (leave --live out)")
-    plans = step_plans(p)
-    writer = SurveyWriter(sc, run, args.out)
-    print(f"{sc.name}: {sc.title}")
-    print(f"{sc.name}: stepped sine, {s.n_steps} steps {s.frequencies_Hz[0]:g}-{s.frequencies_Hz[-1]:g} Hz; plant "
-          f"{p.plant.fmu.name} ({p.plant.label}), master {run.get('master')}, step {p.step_s:g} s, noise "
-          + (f"seed {sc.noise.seed}" if sc.noise.enabled else "off") + f"; writing {writer.dir}", flush=True)
-
-    def on_step_start(k: int, q: Plan) -> None:
-        writer.step_started(k, q.scenario)
-        if not args.quiet:
-            ln = q.scenario.lines[0]
-            print(f"{sc.name}: step {k + 1}/{s.n_steps} at {ln.frequency_Hz:g} Hz (nominal "
-                  f"{s.nominal_frequencies_Hz[k]:.4g} Hz)", flush=True)
-
-    def on_record(k: int, rec: IterationRecord) -> None:
-        writer.add(rec)
-        if not args.quiet:
-            print("  " + report.progress_line(rec, plans[k].scenario), flush=True)
-
-    def on_step(step: StepResult) -> None:
-        writer.add_step(step)
-        e = writer.steps[-1]
-        if not args.quiet and e["iterations"] is not None:
-            print(f"{sc.name}: step {e['step']}/{s.n_steps} at {e['frequency_Hz']:g} Hz: {e['status']} at iteration "
-                  f"{e['iterations']}: measured {e['max_amplitude_error_pct']:.3f} % / {e['max_phase_error_deg']:.3f} "
-                  f"deg, true {e['true_max_amplitude_error_pct']:.3f} % / {e['true_max_phase_error_deg']:.3f} deg",
-                  flush=True)
-
-    options = {"realtime": args.realtime} if run.get("master") == "fmpy" else {}
-    try:
-        steps, o = run_survey(plans, master, on_step_start=on_step_start, on_record=on_record, on_step=on_step,
-                              on_start=writer.started, **options)
-        if steps:              # what every step's master adds that is the same for the survey
-            writer.run.update({k: v for k, v in steps[-1].run.items()
-                               if k in ("master", "coupling", "plant_fmu", "controller_fmu", "emulated_plant_fmu")})
-        if interrupts.signum is not None and o.status == "interrupted":
-            o.message = interrupts.describe()
-        out = writer.finish(o, None, plots=not args.no_plots)
-    except BaseException as exc:
-        if not writer.finished:
-            status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "error"
-            writer.finish(Outcome(status=status, message=interrupts.describe() if status == "interrupted"
-                                  else str(exc)), None, plots=False)
-        raise
-    print()
-    print(stepped_report.format_steps(sc, writer.steps))
-    print(f"{sc.name}: {o.status} ({o.message}); {o.simulated_time_s:.3f} s simulated in {o.wall_time_s:.2f} s "
-          f"wall; results in {out}")
-    verdict = stepped_report.format_verdicts(sc, stepped_report.survey_verdicts(sc, writer.steps), s.n_steps)
-    if verdict:
-        print(verdict)
-    if o.status == "interrupted":
-        print(f"mvp: {o.message}; results in {out}", file=sys.stderr)
-        return interrupts.exit_code()
-    if writer.problem:
-        print(f"mvp: {writer.problem}", file=sys.stderr)
-        return 1
-    if o.status not in GOOD_ENDINGS:
-        print(f"mvp: {sc.name} ended {o.status}: {o.message}", file=sys.stderr)
-    return 0 if o.status in GOOD_ENDINGS else 1
