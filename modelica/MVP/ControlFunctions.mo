@@ -61,46 +61,64 @@ package ControlFunctions "Functions of the iterative frequency-response controll
   constant Integer problemSensorAction = 43 "sensorAction: must be 0 (warn) or 1 (warn and exclude the channel)";
   constant Integer problemAcquisition = 44 "acquisitionDelaySamples, acquisitionCutoff, acquisitionFilterOrder: the delay must be 0..1000 samples, the cutoff 0 (no filter) or above every active line, the order 0..8";
 
+  record TimingSettings "The controller's timing parameters (s), as parameterProblem checks them"
+    Real samplePeriod;
+    Real windowTime;
+    Real settleTime;
+    Real rampTime;
+    Real initialRampTime;
+  end TimingSettings;
+
+  record IterationSettings "The iteration's parameters"
+    Real gain;
+    Integer maxIterations;
+    Real ampTolPct;
+    Real phaseTolDeg;
+    Real forceLimit(unit = "N");
+    Integer modelUpdate;
+    Real secantMinStep;
+    Real ioDelay(unit = "s");
+  end IterationSettings;
+
+  record CheckSettings "The noise check's, the identification's and the guards' parameters"
+    Integer noiseWindows;
+    Integer identification;
+    Real identLevel;
+    Real identMinSnr;
+    Real identMaxCond;
+    Real warnErrPct;
+    Real abortErrPct;
+    Real growthTolPct;
+    Integer stallIterations;
+    Integer windowMaxFactor;
+  end CheckSettings;
+
+  record SensorSettings "The accelerometers' scalar parameters"
+    Integer nSensors;
+    Real sensorRange;
+    Real residualLimit;
+    Real sensorTolPct;
+    Integer sensorAction;
+  end SensorSettings;
+
   function parameterProblem "First invalid controller parameter: 0 if none, else one of the problem* codes"
-    input Real samplePeriod;
+    // The scalar parameters come grouped by kind in records (MVP.Controller builds them in the
+    // call), the arrays as they are.
+    input TimingSettings timing;
     input Integer nLines;
     input Real lineFreq[8];
-    input Real windowTime;
     input Real targetAmp[48];
     input Real targetPhase[48];
-    input Real sensorCond "condition number of the weighted S'S of the channels in use (see normalCondition)";
-    input Real gain;
     input Real lineGain[8];
-    input Real settleTime;
-    input Real rampTime;
-    input Real initialRampTime;
-    input Integer maxIterations;
-    input Real ampTolPct;
-    input Real phaseTolDeg;
-    input Real forceLimit;
-    input Real initialPeakForce(unit = "N") "peak leg force of F_0 (see initialPeakForce)";
-    input Real modelParameters[9] "payloadMass, payloadInertia[1..3], payloadComHeight, massScale, inertiaScale, legStiffness, legDamping";
-    input Integer modelUpdate;
-    input Real secantMinStep;
-    input Real ioDelay(unit = "s");
-    input Integer noiseWindows;
-    input Integer identification;
-    input Real identLevel;
-    input Real identPeakForce(unit = "N") "peak leg force of the identification patterns (see identificationPeakForce)";
-    input Real identMinSnr;
-    input Real identMaxCond;
-    input Real warnErrPct;
-    input Real abortErrPct;
-    input Real growthTolPct;
-    input Integer stallIterations;
-    input Integer windowMaxFactor;
-    input Integer nSensors;
+    input IterationSettings iteration;
+    input CheckSettings checks;
+    input SensorSettings sensors;
     input Real sensorEnabled[12];
     input Real sensorWeight[12];
-    input Real sensorRange;
-    input Real residualLimit;
-    input Real sensorTolPct;
-    input Integer sensorAction;
+    input Real modelParameters[9] "payloadMass, payloadInertia[1..3], payloadComHeight, massScale, inertiaScale, legStiffness, legDamping";
+    input Real sensorCond "condition number of the weighted S'S of the channels in use (see normalCondition)";
+    input Real initialPeakForce(unit = "N") "peak leg force of F_0 (see initialPeakForce)";
+    input Real identPeakForce(unit = "N") "peak leg force of the identification patterns (see identificationPeakForce)";
     output Integer code;
   protected
     Real samples;
@@ -115,14 +133,14 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     periods := 0.0;
     kappa := 0.0;
     highest := 0.0;
-    if not (samplePeriod > 0.0 and samplePeriod < 1.0) then
+    if not (timing.samplePeriod > 0.0 and timing.samplePeriod < 1.0) then
       code := ControlFunctions.problemSamplePeriod;
     elseif nLines < 1 or nLines > 8 then
       code := ControlFunctions.problemNLines;
     else
       for i in 1:8 loop
         if i <= nLines then
-          if not (lineFreq[i] > 0.0 and lineFreq[i] < 0.5/samplePeriod) then
+          if not (lineFreq[i] > 0.0 and lineFreq[i] < 0.5/timing.samplePeriod) then
             bad := true;
           end if;
           for j in 1:8 loop
@@ -136,15 +154,15 @@ package ControlFunctions "Functions of the iterative frequency-response controll
         code := ControlFunctions.problemLineFreq;
       else
         // whole samples and whole periods, to a tolerance that float32 resolves
-        samples := windowTime/samplePeriod;
-        if not (windowTime > 0.0 and windowTime < 1.0e4) then
+        samples := timing.windowTime/timing.samplePeriod;
+        if not (timing.windowTime > 0.0 and timing.windowTime < 1.0e4) then
           bad := true;
         elseif abs(samples - floor(samples + 0.5)) > 1.0e-3 + 1.0e-5*samples then
           bad := true;
         end if;
         for i in 1:8 loop
           if i <= nLines then
-            periods := lineFreq[i]*windowTime;
+            periods := lineFreq[i]*timing.windowTime;
             if abs(periods - floor(periods + 0.5)) > 1.0e-3 + 1.0e-5*periods then
               bad := true;
             end if;
@@ -162,29 +180,29 @@ package ControlFunctions "Functions of the iterative frequency-response controll
           code := ControlFunctions.problemTargetAmp;
         elseif not ControlFunctions.allWithinLines(targetPhase, -1.0e6, 1.0e6, nLines) then
           code := ControlFunctions.problemTargetPhase;
-        elseif nSensors < 6 or nSensors > 12 then
+        elseif sensors.nSensors < 6 or sensors.nSensors > 12 then
           code := ControlFunctions.problemNSensors;
-        elseif not ControlFunctions.zeroOrOne(sensorEnabled, nSensors) then
+        elseif not ControlFunctions.zeroOrOne(sensorEnabled, sensors.nSensors) then
           code := ControlFunctions.problemSensorEnabled;
         elseif not ControlFunctions.allWithin12(sensorWeight, 1.0e-30, 1.0e30) then
           code := ControlFunctions.problemSensorWeight;
         elseif not (kappa >= 1.0 and kappa < 1.0e7) then
           code := ControlFunctions.problemSensorLayout;
-        elseif not (gain > 0.0 and gain <= 2.0) then
+        elseif not (iteration.gain > 0.0 and iteration.gain <= 2.0) then
           code := ControlFunctions.problemGain;
         elseif not ControlFunctions.allWithin8(lineGain, 0.0, 2.0) then
           code := ControlFunctions.problemLineGain;
-        elseif not (settleTime > 0.0 and settleTime < 1.0e4) then
+        elseif not (timing.settleTime > 0.0 and timing.settleTime < 1.0e4) then
           code := ControlFunctions.problemSettleTime;
-        elseif not (rampTime >= 0.999*samplePeriod and rampTime < 1.0e4) then
+        elseif not (timing.rampTime >= 0.999*timing.samplePeriod and timing.rampTime < 1.0e4) then
           code := ControlFunctions.problemRampTime;
-        elseif not (initialRampTime >= 0.999*samplePeriod and initialRampTime < 1.0e4) then
+        elseif not (timing.initialRampTime >= 0.999*timing.samplePeriod and timing.initialRampTime < 1.0e4) then
           code := ControlFunctions.problemInitialRampTime;
-        elseif maxIterations < 0 then
+        elseif iteration.maxIterations < 0 then
           code := ControlFunctions.problemMaxIterations;
-        elseif not (ampTolPct >= 0.0 and ampTolPct < 1.0e6) then
+        elseif not (iteration.ampTolPct >= 0.0 and iteration.ampTolPct < 1.0e6) then
           code := ControlFunctions.problemAmpTolPct;
-        elseif not (phaseTolDeg >= 0.0 and phaseTolDeg < 1.0e6) then
+        elseif not (iteration.phaseTolDeg >= 0.0 and iteration.phaseTolDeg < 1.0e6) then
           code := ControlFunctions.problemPhaseTolDeg;
         elseif not (modelParameters[1] >= 0.0 and modelParameters[1] < 1.0e6) then
           code := ControlFunctions.problemPayloadMass;
@@ -201,41 +219,41 @@ package ControlFunctions "Functions of the iterative frequency-response controll
           code := ControlFunctions.problemLegStiffness;
         elseif not (modelParameters[9] >= 0.0 and modelParameters[9] < 1.0e12) then
           code := ControlFunctions.problemLegDamping;
-        elseif not (forceLimit > 0.0 and forceLimit < 1.0e9 and initialPeakForce <= forceLimit) then
+        elseif not (iteration.forceLimit > 0.0 and iteration.forceLimit < 1.0e9 and initialPeakForce <= iteration.forceLimit) then
           code := ControlFunctions.problemForceLimit;
-        elseif not (modelUpdate == 0 or modelUpdate == 1) then
+        elseif not (iteration.modelUpdate == 0 or iteration.modelUpdate == 1) then
           code := ControlFunctions.problemModelUpdate;
-        elseif not (secantMinStep >= 0.0 and secantMinStep < 1.0e6) then
+        elseif not (iteration.secantMinStep >= 0.0 and iteration.secantMinStep < 1.0e6) then
           code := ControlFunctions.problemSecantMinStep;
-        elseif not (ioDelay >= 0.0 and ioDelay < settleTime) then
+        elseif not (iteration.ioDelay >= 0.0 and iteration.ioDelay < timing.settleTime) then
           code := ControlFunctions.problemIoDelay;
-        elseif noiseWindows < 0 or noiseWindows > 1000 then
+        elseif checks.noiseWindows < 0 or checks.noiseWindows > 1000 then
           code := ControlFunctions.problemNoiseWindows;
-        elseif not (identification == 0 or identification == 1) then
+        elseif not (checks.identification == 0 or checks.identification == 1) then
           code := ControlFunctions.problemIdentification;
-        elseif not (identLevel > 0.0 and identLevel <= 2.0 and (identification == 0 or identPeakForce <= forceLimit)) then
+        elseif not (checks.identLevel > 0.0 and checks.identLevel <= 2.0 and (checks.identification == 0 or identPeakForce <= iteration.forceLimit)) then
           code := ControlFunctions.problemIdentLevel;
-        elseif not (identMinSnr >= 0.0 and identMinSnr < 1.0e30) then
+        elseif not (checks.identMinSnr >= 0.0 and checks.identMinSnr < 1.0e30) then
           code := ControlFunctions.problemIdentMinSnr;
-        elseif not (identMaxCond >= 1.0) then
+        elseif not (checks.identMaxCond >= 1.0) then
           code := ControlFunctions.problemIdentMaxCond;
-        elseif not (warnErrPct > 0.0 and warnErrPct < 1.0e30) then
+        elseif not (checks.warnErrPct > 0.0 and checks.warnErrPct < 1.0e30) then
           code := ControlFunctions.problemWarnErrPct;
-        elseif not (abortErrPct >= warnErrPct) then
+        elseif not (checks.abortErrPct >= checks.warnErrPct) then
           code := ControlFunctions.problemAbortErrPct;
-        elseif not (growthTolPct >= 0.0 and growthTolPct < 1.0e30) then
+        elseif not (checks.growthTolPct >= 0.0 and checks.growthTolPct < 1.0e30) then
           code := ControlFunctions.problemGrowthTolPct;
-        elseif stallIterations < 1 then
+        elseif checks.stallIterations < 1 then
           code := ControlFunctions.problemStallIterations;
-        elseif windowMaxFactor < 1 or windowMaxFactor > 64 then
+        elseif checks.windowMaxFactor < 1 or checks.windowMaxFactor > 64 then
           code := ControlFunctions.problemWindowMaxFactor;
-        elseif not (sensorRange > 0.0 and sensorRange < 1.0e30) then
+        elseif not (sensors.sensorRange > 0.0 and sensors.sensorRange < 1.0e30) then
           code := ControlFunctions.problemSensorRange;
-        elseif not (residualLimit >= 0.0 and residualLimit < 1.0e15) then
+        elseif not (sensors.residualLimit >= 0.0 and sensors.residualLimit < 1.0e15) then
           code := ControlFunctions.problemResidualLimit;
-        elseif not (sensorTolPct >= 0.0 and sensorTolPct < 1.0e30) then
+        elseif not (sensors.sensorTolPct >= 0.0 and sensors.sensorTolPct < 1.0e30) then
           code := ControlFunctions.problemSensorTolPct;
-        elseif not (sensorAction == 0 or sensorAction == 1) then
+        elseif not (sensors.sensorAction == 0 or sensors.sensorAction == 1) then
           code := ControlFunctions.problemSensorAction;
         end if;
       end if;
@@ -669,16 +687,18 @@ package ControlFunctions "Functions of the iterative frequency-response controll
   // J and M come from MVP.Functions (the plant's own formulas), evaluated by
   // MVP.Controller at its configuration tick.
 
-  function forcePerAccelRe "Re H(w_i) for every line, stacked 48x6 (N per m/s2 or rad/s2)"
+  function forcePerAccel "Part (1: Re, 2: Im) of H(w_i) for every line, stacked 48x6 (N per m/s2 or rad/s2)"
     // With K = k J'J and C = c J'J (eqs. 5-6), eq. (11) becomes
     //   H(w) = (J')^-1 M - k/w^2 J - j c/w J,
     // so only (J')^-1 M needs a solve. Lines beyond nLines get zeros.
     input Real J[6, 6];
     input Real M[6, 6];
     input Real legStiffness(unit = "N/m");
+    input Real legDamping(unit = "N.s/m");
     input Real lineFreq[8](each unit = "Hz");
     input Integer nLines;
-    output Real Hre[48, 6];
+    input Integer part "1: the real part, 2: the imaginary part";
+    output Real H[48, 6];
   protected
     Real X[6, 6];
     Real w;
@@ -688,39 +708,22 @@ package ControlFunctions "Functions of the iterative frequency-response controll
       w := 2.0*3.14159265358979323846*lineFreq[i];
       for l in 1:6 loop
         for d in 1:6 loop
-          Hre[(i - 1)*6 + l, d] := if i <= nLines then X[l, d] - legStiffness/(w*w)*J[l, d] else 0.0;
+          H[(i - 1)*6 + l, d] := if i > nLines then 0.0 elseif part == 1 then X[l, d] - legStiffness/(w*w)*J[l, d]
+            else -legDamping/w*J[l, d];
         end for;
       end for;
     end for;
-  end forcePerAccelRe;
+  end forcePerAccel;
 
-  function forcePerAccelIm "Im H(w_i) for every line, stacked 48x6: -c/w J"
-    input Real J[6, 6];
-    input Real legDamping(unit = "N.s/m");
-    input Real lineFreq[8](each unit = "Hz");
-    input Integer nLines;
-    output Real Him[48, 6];
-  protected
-    Real w;
-  algorithm
-    for i in 1:8 loop
-      w := 2.0*3.14159265358979323846*lineFreq[i];
-      for l in 1:6 loop
-        for d in 1:6 loop
-          Him[(i - 1)*6 + l, d] := if i <= nLines then -legDamping/w*J[l, d] else 0.0;
-        end for;
-      end for;
-    end for;
-  end forcePerAccelIm;
-
-  function delayedRe "Re of every line's H_i e^(+j w_i ioDelay), stacked 48x6: the model of a loop delayed by ioDelay"
+  function delayed "Part (1: Re, 2: Im) of every line's H_i e^(+j w_i ioDelay), stacked 48x6: the model of a loop delayed by ioDelay"
     // A plant seen through a transport delay tau responds G(w) e^(-j w tau), so
     // the force per acceleration of the loop is H(w) e^(+j w tau).
     input Real Hre[48, 6];
     input Real Him[48, 6];
     input Real lineFreq[8](each unit = "Hz");
     input Real ioDelay(unit = "s");
-    output Real Gre[48, 6];
+    input Integer part "1: the real part, 2: the imaginary part";
+    output Real G[48, 6];
   protected
     Real a;
   algorithm
@@ -728,30 +731,12 @@ package ControlFunctions "Functions of the iterative frequency-response controll
       a := 2.0*3.14159265358979323846*lineFreq[i]*ioDelay;
       for l in 1:6 loop
         for d in 1:6 loop
-          Gre[(i - 1)*6 + l, d] := Hre[(i - 1)*6 + l, d]*cos(a) - Him[(i - 1)*6 + l, d]*sin(a);
+          G[(i - 1)*6 + l, d] := if part == 1 then Hre[(i - 1)*6 + l, d]*cos(a) - Him[(i - 1)*6 + l, d]*sin(a)
+            else Hre[(i - 1)*6 + l, d]*sin(a) + Him[(i - 1)*6 + l, d]*cos(a);
         end for;
       end for;
     end for;
-  end delayedRe;
-
-  function delayedIm "Im of every line's H_i e^(+j w_i ioDelay), stacked 48x6"
-    input Real Hre[48, 6];
-    input Real Him[48, 6];
-    input Real lineFreq[8](each unit = "Hz");
-    input Real ioDelay(unit = "s");
-    output Real Gim[48, 6];
-  protected
-    Real a;
-  algorithm
-    for i in 1:8 loop
-      a := 2.0*3.14159265358979323846*lineFreq[i]*ioDelay;
-      for l in 1:6 loop
-        for d in 1:6 loop
-          Gim[(i - 1)*6 + l, d] := Hre[(i - 1)*6 + l, d]*sin(a) + Him[(i - 1)*6 + l, d]*cos(a);
-        end for;
-      end for;
-    end for;
-  end delayedIm;
+  end delayed;
 
   function initialPeakForce "Peak-force bound (N) of the first drive level F_0 = H A"
     input Real J[6, 6];
@@ -769,53 +754,37 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     Real aRe[48];
     Real aIm[48];
   algorithm
-    Hre := ControlFunctions.forcePerAccelRe(J, M, legStiffness, lineFreq, nLines);
-    Him := ControlFunctions.forcePerAccelIm(J, legDamping, lineFreq, nLines);
-    aRe := ControlFunctions.targetRe(targetAmp, targetPhase, nLines);
-    aIm := ControlFunctions.targetIm(targetAmp, targetPhase, nLines);
-    bound := ControlFunctions.peakForceBound(ControlFunctions.applyRe(Hre, Him, aRe, aIm),
-      ControlFunctions.applyIm(Hre, Him, aRe, aIm));
+    Hre := ControlFunctions.forcePerAccel(J, M, legStiffness, legDamping, lineFreq, nLines, 1);
+    Him := ControlFunctions.forcePerAccel(J, M, legStiffness, legDamping, lineFreq, nLines, 2);
+    aRe := ControlFunctions.target(targetAmp, targetPhase, nLines, 1);
+    aIm := ControlFunctions.target(targetAmp, targetPhase, nLines, 2);
+    bound := ControlFunctions.peakForceBound(ControlFunctions.apply(Hre, Him, aRe, aIm, 1),
+      ControlFunctions.apply(Hre, Him, aRe, aIm, 2));
   end initialPeakForce;
 
-  function applyRe "Real part of the per-line product H_i z_i (48 = 8 lines x 6)"
+  function apply "Part (1: Re, 2: Im) of the per-line product H_i z_i (48 = 8 lines x 6)"
     input Real Hre[48, 6];
     input Real Him[48, 6];
     input Real zRe[48];
     input Real zIm[48];
-    output Real yRe[48];
+    input Integer part "1: the real part, 2: the imaginary part";
+    output Real y[48];
   protected
-    Real s;
+    Real sRe;
+    Real sIm;
   algorithm
     for i in 1:8 loop
       for l in 1:6 loop
-        s := 0.0;
+        sRe := 0.0;
+        sIm := 0.0;
         for d in 1:6 loop
-          s := s + Hre[(i - 1)*6 + l, d]*zRe[(i - 1)*6 + d] - Him[(i - 1)*6 + l, d]*zIm[(i - 1)*6 + d];
+          sRe := sRe + Hre[(i - 1)*6 + l, d]*zRe[(i - 1)*6 + d] - Him[(i - 1)*6 + l, d]*zIm[(i - 1)*6 + d];
+          sIm := sIm + Hre[(i - 1)*6 + l, d]*zIm[(i - 1)*6 + d] + Him[(i - 1)*6 + l, d]*zRe[(i - 1)*6 + d];
         end for;
-        yRe[(i - 1)*6 + l] := s;
+        y[(i - 1)*6 + l] := if part == 1 then sRe else sIm;
       end for;
     end for;
-  end applyRe;
-
-  function applyIm "Imaginary part of the per-line product H_i z_i"
-    input Real Hre[48, 6];
-    input Real Him[48, 6];
-    input Real zRe[48];
-    input Real zIm[48];
-    output Real yIm[48];
-  protected
-    Real s;
-  algorithm
-    for i in 1:8 loop
-      for l in 1:6 loop
-        s := 0.0;
-        for d in 1:6 loop
-          s := s + Hre[(i - 1)*6 + l, d]*zIm[(i - 1)*6 + d] + Him[(i - 1)*6 + l, d]*zRe[(i - 1)*6 + d];
-        end for;
-        yIm[(i - 1)*6 + l] := s;
-      end for;
-    end for;
-  end applyIm;
+  end apply;
 
   // ---- the acquisition chain: what lies between the platform and the measured samples ----
 
@@ -985,7 +954,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     end for;
   end secantApplies;
 
-  function secantRe "Re of every line's H + w (dF - H dA) dA^H/(dA^H dA), stacked 48x6"
+  function secant "Part (1: Re, 2: Im) of every line's H + w (dF - H dA) dA^H/(dA^H dA), stacked 48x6"
     input Real Hre[48, 6];
     input Real Him[48, 6];
     input Real dFRe[48];
@@ -993,7 +962,8 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     input Real dARe[48];
     input Real dAIm[48];
     input Real w[8] "1.0: update the line, 0.0: keep it";
-    output Real Gre[48, 6];
+    input Integer part "1: the real part, 2: the imaginary part";
+    output Real G[48, 6];
   protected
     Real rRe[48];
     Real rIm[48];
@@ -1003,43 +973,22 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     Real DRe[48, 6] "lineRows(dARe)";
     Real DIm[48, 6];
   algorithm
-    rRe := dFRe - ControlFunctions.applyRe(Hre, Him, dARe, dAIm);
-    rIm := dFIm - ControlFunctions.applyIm(Hre, Him, dARe, dAIm);
+    rRe := dFRe - ControlFunctions.apply(Hre, Him, dARe, dAIm, 1);
+    rIm := dFIm - ControlFunctions.apply(Hre, Him, dARe, dAIm, 2);
     s := ControlFunctions.secantScale(dARe, dAIm, w);
     sRe := s .* rRe;
     sIm := s .* rIm;
     DRe := ControlFunctions.lineRows(dARe);
     DIm := ControlFunctions.lineRows(dAIm);
-    Gre := Hre + diagonal(sRe)*DRe + diagonal(sIm)*DIm;
-  end secantRe;
-
-  function secantIm "Im of every line's H + w (dF - H dA) dA^H/(dA^H dA), stacked 48x6"
-    input Real Hre[48, 6];
-    input Real Him[48, 6];
-    input Real dFRe[48];
-    input Real dFIm[48];
-    input Real dARe[48];
-    input Real dAIm[48];
-    input Real w[8] "1.0: update the line, 0.0: keep it";
-    output Real Gim[48, 6];
-  protected
-    Real rRe[48];
-    Real rIm[48];
-    Real s[48];
-    Real sRe[48] "s .* rRe";
-    Real sIm[48];
-    Real DRe[48, 6] "lineRows(dARe)";
-    Real DIm[48, 6];
-  algorithm
-    rRe := dFRe - ControlFunctions.applyRe(Hre, Him, dARe, dAIm);
-    rIm := dFIm - ControlFunctions.applyIm(Hre, Him, dARe, dAIm);
-    s := ControlFunctions.secantScale(dARe, dAIm, w);
-    sRe := s .* rRe;
-    sIm := s .* rIm;
-    DRe := ControlFunctions.lineRows(dARe);
-    DIm := ControlFunctions.lineRows(dAIm);
-    Gim := Him + diagonal(sIm)*DRe - diagonal(sRe)*DIm;
-  end secantIm;
+    // Re: Hre + sRe dARe' + sIm dAIm';  Im: Him + sIm dARe' - sRe dAIm'. (The part is chosen by
+    // element, not by an if around the matrix expressions, which GALEC fuses differently.)
+    for k in 1:48 loop
+      for d in 1:6 loop
+        G[k, d] := if part == 1 then Hre[k, d] + sRe[k]*DRe[k, d] + sIm[k]*DIm[k, d]
+          else Him[k, d] + sIm[k]*DRe[k, d] - sRe[k]*DIm[k, d];
+      end for;
+    end for;
+  end secant;
 
   function secantScale "w_i/(dA_i^H dA_i) on every element of line i (0 where w_i = 0)"
     // Q*w is 1 on the lines to update; there dA^H dA > 0 (secantApplies), elsewhere
@@ -1096,25 +1045,17 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     end for;
   end advancePhase;
 
-  function sinOfPhase "sin(2 pi p/windowSamples) per line"
+  function phaseWave "Part (1: sin, 2: cos) of 2 pi p/windowSamples per line"
     input Integer p[8];
     input Integer windowSamples;
+    input Integer part "1: sin, 2: cos";
     output Real s[8];
   algorithm
     for i in 1:8 loop
-      s[i] := sin(2.0*3.14159265358979323846*p[i]/windowSamples);
+      s[i] := if part == 1 then sin(2.0*3.14159265358979323846*p[i]/windowSamples)
+        else cos(2.0*3.14159265358979323846*p[i]/windowSamples);
     end for;
-  end sinOfPhase;
-
-  function cosOfPhase "cos(2 pi p/windowSamples) per line"
-    input Integer p[8];
-    input Integer windowSamples;
-    output Real c[8];
-  algorithm
-    for i in 1:8 loop
-      c[i] := cos(2.0*3.14159265358979323846*p[i]/windowSamples);
-    end for;
-  end cosOfPhase;
+  end phaseWave;
 
   function raisedCosine "Ramp factor after n of nTotal samples: (1 - cos(pi n/nTotal))/2, 0 -> 1"
     input Integer n;
@@ -1176,27 +1117,18 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     end for;
   end phasesDeg;
 
-  function targetRe "Re of the target phasors A sin(wt + phi) <-> A e^(j phi): A cos(phi)"
+  function target "Part (1: Re, 2: Im) of the target phasors A sin(wt + phi) <-> A e^(j phi): A cos(phi), A sin(phi)"
     input Real amp[48];
     input Real phaseDeg[48];
     input Integer nLines;
-    output Real re[48];
+    input Integer part "1: the real part, 2: the imaginary part";
+    output Real z[48];
   algorithm
     for k in 1:48 loop
-      re[k] := if k <= 6*nLines then amp[k]*cos(phaseDeg[k]*3.14159265358979323846/180.0) else 0.0;
+      z[k] := if k > 6*nLines then 0.0 elseif part == 1 then amp[k]*cos(phaseDeg[k]*3.14159265358979323846/180.0)
+        else amp[k]*sin(phaseDeg[k]*3.14159265358979323846/180.0);
     end for;
-  end targetRe;
-
-  function targetIm "Im of the target phasors: A sin(phi)"
-    input Real amp[48];
-    input Real phaseDeg[48];
-    input Integer nLines;
-    output Real im[48];
-  algorithm
-    for k in 1:48 loop
-      im[k] := if k <= 6*nLines then amp[k]*sin(phaseDeg[k]*3.14159265358979323846/180.0) else 0.0;
-    end for;
-  end targetIm;
+  end target;
 
   function amplitudeErrorsPct "100 (measured - target)/target; for a zero target, 100 measured/(largest target of its line)"
     input Real measAmp[48];
@@ -1352,10 +1284,10 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     Real level[8];
     Real s;
   algorithm
-    Hre := ControlFunctions.forcePerAccelRe(J, M, legStiffness, lineFreq, nLines);
-    Him := ControlFunctions.forcePerAccelIm(J, legDamping, lineFreq, nLines);
-    level := identLevel*ControlFunctions.lineNorms(ControlFunctions.targetRe(targetAmp, targetPhase, nLines),
-      ControlFunctions.targetIm(targetAmp, targetPhase, nLines));
+    Hre := ControlFunctions.forcePerAccel(J, M, legStiffness, legDamping, lineFreq, nLines, 1);
+    Him := ControlFunctions.forcePerAccel(J, M, legStiffness, legDamping, lineFreq, nLines, 2);
+    level := identLevel*ControlFunctions.lineNorms(ControlFunctions.target(targetAmp, targetPhase, nLines, 1),
+      ControlFunctions.target(targetAmp, targetPhase, nLines, 2));
     bound := 0.0;
     for p in 1:6 loop
       for l in 1:6 loop
@@ -1384,72 +1316,67 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     end for;
   end realForm;
 
-  function identifiedRe "Re of every active line's H_i = F_i A_i^-1, stacked 48x6 (inactive lines: 0)"
-    input Real Fre[48, 6];
-    input Real Fim[48, 6];
+  function responseInverses "Per active line, the inverse X of the real 12x12 form of its measured responses A_i, stacked 96x12 (rows (i - 1)*12 + 1 .. i*12; inactive lines: 0)"
+    // The one inversion of the identification: H_i = F_i A_i^-1 (identified) and the condition
+    // number (identificationCond) both read it.
     input Real Are[48, 6];
     input Real Aim[48, 6];
     input Integer nLines;
-    output Real Hre[48, 6];
+    output Real X[96, 12];
   protected
-    Real X[12, 12];
-    Real s;
+    Real Y[12, 12];
   algorithm
-    Hre := zeros(48, 6);
+    X := zeros(96, 12);
     for i in 1:8 loop
       if i <= nLines then
-        X := Functions.inverse(ControlFunctions.realForm(Are, Aim, i));
-        // A^-1 = X[1:6, 1:6] + j X[7:12, 1:6]; Re(F A^-1) = Fre Xre - Fim Xim
-        for r in 1:6 loop
-          for c in 1:6 loop
-            s := 0.0;
-            for m in 1:6 loop
-              s := s + Fre[(i - 1)*6 + r, m]*X[m, c] - Fim[(i - 1)*6 + r, m]*X[m + 6, c];
-            end for;
-            Hre[(i - 1)*6 + r, c] := s;
+        Y := Functions.inverse(ControlFunctions.realForm(Are, Aim, i));
+        for r in 1:12 loop
+          for c in 1:12 loop
+            X[(i - 1)*12 + r, c] := Y[r, c];
           end for;
         end for;
       end if;
     end for;
-  end identifiedRe;
+  end responseInverses;
 
-  function identifiedIm "Im of every active line's H_i = F_i A_i^-1, stacked 48x6 (inactive lines: 0)"
+  function identified "Part (1: Re, 2: Im) of every active line's H_i = F_i A_i^-1, stacked 48x6 (inactive lines: 0), from X of responseInverses"
     input Real Fre[48, 6];
     input Real Fim[48, 6];
-    input Real Are[48, 6];
-    input Real Aim[48, 6];
+    input Real X[96, 12];
     input Integer nLines;
-    output Real Him[48, 6];
+    input Integer part "1: the real part, 2: the imaginary part";
+    output Real H[48, 6];
   protected
-    Real X[12, 12];
-    Real s;
+    Real sRe;
+    Real sIm;
   algorithm
-    Him := zeros(48, 6);
+    H := zeros(48, 6);
     for i in 1:8 loop
       if i <= nLines then
-        X := Functions.inverse(ControlFunctions.realForm(Are, Aim, i));
-        // Im(F A^-1) = Fre Xim + Fim Xre
+        // A^-1 = X[1:6, 1:6] + j X[7:12, 1:6]; Re(F A^-1) = Fre Xre - Fim Xim, Im = Fre Xim + Fim Xre
         for r in 1:6 loop
           for c in 1:6 loop
-            s := 0.0;
+            sRe := 0.0;
+            sIm := 0.0;
             for m in 1:6 loop
-              s := s + Fre[(i - 1)*6 + r, m]*X[m + 6, c] + Fim[(i - 1)*6 + r, m]*X[m, c];
+              sRe := sRe + Fre[(i - 1)*6 + r, m]*X[(i - 1)*12 + m, c] - Fim[(i - 1)*6 + r, m]*X[(i - 1)*12 + m + 6, c];
+              sIm := sIm + Fre[(i - 1)*6 + r, m]*X[(i - 1)*12 + m + 6, c] + Fim[(i - 1)*6 + r, m]*X[(i - 1)*12 + m, c];
             end for;
-            Him[(i - 1)*6 + r, c] := s;
+            H[(i - 1)*6 + r, c] := if part == 1 then sRe else sIm;
           end for;
         end for;
       end if;
     end for;
-  end identifiedIm;
+  end identified;
 
-  function identificationCond "Per active line: ||A_i||_F ||A_i^-1||_F of the measured responses (0 for inactive lines)"
+  function identificationCond "Per active line: ||A_i||_F ||A_i^-1||_F of the measured responses (0 for inactive lines), X from responseInverses"
     input Real Are[48, 6];
     input Real Aim[48, 6];
+    input Real X[96, 12];
     input Integer nLines;
     output Real kappa[8];
   protected
     Real R[12, 12];
-    Real X[12, 12];
     Real a;
     Real b;
   algorithm
@@ -1457,13 +1384,12 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     for i in 1:8 loop
       if i <= nLines then
         R := ControlFunctions.realForm(Are, Aim, i);
-        X := Functions.inverse(R);
         a := 0.0;
         b := 0.0;
         for r in 1:12 loop
           for c in 1:12 loop
             a := a + R[r, c]*R[r, c];
-            b := b + X[r, c]*X[r, c];
+            b := b + X[(i - 1)*12 + r, c]*X[(i - 1)*12 + r, c];
           end for;
         end for;
         // the real form doubles both squared norms

@@ -475,6 +475,8 @@ protected
   Real stepAccelRe[48] "dA = A_j - A_(j-1), against the phase clock";
   Real stepAccelIm[48];
   Real secantLine[8] "1: line i's model is updated at this evaluation, else 0";
+  Real secantHre[48, 6] "the secant-updated model of this evaluation (computed once: eq. 12 and the update read it)";
+  Real secantHim[48, 6];
   Real nextRe[48] "F_(j+1) of eq. (12)";
   Real nextIm[48];
   Real nextPeakForce(unit = "N") "peak-force bound of F_(j+1)";
@@ -484,18 +486,18 @@ protected
   discrete Real noisePower[48](each start = 0) "sum over the noise-check windows of |phasor|^2";
   discrete Real dcSum[6](each start = 0) "sum of dofAccel over the noise check";
   Real noiseBase[48] "E|n|^2 of one windowTime window's phasor (mean over the noise check)";
-  discrete Real patternRe[48, 6](each start = 0) "identification pattern forces, column p = pattern p";
-  discrete Real patternIm[48, 6](each start = 0);
-  discrete Real respRe[48, 6](each start = 0) "their measured responses (phase clock), column p";
+  // (the pattern forces are scaleRows(H, identScale) of the configured model, column p = pattern
+  // p: H is not updated before the identification ends, so they are formed where they are used,
+  // not held per tick)
+  discrete Real identScale[8](each start = 0) "identLevel |A_target,i| of each line: the patterns' scale";
+  discrete Real respRe[48, 6](each start = 0) "the patterns' measured responses (phase clock), column p";
   discrete Real respIm[48, 6](each start = 0);
-  Real fullRespRe[48, 6] "the responses with the window just evaluated";
-  Real fullRespIm[48, 6];
+  Real respInverse[96, 12] "after the sixth pattern: the inverse of each line's responses (real 12x12 form), computed once";
   Real newSnr[8];
   Real newCond[8];
-  Real identHre[48, 6] "H_i = F_i A_i^-1, after the sixth pattern";
-  Real identHim[48, 6];
-  Real identRe[48] "F_0 = H A with the identified H";
+  Real identRe[48] "F_0 = H A with the identified H = F A^-1";
   Real identIm[48];
+  Real identPeakForce(unit = "N") "peak-force bound of that F_0";
   discrete Integer identCode(start = 0);
   discrete Integer identLineCode(start = 0);
   Boolean identStep "an identification window passed: ramp to the next pattern, or to F_0";
@@ -548,18 +550,26 @@ equation
       else pre(modelSensors);
     initialUse = if not pre(isConfigured) then ControlFunctions.initialChannels(nSensors, sensorEnabled)
       else pre(initialUse);
-    parameterProblem = if not pre(isConfigured) then ControlFunctions.firstProblem(ControlFunctions.parameterProblem(samplePeriod, nLines,
-      lineFreq, windowTime, targetAmp, targetPhase, ControlFunctions.normalCondition(
-        Functions.sensorMatrix(sensorPosition, sensorDirection),
-        ControlFunctions.initialChannels(nSensors, sensorEnabled) .* sensorWeight), gain, lineGain, settleTime, rampTime,
-      initialRampTime, maxIterations, ampTolPct, phaseTolDeg, forceLimit,
+    parameterProblem = if not pre(isConfigured) then ControlFunctions.firstProblem(ControlFunctions.parameterProblem(
+      ControlFunctions.TimingSettings(samplePeriod = samplePeriod, windowTime = windowTime, settleTime = settleTime,
+        rampTime = rampTime, initialRampTime = initialRampTime),
+      nLines, lineFreq, targetAmp, targetPhase, lineGain,
+      ControlFunctions.IterationSettings(gain = gain, maxIterations = maxIterations, ampTolPct = ampTolPct,
+        phaseTolDeg = phaseTolDeg, forceLimit = forceLimit, modelUpdate = modelUpdate, secantMinStep = secantMinStep,
+        ioDelay = ioDelay),
+      ControlFunctions.CheckSettings(noiseWindows = noiseWindows, identification = identification,
+        identLevel = identLevel, identMinSnr = identMinSnr, identMaxCond = identMaxCond, warnErrPct = warnErrPct,
+        abortErrPct = abortErrPct, growthTolPct = growthTolPct, stallIterations = stallIterations,
+        windowMaxFactor = windowMaxFactor),
+      ControlFunctions.SensorSettings(nSensors = nSensors, sensorRange = sensorRange, residualLimit = residualLimit,
+        sensorTolPct = sensorTolPct, sensorAction = sensorAction),
+      sensorEnabled, sensorWeight, modelParameters,
+      ControlFunctions.normalCondition(Functions.sensorMatrix(sensorPosition, sensorDirection),
+        ControlFunctions.initialChannels(nSensors, sensorEnabled) .* sensorWeight),
       ControlFunctions.initialPeakForce(modelJacobian, modelMass, legStiffness, legDamping, lineFreq, nLines,
         targetAmp, targetPhase),
-      modelParameters, modelUpdate, secantMinStep, ioDelay, noiseWindows, identification, identLevel,
       ControlFunctions.identificationPeakForce(modelJacobian, modelMass, legStiffness, legDamping, lineFreq, nLines,
-        targetAmp, targetPhase, identLevel),
-      identMinSnr, identMaxCond, warnErrPct, abortErrPct, growthTolPct, stallIterations, windowMaxFactor,
-      nSensors, sensorEnabled, sensorWeight, sensorRange, residualLimit, sensorTolPct, sensorAction),
+        targetAmp, targetPhase, identLevel)),
       ControlFunctions.acquisitionProblem(acquisitionDelaySamples, acquisitionCutoff, acquisitionFilterOrder, lineFreq,
         nLines))
       else pre(parameterProblem);
@@ -569,21 +579,22 @@ equation
     chainIm = if configuring then ControlFunctions.chainInverse(lineFreq, samplePeriod, acquisitionDelaySamples,
       acquisitionCutoff, acquisitionFilterOrder, 2) else pre(chainIm);
     // eq. (11), rotated by the loop's known transport delay: H_i e^(+j w_i ioDelay)
-    Hre = if configuring then ControlFunctions.delayedRe(ControlFunctions.forcePerAccelRe(modelJacobian, modelMass,
-      legStiffness, lineFreq, nLines), ControlFunctions.forcePerAccelIm(modelJacobian, legDamping, lineFreq, nLines),
-      lineFreq, ioDelay) elseif identStep and identPattern == 6 then identHre elseif update then ControlFunctions.secantRe(pre(Hre), pre(Him),
-      stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine) else pre(Hre);
-    Him = if configuring then ControlFunctions.delayedIm(ControlFunctions.forcePerAccelRe(modelJacobian, modelMass,
-      legStiffness, lineFreq, nLines), ControlFunctions.forcePerAccelIm(modelJacobian, legDamping, lineFreq, nLines),
-      lineFreq, ioDelay) elseif identStep and identPattern == 6 then identHim elseif update then ControlFunctions.secantIm(pre(Hre), pre(Him),
-      stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine) else pre(Him);
+    Hre = if configuring then ControlFunctions.delayed(ControlFunctions.forcePerAccel(modelJacobian, modelMass,
+      legStiffness, legDamping, lineFreq, nLines, 1), ControlFunctions.forcePerAccel(modelJacobian, modelMass,
+      legStiffness, legDamping, lineFreq, nLines, 2), lineFreq, ioDelay, 1)
+      elseif identStep and identPattern == 6 then ControlFunctions.identified(ControlFunctions.scaleRows(pre(Hre),
+        pre(identScale)), ControlFunctions.scaleRows(pre(Him), pre(identScale)), respInverse, nLines, 1)
+      elseif update then secantHre else pre(Hre);
+    Him = if configuring then ControlFunctions.delayed(ControlFunctions.forcePerAccel(modelJacobian, modelMass,
+      legStiffness, legDamping, lineFreq, nLines, 1), ControlFunctions.forcePerAccel(modelJacobian, modelMass,
+      legStiffness, legDamping, lineFreq, nLines, 2), lineFreq, ioDelay, 2)
+      elseif identStep and identPattern == 6 then ControlFunctions.identified(ControlFunctions.scaleRows(pre(Hre),
+        pre(identScale)), ControlFunctions.scaleRows(pre(Him), pre(identScale)), respInverse, nLines, 2)
+      elseif update then secantHim else pre(Him);
     // the identification patterns: the model's force for identLevel |A_target,i| in DOF p alone
-    patternRe = if configuring then ControlFunctions.scaleRows(Hre, identLevel*ControlFunctions.lineNorms(targetRe, targetIm))
-      else pre(patternRe);
-    patternIm = if configuring then ControlFunctions.scaleRows(Him, identLevel*ControlFunctions.lineNorms(targetRe, targetIm))
-      else pre(patternIm);
-    targetRe = if configuring then ControlFunctions.targetRe(targetAmp, targetPhase, nLines) else pre(targetRe);
-    targetIm = if configuring then ControlFunctions.targetIm(targetAmp, targetPhase, nLines) else pre(targetIm);
+    identScale = if configuring then identLevel*ControlFunctions.lineNorms(targetRe, targetIm) else pre(identScale);
+    targetRe = if configuring then ControlFunctions.target(targetAmp, targetPhase, nLines, 1) else pre(targetRe);
+    targetIm = if configuring then ControlFunctions.target(targetAmp, targetPhase, nLines, 2) else pre(targetIm);
     gainPerLine = if configuring then gain*ControlFunctions.perLine(lineGain) else pre(gainPerLine);
     windowSamples = if not pre(isConfigured) then max(1, ControlFunctions.roundToInteger(windowTime/samplePeriod))
       else pre(windowSamples);
@@ -599,8 +610,8 @@ equation
     // ---- phase clock: exact integer phases, wrapped at a whole window --------------
     phaseIndex = if not pre(isConfigured) then pre(phaseIndex)
       else ControlFunctions.advancePhase(pre(phaseIndex), pre(cycles), pre(windowSamples));
-    sinPhase = ControlFunctions.sinOfPhase(phaseIndex, windowSamples);
-    cosPhase = ControlFunctions.cosOfPhase(phaseIndex, windowSamples);
+    sinPhase = ControlFunctions.phaseWave(phaseIndex, windowSamples, 1);
+    cosPhase = ControlFunctions.phaseWave(phaseIndex, windowSamples, 2);
 
     // ---- evaluation of the window completed at the previous tick (pre() values only) ----
     // x(t) = A sin(phi_t + phi) over whole periods: sum x sin(phi_t) = N/2 A cos(phi),
@@ -608,40 +619,50 @@ equation
     // every phasor by -(phase of Ax at line 1 - its target phase).
     // The channels' phasors (a drive level's window lasts windowFactor windows of windowTime),
     // fitted to the 6-DOF phasors with the map in use, or without the channel excluded now.
-    chanRe = (2.0/(pre(windowSamples)*pre(windowFactor)))*pre(sumSin);
-    chanIm = (2.0/(pre(windowSamples)*pre(windowFactor)))*pre(sumCos);
-    // (the fits, the residuals and the check below run at evaluation ticks only: an if-expression's
-    // branch is evaluated only when taken, and nothing reads them at the other ticks)
+    // Everything from here to the state machine is read at evaluation ticks only (pre(windowDone)):
+    // each is written `if pre(windowDone) then ... else 0`, since an if-expression's branch is
+    // evaluated only when taken, so the ticks in between (all but one per window) skip the fits,
+    // residuals, errors and checks.
+    chanRe = if pre(windowDone) then (2.0/(pre(windowSamples)*pre(windowFactor)))*pre(sumSin) else zeros(96);
+    chanIm = if pre(windowDone) then (2.0/(pre(windowSamples)*pre(windowFactor)))*pre(sumCos) else zeros(96);
     fitRe = if pre(windowDone) then ControlFunctions.dofPhasors(evalMap, chanRe) else zeros(48);
     fitIm = if pre(windowDone) then ControlFunctions.dofPhasors(evalMap, chanIm) else zeros(48);
     // the platform's phasors: the sensors' times 1/C(j w_i) of the acquisition chain
-    clockRe = pre(chainRe) .* fitRe - pre(chainIm) .* fitIm;
-    clockIm = pre(chainRe) .* fitIm + pre(chainIm) .* fitRe;
-    referenceAngle = atan2(clockIm[1], clockRe[1]) - targetPhase[1]*pi/180;
-    relRe = clockRe*cos(referenceAngle) + clockIm*sin(referenceAngle);
-    relIm = clockIm*cos(referenceAngle) - clockRe*sin(referenceAngle);
-    newAmp = ControlFunctions.magnitudes(relRe, relIm);
-    newPhase = ControlFunctions.phasesDeg(relRe, relIm);
-    newAmpErr = ControlFunctions.amplitudeErrorsPct(newAmp, targetAmp, nLines);
-    newPhaseErr = ControlFunctions.phaseErrorsDeg(newPhase, targetPhase, targetAmp, nLines);
+    clockRe = if pre(windowDone) then pre(chainRe) .* fitRe - pre(chainIm) .* fitIm else zeros(48);
+    clockIm = if pre(windowDone) then pre(chainRe) .* fitIm + pre(chainIm) .* fitRe else zeros(48);
+    referenceAngle = if pre(windowDone) then atan2(clockIm[1], clockRe[1]) - targetPhase[1]*pi/180 else 0.0;
+    relRe = if pre(windowDone) then clockRe*cos(referenceAngle) + clockIm*sin(referenceAngle) else zeros(48);
+    relIm = if pre(windowDone) then clockIm*cos(referenceAngle) - clockRe*sin(referenceAngle) else zeros(48);
+    newAmp = if pre(windowDone) then ControlFunctions.magnitudes(relRe, relIm) else zeros(48);
+    newPhase = if pre(windowDone) then ControlFunctions.phasesDeg(relRe, relIm) else zeros(48);
+    newAmpErr = if pre(windowDone) then ControlFunctions.amplitudeErrorsPct(newAmp, targetAmp, nLines) else zeros(48);
+    newPhaseErr = if pre(windowDone) then ControlFunctions.phaseErrorsDeg(newPhase, targetPhase, targetAmp, nLines)
+      else zeros(48);
     // NaN maxima when a measured phasor is not finite (the window then stops the
     // controller, state 7, through nonFinite): the mark is 0.0 or NaN
-    newMaxAmpErr = ControlFunctions.maxAbs(newAmpErr) + ControlFunctions.nonFiniteMark(relRe, relIm);
-    newMaxPhaseErr = ControlFunctions.maxAbs(newPhaseErr) + ControlFunctions.nonFiniteMark(relRe, relIm);
-    nonFinite = ControlFunctions.nonFiniteCount(relRe) + ControlFunctions.nonFiniteCount(relIm);
+    newMaxAmpErr = if pre(windowDone) then ControlFunctions.maxAbs(newAmpErr) + ControlFunctions.nonFiniteMark(relRe, relIm)
+      else 0.0;
+    newMaxPhaseErr = if pre(windowDone) then ControlFunctions.maxAbs(newPhaseErr)
+      + ControlFunctions.nonFiniteMark(relRe, relIm) else 0.0;
+    nonFinite = if pre(windowDone) then ControlFunctions.nonFiniteCount(relRe) + ControlFunctions.nonFiniteCount(relIm)
+      else 0.0;
     // the secant (Broyden) update of every line's model (modelUpdate = 1): the step
     // F_(j-1) -> F_j and its measurements against the phase clock, per line
     // H_i + (dF - H_i dA) dA^H/(dA^H dA) where |dA| >= secantMinStep |A_target|.
     // Evaluated only at evaluation ticks (pre(windowDone)); applied if `update`.
-    stepForceRe = pre(currentRe) - pre(lastLevelRe);
-    stepForceIm = pre(currentIm) - pre(lastLevelIm);
-    stepAccelRe = clockRe - pre(lastClockRe);
-    stepAccelIm = clockIm - pre(lastClockIm);
+    stepForceRe = if pre(windowDone) then pre(currentRe) - pre(lastLevelRe) else zeros(48);
+    stepForceIm = if pre(windowDone) then pre(currentIm) - pre(lastLevelIm) else zeros(48);
+    stepAccelRe = if pre(windowDone) then clockRe - pre(lastClockRe) else zeros(48);
+    stepAccelIm = if pre(windowDone) then clockIm - pre(lastClockIm) else zeros(48);
     // (not across an exclusion: A_(j-1) was fitted with the channel that has just left)
     secantLine = if pre(windowDone) and modelUpdate == 1 and pre(iteration) >= 1 and excluding < 0.5
       then ControlFunctions.secantApplies(stepAccelRe, stepAccelIm, pre(targetRe), pre(targetIm), secantMinStep,
         noiseBase)
       else zeros(8);
+    secantHre = if pre(windowDone) then ControlFunctions.secant(pre(Hre), pre(Him), stepForceRe, stepForceIm,
+      stepAccelRe, stepAccelIm, secantLine, 1) else zeros(48, 6);
+    secantHim = if pre(windowDone) then ControlFunctions.secant(pre(Hre), pre(Him), stepForceRe, stepForceIm,
+      stepAccelRe, stepAccelIm, secantLine, 2) else zeros(48, 6);
     // ---- the noise check (drive off): the floor per line and DOF, and the DC ---------------
     noisePower = if configuring then zeros(48) elseif pre(windowDone) and pre(state) == noiseCheck
       then pre(noisePower) + clockRe .* clockRe + clockIm .* clockIm else pre(noisePower);
@@ -650,32 +671,43 @@ equation
     checkWindows = if not pre(isConfigured) then ControlFunctions.noiseWindowsInUse(noiseWindows, identification)
       else pre(checkWindows);
     // (pre(): a Real that decisions read may not depend on an Integer of the same tick)
-    noiseBase = pre(noisePower)/max(1, pre(checkWindows));
+    noiseBase = if pre(windowDone) then pre(noisePower)/max(1, pre(checkWindows)) else zeros(48);
     dcSum = if configuring then zeros(6) elseif state == noiseCheck then pre(dcSum) + dofAccel else pre(dcSum);
     dcAccel = dcSum/max(1, pre(checkWindows)*windowSamples);
-    noiseAccel = sqrt(noisePower/max(1, pre(checkWindows)));
+    // (changes with noisePower only: held in between)
+    noiseAccel = if configuring or pre(windowDone) and pre(state) == noiseCheck
+      then sqrt(noisePower/max(1, pre(checkWindows))) else pre(noiseAccel);
 
     // ---- the identification: responses of the six patterns, then H_i = F_i A_i^-1 ----------
     // (at an evaluation tick identPattern is still the pattern measured: it counts up at
     // the first tick of the next ramp, like iteration)
-    fullRespRe = if pre(windowDone) and pre(identPattern) > 0 then ControlFunctions.storeColumn(pre(respRe), clockRe,
-      pre(identPattern)) else pre(respRe);
-    fullRespIm = if pre(windowDone) and pre(identPattern) > 0 then ControlFunctions.storeColumn(pre(respIm), clockIm,
-      pre(identPattern)) else pre(respIm);
-    respRe = if configuring then zeros(48, 6) else fullRespRe;
-    respIm = if configuring then zeros(48, 6) else fullRespIm;
-    newSnr = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identificationSnr(fullRespRe,
-      fullRespIm, noiseBase, nLines) else pre(identSnr);
-    newCond = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identificationCond(fullRespRe,
-      fullRespIm, nLines) else pre(identCond);
-    identHre = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identifiedRe(pre(patternRe),
-      pre(patternIm), fullRespRe, fullRespIm, nLines) else pre(Hre);
-    identHim = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identifiedIm(pre(patternRe),
-      pre(patternIm), fullRespRe, fullRespIm, nLines) else pre(Him);
-    identRe = if pre(windowDone) and pre(identPattern) == 6
-      then ControlFunctions.applyRe(identHre, identHim, pre(targetRe), pre(targetIm)) else pre(currentRe);
-    identIm = if pre(windowDone) and pre(identPattern) == 6
-      then ControlFunctions.applyIm(identHre, identHim, pre(targetRe), pre(targetIm)) else pre(currentIm);
+    // (respRe reads `not pre(isConfigured)`, not `configuring`: the SNR and the condition that the
+    // Integer decisions read may depend on pre() values only, GALEC rule 1)
+    respRe = if not pre(isConfigured) then zeros(48, 6) elseif pre(windowDone) and pre(identPattern) > 0
+      then ControlFunctions.storeColumn(pre(respRe), clockRe, pre(identPattern)) else pre(respRe);
+    respIm = if not pre(isConfigured) then zeros(48, 6) elseif pre(windowDone) and pre(identPattern) > 0
+      then ControlFunctions.storeColumn(pre(respIm), clockIm, pre(identPattern)) else pre(respIm);
+    respInverse = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.responseInverses(respRe, respIm,
+      nLines) else zeros(96, 12);
+    newSnr = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identificationSnr(respRe,
+      respIm, noiseBase, nLines) else pre(identSnr);
+    newCond = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identificationCond(respRe,
+      respIm, respInverse, nLines) else pre(identCond);
+    // F_0 with H_i = F_i A_i^-1, F_i the patterns scaleRows(H, identScale) of the configured model
+    identRe = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.apply(
+        ControlFunctions.identified(ControlFunctions.scaleRows(pre(Hre), pre(identScale)),
+          ControlFunctions.scaleRows(pre(Him), pre(identScale)), respInverse, nLines, 1),
+        ControlFunctions.identified(ControlFunctions.scaleRows(pre(Hre), pre(identScale)),
+          ControlFunctions.scaleRows(pre(Him), pre(identScale)), respInverse, nLines, 2),
+        pre(targetRe), pre(targetIm), 1) else pre(currentRe);
+    identIm = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.apply(
+        ControlFunctions.identified(ControlFunctions.scaleRows(pre(Hre), pre(identScale)),
+          ControlFunctions.scaleRows(pre(Him), pre(identScale)), respInverse, nLines, 1),
+        ControlFunctions.identified(ControlFunctions.scaleRows(pre(Hre), pre(identScale)),
+          ControlFunctions.scaleRows(pre(Him), pre(identScale)), respInverse, nLines, 2),
+        pre(targetRe), pre(targetIm), 2) else pre(currentIm);
+    identPeakForce = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.peakForceBound(identRe, identIm)
+      else 0.0;
     identSnr = if configuring then zeros(8) else newSnr;
     identCond = if configuring then zeros(8) else newCond;
     identCode = if pre(windowDone) and pre(identPattern) == 6
@@ -685,16 +717,22 @@ equation
 
     // ---- guards and noise-aware finishing (drive-level windows) ----------------------------
     // the guards judge a DOF whose target is below a tenth of its line's largest by that tenth
-    guardErr = ControlFunctions.guardErrorsPct(newAmp, targetAmp, nLines, upperRadius);
-    newGuardErr = ControlFunctions.maxAbs(guardErr);
-    errRe = relRe - pre(targetRe);
-    errIm = relIm - pre(targetIm);
-    newErrorNorm = ControlFunctions.errorNormPct(errRe, errIm, pre(targetRe), pre(targetIm));
-    windowNoise = noiseBase/pre(windowFactor);
-    noiseNorm = ControlFunctions.errorNormPct(sqrt(noiseBase), zeros(48), pre(targetRe), pre(targetIm));
-    limitedLine = ControlFunctions.noiseLimited(errRe, errIm, noiseBase, pre(windowFactor), pre(weight));
-    newWeight = ControlFunctions.averageWeight(pre(weight), limitedLine, pre(windowFactor));
-    gainsNow = pre(gainPerLine) .* ControlFunctions.perLine(pre(windowFactor) ./ newWeight);
+    guardErr = if pre(windowDone) then ControlFunctions.guardErrorsPct(newAmp, targetAmp, nLines, upperRadius)
+      else zeros(48);
+    newGuardErr = if pre(windowDone) then ControlFunctions.maxAbs(guardErr) else 0.0;
+    errRe = if pre(windowDone) then relRe - pre(targetRe) else zeros(48);
+    errIm = if pre(windowDone) then relIm - pre(targetIm) else zeros(48);
+    newErrorNorm = if pre(windowDone) then ControlFunctions.errorNormPct(errRe, errIm, pre(targetRe), pre(targetIm))
+      else 0.0;
+    windowNoise = if pre(windowDone) then noiseBase/pre(windowFactor) else zeros(48);
+    noiseNorm = if pre(windowDone) then ControlFunctions.errorNormPct(sqrt(noiseBase), zeros(48), pre(targetRe),
+      pre(targetIm)) else 0.0;
+    limitedLine = if pre(windowDone) then ControlFunctions.noiseLimited(errRe, errIm, noiseBase, pre(windowFactor),
+      pre(weight)) else zeros(8);
+    newWeight = if pre(windowDone) then ControlFunctions.averageWeight(pre(weight), limitedLine, pre(windowFactor))
+      else ones(8);
+    gainsNow = if pre(windowDone) then pre(gainPerLine) .* ControlFunctions.perLine(pre(windowFactor) ./ newWeight)
+      else zeros(48);
     // (an exclusion changes what is measured: the error norms before it are not compared with
     // the ones after, and the level measured now becomes the best)
     grewFlag = if pre(windowDone) and pre(iteration) >= 1 and excluding < 0.5
@@ -703,21 +741,13 @@ equation
       and newGuardErr > warnErrPct then 1.0 else 0.0;
     // eq. (12): F_(j+1) = F_j - K_j H (A_j - A), H the (secant-updated) model; evaluation ticks
     // only. After a growth (grewFlag): back to the best level with half the step the model asks.
-    nextRe = if pre(windowDone) then (1.0 - grewFlag)*(pre(currentRe) - gainsNow .* ControlFunctions.applyRe(
-        ControlFunctions.secantRe(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
-        ControlFunctions.secantIm(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
-        errRe, errIm)) + grewFlag*(pre(bestLevelRe) - 0.5*gainsNow .* ControlFunctions.applyRe(
-        ControlFunctions.secantRe(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
-        ControlFunctions.secantIm(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
-        pre(bestErrRe), pre(bestErrIm))) else pre(currentRe);
-    nextIm = if pre(windowDone) then (1.0 - grewFlag)*(pre(currentIm) - gainsNow .* ControlFunctions.applyIm(
-        ControlFunctions.secantRe(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
-        ControlFunctions.secantIm(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
-        errRe, errIm)) + grewFlag*(pre(bestLevelIm) - 0.5*gainsNow .* ControlFunctions.applyIm(
-        ControlFunctions.secantRe(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
-        ControlFunctions.secantIm(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine),
-        pre(bestErrRe), pre(bestErrIm))) else pre(currentIm);
-    nextPeakForce = ControlFunctions.peakForceBound(nextRe, nextIm);
+    nextRe = if pre(windowDone) then (1.0 - grewFlag)*(pre(currentRe) - gainsNow .* ControlFunctions.apply(
+        secantHre, secantHim, errRe, errIm, 1)) + grewFlag*(pre(bestLevelRe) - 0.5*gainsNow .* ControlFunctions.apply(
+        secantHre, secantHim, pre(bestErrRe), pre(bestErrIm), 1)) else pre(currentRe);
+    nextIm = if pre(windowDone) then (1.0 - grewFlag)*(pre(currentIm) - gainsNow .* ControlFunctions.apply(
+        secantHre, secantHim, errRe, errIm, 2)) + grewFlag*(pre(bestLevelIm) - 0.5*gainsNow .* ControlFunctions.apply(
+        secantHre, secantHim, pre(bestErrRe), pre(bestErrIm), 2)) else pre(currentIm);
+    nextPeakForce = if pre(windowDone) then ControlFunctions.peakForceBound(nextRe, nextIm) else 0.0;
 
     // ---- state machine (state codes: the constants above) --------------------------------
     state = if not pre(isConfigured) then configured else ControlFunctions.successor(pre(state),
@@ -738,7 +768,7 @@ equation
     decision = ControlFunctions.decide(pre(state), pre(identPattern), nonFinite < 0.5 and pre(sensorsDetermined) > 0.5,
       pre(noiseCount) + 1 >= pre(checkWindows),
       ControlFunctions.identificationProblem(newSnr, newCond, identMinSnr, identMaxCond, nLines) == 0,
-      ControlFunctions.peakForceBound(identRe, identIm) <= forceLimit,
+      identPeakForce <= forceLimit,
       newGuardErr > abortErrPct,
       newMaxAmpErr < ampTolPct and newMaxPhaseErr < phaseTolDeg,
       pre(iteration) >= maxIterations, grewFlag > 0.5 and pre(growths) >= 1, stallFlag > 0.5,
@@ -814,15 +844,17 @@ equation
     // if-expression on the parameter: Rumoca's GALEC target folds such a branch with the
     // parameter's default value.)
     currentRe = if configuring then (if parameterProblem <> 0 then zeros(48)
-        else identification*ControlFunctions.column(patternRe, 1)
-          + (1 - identification)*ControlFunctions.applyRe(Hre, Him, targetRe, targetIm))
-      elseif identStep then (if identPattern < 6 then ControlFunctions.column(pre(patternRe), identPattern + 1)
+        else identification*ControlFunctions.column(ControlFunctions.scaleRows(Hre, identScale), 1)
+          + (1 - identification)*ControlFunctions.apply(Hre, Him, targetRe, targetIm, 1))
+      elseif identStep then (if identPattern < 6 then ControlFunctions.column(ControlFunctions.scaleRows(pre(Hre),
+          pre(identScale)), identPattern + 1)
         else identRe)
       elseif update then nextRe elseif stopNow then zeros(48) else pre(currentRe);
     currentIm = if configuring then (if parameterProblem <> 0 then zeros(48)
-        else identification*ControlFunctions.column(patternIm, 1)
-          + (1 - identification)*ControlFunctions.applyIm(Hre, Him, targetRe, targetIm))
-      elseif identStep then (if identPattern < 6 then ControlFunctions.column(pre(patternIm), identPattern + 1)
+        else identification*ControlFunctions.column(ControlFunctions.scaleRows(Him, identScale), 1)
+          + (1 - identification)*ControlFunctions.apply(Hre, Him, targetRe, targetIm, 2))
+      elseif identStep then (if identPattern < 6 then ControlFunctions.column(ControlFunctions.scaleRows(pre(Him),
+          pre(identScale)), identPattern + 1)
         else identIm)
       elseif update then nextIm elseif stopNow then zeros(48) else pre(currentIm);
     // disabling/enabling: the next ramp (down to zero, or back up to F_j) starts from this tick's drive
@@ -852,13 +884,14 @@ equation
       else zeros(96);
     redundancy = if pre(windowDone) then ControlFunctions.redundancy(modelSensors, pre(sensorMap), pre(inUse))
       else zeros(12);
-    residualPower = ControlFunctions.channelPower(residualRe, residualIm, nLines);
-    signalPower = ControlFunctions.channelPower(chanRe, chanIm, nLines);
+    residualPower = if pre(windowDone) then ControlFunctions.channelPower(residualRe, residualIm, nLines) else zeros(12);
+    signalPower = if pre(windowDone) then ControlFunctions.channelPower(chanRe, chanIm, nLines) else zeros(12);
     residualNoise = if not pre(isConfigured) then zeros(12) elseif pre(windowDone) and pre(state) == noiseCheck
       then pre(residualNoise) + residualPower else pre(residualNoise);
-    newScore = ControlFunctions.sensorScores(residualPower,
-      pre(residualNoise)/(max(1, pre(checkWindows))*pre(windowFactor)), redundancy);
-    newApparent = ControlFunctions.apparentErrorsPct(residualPower, signalPower, redundancy);
+    newScore = if pre(windowDone) then ControlFunctions.sensorScores(residualPower,
+      pre(residualNoise)/(max(1, pre(checkWindows))*pre(windowFactor)), redundancy) else zeros(12);
+    newApparent = if pre(windowDone) then ControlFunctions.apparentErrorsPct(residualPower, signalPower, redundancy)
+      else zeros(12);
     blamed = if pre(windowDone) and pre(state) <> noiseCheck then ControlFunctions.suspectChannel(newScore,
       newApparent, residualPower, redundancy, sensorWeight, residualLimit, sensorTolPct) else 0.0;
     // One faulty channel, or channels that disagree among themselves (a calibration problem)?
@@ -869,16 +902,17 @@ equation
     withoutIm = if blamed > 0.5 then ControlFunctions.residuals(modelSensors, withoutMap, chanIm) else zeros(96);
     withoutRedundancy = if blamed > 0.5 then ControlFunctions.redundancy(modelSensors, withoutMap,
       ControlFunctions.dropChannel(pre(inUse), blamed)) else zeros(12);
-    withoutPower = ControlFunctions.channelPower(withoutRe, withoutIm, nLines);
-    consistentWithout = ControlFunctions.consistent(ControlFunctions.sensorScores(withoutPower,
+    withoutPower = if blamed > 0.5 then ControlFunctions.channelPower(withoutRe, withoutIm, nLines) else zeros(12);
+    consistentWithout = if blamed > 0.5 then ControlFunctions.consistent(ControlFunctions.sensorScores(withoutPower,
       pre(residualNoise)/(max(1, pre(checkWindows))*pre(windowFactor)), withoutRedundancy),
       ControlFunctions.apparentErrorsPct(withoutPower, signalPower, withoutRedundancy), withoutRedundancy,
-      residualLimit, sensorTolPct);
+      residualLimit, sensorTolPct) else 1.0;
     // (sensorAction as a factor, not in the condition: see the blend rule at currentRe)
+    // (the condition number in a branch of its own: a call in a condition is evaluated at every tick)
     excluding = sensorAction*(if pre(windowDone) and pre(identPattern) == 0 and pre(state) <> noiseCheck
       and blamed > 0.5 and ControlFunctions.sumOf12(pre(inUse)) > 6.5 and consistentWithout > 0.5
-      and ControlFunctions.normalCondition(modelSensors, ControlFunctions.dropChannel(pre(inUse), blamed) .* sensorWeight)
-        < 1.0e7 then 1.0 else 0.0);
+      then (if ControlFunctions.normalCondition(modelSensors, ControlFunctions.dropChannel(pre(inUse), blamed)
+        .* sensorWeight) < 1.0e7 then 1.0 else 0.0) else 0.0);
     evalMap = if excluding > 0.5 then withoutMap else pre(sensorMap);
     inUse = if not pre(isConfigured) then initialUse
       else ControlFunctions.dropChannel(pre(inUse) .* (ones(12) - hardNow), excluding*blamed);
