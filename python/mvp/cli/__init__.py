@@ -352,8 +352,8 @@ def check(args: argparse.Namespace) -> int:
                 from mvp.cosim.stepped import step_plans
                 step_plans(p)
                 print(f"{sc.path}: ok (stepped sine, {sc.stepped.n_steps} steps {sc.stepped.frequencies_Hz[0]:g}-"
-                      f"{sc.stepped.frequencies_Hz[-1]:g} Hz, each up to {sc.controller.max_iterations} iterations, "
-                      f"{sc.campaign_time_s():g} s)")
+                      f"{sc.stepped.frequencies_Hz[-1]:g} Hz, each up to {sc.controller.max_iterations} iterations "
+                      f"and {sc.campaign_time_s():g} s)")
             else:
                 print(f"{sc.path}: ok ({sc.n_lines} line(s), up to {sc.controller.max_iterations} iterations, "
                       f"{sc.campaign_time_s():g} s)")
