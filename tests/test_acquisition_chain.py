@@ -11,6 +11,7 @@ all, and the chain uncompensated must read as the chain's own response relative 
 import numpy as np
 import pytest
 
+from mvp import scenario_values
 from mvp import calibration, model, scenario
 from test_controller_support import TS, ControllerFMU, controller_parameters
 
@@ -64,14 +65,14 @@ def test_the_scenario_table_sets_the_controller_and_rejects_half_a_filter(tmp_pa
     good = base + "\n[acquisition]\ndelay_samples = 2\nanti_alias_hz = 4000.0\nanti_alias_order = 2\n"
     path = tmp_path / "trial2.toml"
     path.write_text(good)
-    values = scenario.controller_start_values(scenario.load(path))
+    values = scenario_values.controller_start_values(scenario.load(path))
     assert (values["acquisitionDelaySamples"], values["acquisitionCutoff"], values["acquisitionFilterOrder"]) \
         == (2.0, 4000.0, 2)
     path.write_text(base + "\n[acquisition]\ndelay_samples = 2\nanti_alias_hz = 4000.0\nanti_alias_order = 0\n")
     with pytest.raises(scenario.ScenarioError, match=r"trial2.toml.*acquisition.anti_alias_order"):
         scenario.load(path)
     # absent: nothing is compensated, the controller's defaults stand
-    assert "acquisitionDelaySamples" not in scenario.controller_start_values(scenario.load("trial2"))
+    assert "acquisitionDelaySamples" not in scenario_values.controller_start_values(scenario.load("trial2"))
 
 
 def test_check_warns_when_the_rig_as_built_states_no_chain():

@@ -52,3 +52,13 @@ def test_the_readme_lists_the_layers_in_the_contracts_order():
     firsts = [min(position[m] for m in layer) for layer in _layers()]
     for upper, lower, name in zip(order, firsts[1:], _layers()[1:]):
         assert upper < lower, f"README.md's layout lists {name} above a layer the contract puts over it"
+
+
+def test_only_the_command_lines_parse_arguments():
+    """argparse lives in the command-line modules only (mvp/cli/, a package's cli.py, the rig's
+    __main__): the library modules take typed arguments."""
+    allowed = lambda p: p.parent.name == "cli" or p.name in ("cli.py", "__main__.py")  # noqa: E731
+    parsing = [p.relative_to(PYTHON) for p in sorted((PYTHON / "mvp").rglob("*.py"))
+               if re.search(r"^\s*(import argparse|from argparse import)", p.read_text(encoding="utf-8"), re.M)
+               and not allowed(p)]
+    assert parsing == [], f"argparse outside the command lines: {parsing}"

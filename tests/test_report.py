@@ -130,7 +130,7 @@ def open_loop_trial2(simplified_fmu):
     last window like the controller's first acquisition (scenario, series, record)."""
     from mvp.cosim.openloop import feedforward_force, run_open_loop
     from mvp.noise import AccelerometerNoise
-    from mvp.scenario import plant_start_values
+    from mvp.scenario_values import plant_start_values
     s = load("trial2")
     c = s.controller
     n = int(round((c.initial_ramp_s + c.settle_s + c.window_s) / STEP_S))

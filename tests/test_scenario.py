@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
+from mvp import scenario_values
 from mvp import scenario as scen
 from mvp.paths import REPO, SCENARIOS_DIR, source_fmu
 
@@ -132,18 +133,18 @@ def test_invalid_toml_names_the_file(tmp_path):
 
 def test_parameter_names_are_checked_against_the_fmu(tmp_path):
     md = read_model_description(str(source_fmu("SimplifiedPlant")))
-    scen.check_parameter_names(scen.load("trial2"), "plant.parameters", md)
+    scenario_values.check_parameter_names(scen.load("trial2"), "plant.parameters", md)
     p = _variant(tmp_path, lambda d: d["plant"]["parameters"].update(payloadMas=10.0), name="typo")
     with pytest.raises(scen.ScenarioError, match=r"plant\.parameters\.payloadMas.*a parameter of"):
-        scen.check_parameter_names(scen.load(p), "plant.parameters", md)
+        scenario_values.check_parameter_names(scen.load(p), "plant.parameters", md)
     p = _variant(tmp_path, lambda d: d["plant"]["parameters"].update(payloadInertia=[0.1, 0.1]), name="short")
     with pytest.raises(scen.ScenarioError, match=r"payloadInertia.*array of 3 numbers"):
-        scen.check_parameter_names(scen.load(p), "plant.parameters", md)
+        scenario_values.check_parameter_names(scen.load(p), "plant.parameters", md)
 
 
 def test_controller_start_values_stack_lines_and_dofs():
     s = scen.load("trial2")
-    v = scen.controller_start_values(s)
+    v = scenario_values.controller_start_values(s)
     assert v["nLines"] == 3 and v["samplePeriod"] == 1e-4 and v["maxIterations"] == 3
     assert [v[f"lineFreq[{i}]"] for i in range(1, 9)] == [40.0, 60.0, 100.0, 0, 0, 0, 0, 0]
     # k = (line - 1)*6 + dof: line 3, Az (dof 3) -> k = 15
@@ -153,7 +154,7 @@ def test_controller_start_values_stack_lines_and_dofs():
     assert np.isclose(v["windowTime"], 1.0)
     assert v["modelUpdate"] == 1                                   # this project's secant law
     paper = scen.load("trial2").with_overrides(update_law="fixed")
-    assert scen.controller_start_values(paper)["modelUpdate"] == 0    # the paper's eq. (12)
+    assert scenario_values.controller_start_values(paper)["modelUpdate"] == 0    # the paper's eq. (12)
     with pytest.raises(scen.ScenarioError, match="update_law"):
         scen.load("trial2").with_overrides(update_law="newton")
 

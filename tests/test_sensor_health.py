@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 
 from oracles import control_law as law
+from mvp import scenario_values
 from mvp import model
 from mvp.paths import built_fmu
 from plant_variants import TS, _zoh
@@ -379,7 +380,7 @@ def test_the_sensors_table_sets_both_fmus_and_the_faults_only_the_plant(tmp_path
     from mvp import scenario as sc
     s = _with_sensors(tmp_path, "[sensors]\nchannels = 12\nexcluded = [3]\naction = \"warn\"\n"
                                 "[[sensors.fault]]\nchannel = 8\ngain = 1.02\ntilt_deg = 1.0\n")()
-    plant, ctrl = sc.plant_start_values(s), sc.controller_start_values(s)
+    plant, ctrl = scenario_values.plant_start_values(s), scenario_values.controller_start_values(s)
     assert plant["nSensors"] == ctrl["nSensors"] == 12
     positions, directions = layout(platform, 12)
     mounted = 1.02 * tilted(directions[7], positions[7], 1.0)

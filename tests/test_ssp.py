@@ -17,6 +17,7 @@ import pytest
 
 pytest.importorskip("libcosimpy")
 
+from mvp import scenario_values
 from mvp.contract import MAX_SENSORS  # noqa: E402
 from mvp.cosim import libcosim_master as lm  # noqa: E402
 from mvp import scenario  # noqa: E402
@@ -46,7 +47,7 @@ def test_package_carries_every_start_value(package, short_trial2):
     system = read_ssd(str(package)).system
     bound = {c.name: {p.name: p.value for b in c.parameterBindings for s in b.parameterValues for p in s.parameters}
              for c in system.elements}
-    want = scenario.controller_start_values(short_trial2)
+    want = scenario_values.controller_start_values(short_trial2)
     assert set(bound["controller"]) == set(want)
     assert float(bound["controller"]["targetPhase[8]"]) == want["targetPhase[8]"]
     assert float(bound["plant"]["payloadMass"]) == 10.0

@@ -56,6 +56,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from mvp import scenario_values
 from mvp import contract, report
 from mvp import scenario as scen
 from mvp.cosim import core as stepping_core
@@ -76,8 +77,8 @@ _EXCHANGE_CALLS_PER_STEP = 5
 def exchange_work_s(scenario, choice, calls: int = 20000) -> float:
     """The FMUs' own work, per step (s), in serving one step's exchange calls: each call as the
     loop makes it minus the same call with zero variables (the bare ctypes call)."""
-    plant = Instance("plant", choice.fmu, scen.plant_start_values(scenario))
-    ctrl = Instance("controller", controller_fmu(scenario), scen.controller_start_values(scenario))
+    plant = Instance("plant", choice.fmu, scenario_values.plant_start_values(scenario))
+    ctrl = Instance("controller", controller_fmu(scenario), scenario_values.controller_start_values(scenario))
     try:
         buf = (ctypes.c_double * len(contract.PLANT_OUTPUTS))()
         ibuf = (ctypes.c_int * len(contract.CONTROLLER_STATUS))()

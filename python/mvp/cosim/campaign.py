@@ -43,7 +43,8 @@ from mvp.cosim.instance import FMUError, Instance, model_description
 from mvp.noise import AccelerometerNoise
 from mvp.records import IterationRecord, Outcome, Series
 from mvp.report import line_phasors, max_abs, record_errors, relative_phase_deg, targets
-from mvp.scenario import Scenario, ScenarioError, check_parameter_names, controller_start_values, plant_start_values
+from mvp.scenario import Scenario, ScenarioError
+from mvp.scenario_values import check_parameter_names, controller_start_values, plant_start_values
 from mvp.uncertainty import Budget, budget, verdict, verdict_tolerances
 from mvp.cosim import sensor_calibration
 from mvp.cosim.operation import EnableControl, Operator, Progress

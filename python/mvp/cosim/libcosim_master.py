@@ -2,7 +2,7 @@
 
 Same inputs, same outputs as :mod:`mvp.cosim.fmpy_master`: a scenario from
 :mod:`mvp.scenario`, the same FMU files (``fmus/build``), the same start values
-(:func:`mvp.scenario.controller_start_values`, :func:`~mvp.scenario.plant_start_values`),
+(:func:`mvp.scenario_values.controller_start_values`, :func:`~mvp.scenario_values.plant_start_values`),
 and it returns the same :class:`mvp.cosim.fmpy_master.RunResult` (records, series,
 outcome) that :class:`mvp.report.RunWriter` turns into summary.json, so the
 two masters' summaries compare field by field. The CLI calls

@@ -258,7 +258,7 @@ def emulator_for(scenario, plant_values: dict | None = None, workdir: str | Path
 
     The emulator runs the scenario's plant (``[plant].fmu``, unless that is the rig
     itself, then ``rig.plant``) with the plant's start values of the scenario
-    (``plant_values``: the caller's, e.g. :func:`mvp.scenario.plant_start_values`, with the
+    (``plant_values``: the caller's, e.g. :func:`mvp.scenario_values.plant_start_values`, with the
     accelerometers of ``[sensors]``: its nSensors, which the emulator reports and the adapter's
     start values carry; default ``[plant.parameters]`` alone), at the
     scenario's communication step as its sample period. When the block ends, ``report`` (default:

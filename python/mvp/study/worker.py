@@ -28,7 +28,8 @@ import numpy as np
 from mvp import report
 from mvp.cosim import campaign
 from mvp.cosim.fmpy_master import run_closed_loop
-from mvp.scenario import Scenario, controller_start_values, plant_start_values
+from mvp.scenario import Scenario
+from mvp.scenario_values import controller_start_values, plant_start_values
 from mvp.study.sampling import sample_scenario
 from mvp.study.spec import Study
 

@@ -39,7 +39,8 @@ from mvp.cosim.campaign import resolve_plant
 from mvp.integration.basilisk.config import LEVER_M, Config
 from mvp.integration.basilisk.spacecraft import SpacecraftRun, instantaneous_phasors, run, sine_phase_deg
 from mvp.report import line_phasors, max_abs, record_errors, wrap_deg
-from mvp.scenario import DOF_NAMES, DOF_UNITS, ScenarioError, plant_start_values
+from mvp.scenario import DOF_NAMES, DOF_UNITS, ScenarioError
+from mvp.scenario_values import plant_start_values
 
 
 @dataclass
