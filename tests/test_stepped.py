@@ -161,3 +161,14 @@ def test_every_step_is_preflighted_and_a_refusal_names_the_step(tmp_path, simpli
         assert err.count("\n") == 0 and str(path) in err and "at step 2 of 2 (200 Hz)" in err, err
         assert "force" in err, err
     assert not list((tmp_path / "results").glob("too-strong/2*"))          # no run folder: nothing ran
+
+
+@pytest.mark.parametrize("verb", ["compare", "ssp", "composite"])
+def test_tools_of_one_campaign_refuse_a_survey(verb):
+    """A tool that runs, packages or compares one fixed-line campaign would take the survey's first
+    step alone: it refuses in one line, exit 2, naming the field."""
+    r = subprocess.run([sys.executable, "-m", "mvp", verb, "survey-stepped"], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert "field 'stepped'" in r.stderr and "python -m mvp simulate" in r.stderr
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -670,6 +670,16 @@ def parse(data: dict[str, Any], path: Path | str) -> Scenario:
                     acquisition=acquisition, stepped=survey)
 
 
+def fixed_lines(scenario: Scenario, tool: str) -> Scenario:
+    """``scenario`` if it has fixed lines; a :class:`ScenarioError` naming ``tool`` for a stepped-sine
+    survey, which only ``simulate`` and ``check`` run (one campaign per step): a tool that packages
+    or compares one campaign would otherwise take its first step alone."""
+    if scenario.stepped is not None:
+        raise ScenarioError(scenario.path, "stepped", f"[[line]] tables: {tool} runs one fixed-line campaign; a "
+                            "[stepped] survey runs through `python -m mvp simulate` (one campaign per step)")
+    return scenario
+
+
 def step_line(survey: SteppedSpec, k: int) -> Line:
     """The line of step ``k`` (0-based) of a stepped survey: its frequency and the profile there."""
     amplitude, phase = survey.target(k)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from mvp import scenario
 from mvp.cosim import libcosim_master
@@ -18,7 +19,12 @@ def compare_main(argv: list[str] | None = None) -> int:
                    help="the fmpy master's coupling (libcosim's is Jacobi)")
     p.add_argument("--max-iterations", type=int)
     args = p.parse_args(argv)
-    sc = scenario.load(args.scenario).with_overrides(max_iterations=args.max_iterations)
+    try:
+        sc = scenario.fixed_lines(scenario.load(args.scenario), "compare")
+    except scenario.ScenarioError as exc:
+        print(f"mvp: {exc}", file=sys.stderr)
+        return 2
+    sc = sc.with_overrides(max_iterations=args.max_iterations)
     r = libcosim_master.compare_with_fmpy(sc, args.coupling)
     print("largest relative differences (summary.json, every iteration, line and DOF):")
     print(json.dumps(r["differences"], indent=2))

@@ -35,7 +35,7 @@ def ssp_main(argv: list[str] | None = None) -> int:
                         "phases with the fmpy master's (same scenario, no noise, Jacobi coupling)")
     args = p.parse_args(argv)
     try:
-        sc = scenario.load(args.scenario)
+        sc = scenario.fixed_lines(scenario.load(args.scenario), "ssp")
         out = ssp.export(sc, args.out or RESULTS_DIR / sc.name / f"{sc.name}.ssp")
     except (ValueError, OSError) as exc:         # a scenario error (ScenarioError), the rig, an unwritable --out
         return _fail(str(exc))
@@ -73,7 +73,7 @@ def composite_main(argv: list[str] | None = None) -> int:
     p.add_argument("--mounting-height", type=float, default=0.0, help="interface point above O (m)")
     args = p.parse_args(argv)
     try:
-        sc = scenario.load(args.scenario)
+        sc = scenario.fixed_lines(scenario.load(args.scenario), "composite")
         out = composite.build(sc, args.out or paths.BUILD_DIR / f"MVPClosedLoop-{sc.name}.fmu", args.mounting_height)
     except (ValueError, OSError) as exc:     # a scenario error (ScenarioError), the rig, a missing FMU, --out
         print(f"mvp: {exc}", file=sys.stderr)

@@ -53,7 +53,7 @@ from mvp.contract import vector
 from mvp.cosim.instance import Instance
 from mvp.report import line_phasors, targets
 from mvp.files import write_json
-from mvp.scenario import DOF_NAMES, DOF_UNITS, Scenario, load as load_mvp_scenario, start_values
+from mvp.scenario import DOF_NAMES, DOF_UNITS, Scenario, fixed_lines, load as load_mvp_scenario, start_values
 from mvp.tables import Table, read_toml
 
 INSTRUMENT_MODEL = "InstrumentOnIsolator"
@@ -87,7 +87,7 @@ def load(name_or_path: str | Path) -> SpacecraftScenario:
     name, title = top.string("name"), top.string("title")
     if name != path.stem:
         raise top.error("name", f"the file's stem {path.stem!r}", name)
-    mvp = load_mvp_scenario(top.string("mvp_scenario")).with_overrides(noise=False)
+    mvp = fixed_lines(load_mvp_scenario(top.string("mvp_scenario")), "the spacecraft example").with_overrides(noise=False)
     mounting_height_m = top.number("mounting_height_m", minimum=0.0)
     stop_time_s = top.number("stop_time_s", minimum=0.0, strict_minimum=True)
     steps = stop_time_s / mvp.simulation.step_s

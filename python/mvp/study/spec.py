@@ -235,7 +235,7 @@ def _base_scenario(top: Table, path: Path) -> tuple[str, Scenario]:
     ref = top.string("base")
     target = ref if scen.is_plain_name(ref) else (path.parent / ref)
     try:
-        return ref, scen.load(target)
+        return ref, scen.fixed_lines(scen.load(target), "a study")
     except ScenarioError as exc:
         raise StudyError(path, "base", "a scenario that loads (a name in scenarios/, or a path relative to the "
                          f"study file) [{exc}]", ref) from None
