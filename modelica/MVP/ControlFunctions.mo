@@ -1316,67 +1316,62 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     end for;
   end realForm;
 
-  function responseInverses "Per active line, the inverse X of the real 12x12 form of its measured responses A_i, stacked 96x12 (rows (i - 1)*12 + 1 .. i*12; inactive lines: 0)"
-    // The one inversion of the identification: H_i = F_i A_i^-1 (identified) and the condition
-    // number (identificationCond) both read it.
+  function identified "Every active line's H_i = F_i A_i^-1 (inactive lines: 0), stacked 96x6: Re in rows 1..48, Im in rows 49..96 (see rows)"
+    // Both parts from one inversion of A_i's real 12x12 form X: A^-1 = X[1:6, 1:6] + j X[7:12, 1:6],
+    // Re(F A^-1) = Fre Xre - Fim Xim, Im(F A^-1) = Fre Xim + Fim Xre.
+    input Real Fre[48, 6];
+    input Real Fim[48, 6];
     input Real Are[48, 6];
     input Real Aim[48, 6];
     input Integer nLines;
-    output Real X[96, 12];
+    output Real H[96, 6];
   protected
-    Real Y[12, 12];
-  algorithm
-    X := zeros(96, 12);
-    for i in 1:8 loop
-      if i <= nLines then
-        Y := Functions.inverse(ControlFunctions.realForm(Are, Aim, i));
-        for r in 1:12 loop
-          for c in 1:12 loop
-            X[(i - 1)*12 + r, c] := Y[r, c];
-          end for;
-        end for;
-      end if;
-    end for;
-  end responseInverses;
-
-  function identified "Part (1: Re, 2: Im) of every active line's H_i = F_i A_i^-1, stacked 48x6 (inactive lines: 0), from X of responseInverses"
-    input Real Fre[48, 6];
-    input Real Fim[48, 6];
-    input Real X[96, 12];
-    input Integer nLines;
-    input Integer part "1: the real part, 2: the imaginary part";
-    output Real H[48, 6];
-  protected
+    Real X[12, 12];
     Real sRe;
     Real sIm;
   algorithm
-    H := zeros(48, 6);
+    H := zeros(96, 6);
     for i in 1:8 loop
       if i <= nLines then
-        // A^-1 = X[1:6, 1:6] + j X[7:12, 1:6]; Re(F A^-1) = Fre Xre - Fim Xim, Im = Fre Xim + Fim Xre
+        X := Functions.inverse(ControlFunctions.realForm(Are, Aim, i));
         for r in 1:6 loop
           for c in 1:6 loop
             sRe := 0.0;
             sIm := 0.0;
             for m in 1:6 loop
-              sRe := sRe + Fre[(i - 1)*6 + r, m]*X[(i - 1)*12 + m, c] - Fim[(i - 1)*6 + r, m]*X[(i - 1)*12 + m + 6, c];
-              sIm := sIm + Fre[(i - 1)*6 + r, m]*X[(i - 1)*12 + m + 6, c] + Fim[(i - 1)*6 + r, m]*X[(i - 1)*12 + m, c];
+              sRe := sRe + Fre[(i - 1)*6 + r, m]*X[m, c] - Fim[(i - 1)*6 + r, m]*X[m + 6, c];
+              sIm := sIm + Fre[(i - 1)*6 + r, m]*X[m + 6, c] + Fim[(i - 1)*6 + r, m]*X[m, c];
             end for;
-            H[(i - 1)*6 + r, c] := if part == 1 then sRe else sIm;
+            H[(i - 1)*6 + r, c] := sRe;
+            H[48 + (i - 1)*6 + r, c] := sIm;
           end for;
         end for;
       end if;
     end for;
   end identified;
 
-  function identificationCond "Per active line: ||A_i||_F ||A_i^-1||_F of the measured responses (0 for inactive lines), X from responseInverses"
+  function rows "Part (1: rows 1..48, the Re; 2: rows 49..96, the Im) of a stacked 96x6 matrix"
+    input Real M[96, 6];
+    input Integer part;
+    output Real P[48, 6];
+  algorithm
+    for k in 1:48 loop
+      for c in 1:6 loop
+        P[k, c] := if part == 1 then M[k, c] else M[48 + k, c];
+      end for;
+    end for;
+  end rows;
+
+  function identificationCond "Per active line: ||A_i||_F ||A_i^-1||_F of the measured responses (0 for inactive lines)"
+    // (its own inversion: holding the inverse for it from identified's would cost a 12x12 block per
+    // line stored at every tick of the controller, for one evaluation per campaign)
     input Real Are[48, 6];
     input Real Aim[48, 6];
-    input Real X[96, 12];
     input Integer nLines;
     output Real kappa[8];
   protected
     Real R[12, 12];
+    Real X[12, 12];
     Real a;
     Real b;
   algorithm
@@ -1384,12 +1379,13 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     for i in 1:8 loop
       if i <= nLines then
         R := ControlFunctions.realForm(Are, Aim, i);
+        X := Functions.inverse(R);
         a := 0.0;
         b := 0.0;
         for r in 1:12 loop
           for c in 1:12 loop
             a := a + R[r, c]*R[r, c];
-            b := b + X[(i - 1)*12 + r, c]*X[(i - 1)*12 + r, c];
+            b := b + X[r, c]*X[r, c];
           end for;
         end for;
         // the real form doubles both squared norms

@@ -492,7 +492,7 @@ protected
   discrete Real identScale[8](each start = 0) "identLevel |A_target,i| of each line: the patterns' scale";
   discrete Real respRe[48, 6](each start = 0) "the patterns' measured responses (phase clock), column p";
   discrete Real respIm[48, 6](each start = 0);
-  Real respInverse[96, 12] "after the sixth pattern: the inverse of each line's responses (real 12x12 form), computed once";
+  Real identH[96, 6] "after the sixth pattern: H_i = F_i A_i^-1, Re in rows 1..48 and Im in rows 49..96 (one inversion)";
   Real newSnr[8];
   Real newCond[8];
   Real identRe[48] "F_0 = H A with the identified H = F A^-1";
@@ -582,14 +582,12 @@ equation
     Hre = if configuring then ControlFunctions.delayed(ControlFunctions.forcePerAccel(modelJacobian, modelMass,
       legStiffness, legDamping, lineFreq, nLines, 1), ControlFunctions.forcePerAccel(modelJacobian, modelMass,
       legStiffness, legDamping, lineFreq, nLines, 2), lineFreq, ioDelay, 1)
-      elseif identStep and identPattern == 6 then ControlFunctions.identified(ControlFunctions.scaleRows(pre(Hre),
-        pre(identScale)), ControlFunctions.scaleRows(pre(Him), pre(identScale)), respInverse, nLines, 1)
+      elseif identStep and identPattern == 6 then ControlFunctions.rows(identH, 1)
       elseif update then secantHre else pre(Hre);
     Him = if configuring then ControlFunctions.delayed(ControlFunctions.forcePerAccel(modelJacobian, modelMass,
       legStiffness, legDamping, lineFreq, nLines, 1), ControlFunctions.forcePerAccel(modelJacobian, modelMass,
       legStiffness, legDamping, lineFreq, nLines, 2), lineFreq, ioDelay, 2)
-      elseif identStep and identPattern == 6 then ControlFunctions.identified(ControlFunctions.scaleRows(pre(Hre),
-        pre(identScale)), ControlFunctions.scaleRows(pre(Him), pre(identScale)), respInverse, nLines, 2)
+      elseif identStep and identPattern == 6 then ControlFunctions.rows(identH, 2)
       elseif update then secantHim else pre(Him);
     // the identification patterns: the model's force for identLevel |A_target,i| in DOF p alone
     identScale = if configuring then identLevel*ControlFunctions.lineNorms(targetRe, targetIm) else pre(identScale);
@@ -687,25 +685,18 @@ equation
       then ControlFunctions.storeColumn(pre(respRe), clockRe, pre(identPattern)) else pre(respRe);
     respIm = if not pre(isConfigured) then zeros(48, 6) elseif pre(windowDone) and pre(identPattern) > 0
       then ControlFunctions.storeColumn(pre(respIm), clockIm, pre(identPattern)) else pre(respIm);
-    respInverse = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.responseInverses(respRe, respIm,
-      nLines) else zeros(96, 12);
+    // F_0 with H_i = F_i A_i^-1, F_i the patterns scaleRows(H, identScale) of the configured model
+    identH = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identified(
+      ControlFunctions.scaleRows(pre(Hre), pre(identScale)), ControlFunctions.scaleRows(pre(Him), pre(identScale)),
+      respRe, respIm, nLines) else zeros(96, 6);
     newSnr = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identificationSnr(respRe,
       respIm, noiseBase, nLines) else pre(identSnr);
     newCond = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identificationCond(respRe,
-      respIm, respInverse, nLines) else pre(identCond);
-    // F_0 with H_i = F_i A_i^-1, F_i the patterns scaleRows(H, identScale) of the configured model
-    identRe = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.apply(
-        ControlFunctions.identified(ControlFunctions.scaleRows(pre(Hre), pre(identScale)),
-          ControlFunctions.scaleRows(pre(Him), pre(identScale)), respInverse, nLines, 1),
-        ControlFunctions.identified(ControlFunctions.scaleRows(pre(Hre), pre(identScale)),
-          ControlFunctions.scaleRows(pre(Him), pre(identScale)), respInverse, nLines, 2),
-        pre(targetRe), pre(targetIm), 1) else pre(currentRe);
-    identIm = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.apply(
-        ControlFunctions.identified(ControlFunctions.scaleRows(pre(Hre), pre(identScale)),
-          ControlFunctions.scaleRows(pre(Him), pre(identScale)), respInverse, nLines, 1),
-        ControlFunctions.identified(ControlFunctions.scaleRows(pre(Hre), pre(identScale)),
-          ControlFunctions.scaleRows(pre(Him), pre(identScale)), respInverse, nLines, 2),
-        pre(targetRe), pre(targetIm), 2) else pre(currentIm);
+      respIm, nLines) else pre(identCond);
+    identRe = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.apply(ControlFunctions.rows(identH, 1),
+      ControlFunctions.rows(identH, 2), pre(targetRe), pre(targetIm), 1) else pre(currentRe);
+    identIm = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.apply(ControlFunctions.rows(identH, 1),
+      ControlFunctions.rows(identH, 2), pre(targetRe), pre(targetIm), 2) else pre(currentIm);
     identPeakForce = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.peakForceBound(identRe, identIm)
       else 0.0;
     identSnr = if configuring then zeros(8) else newSnr;
