@@ -20,7 +20,7 @@ target_link_libraries(mvpcore PRIVATE m)
 set_target_properties(mvpcore PROPERTIES PREFIX "lib" OUTPUT_NAME "mvpcore")
 
 add_executable(mvp-rig-emulator ${RIG_DIR}/rig_emulator.c ${ADAPTER_DIR}/frame.c)
-target_include_directories(mvp-rig-emulator PRIVATE ${ADAPTER_DIR})
+target_include_directories(mvp-rig-emulator PRIVATE ${ADAPTER_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(mvp-rig-emulator PRIVATE -ffp-contract=off -fno-fast-math -Wall -Wextra)
 target_link_libraries(mvp-rig-emulator PRIVATE m ${CMAKE_DL_LIBS})
 

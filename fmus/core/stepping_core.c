@@ -109,26 +109,13 @@ static int apply_noise(mvp_core *c, int *which)
 
 /* ---- the timing log ------------------------------------------------------- */
 
-static const int64_t BIN_EDGES_NS[MVP_CORE_LATENESS_BINS - 1] = {
-    10000, 20000, 50000, 100000, 200000, 500000,                    /* 10 us .. 0.5 ms */
-    1000000, 2000000, 5000000, 10000000, 20000000, 50000000,        /* 1 ms .. 50 ms */
-    100000000, 200000000, 500000000                                 /* 0.1 s .. 0.5 s */
-};
-
-const int64_t *mvp_core_bin_edges_ns(void) { return BIN_EDGES_NS; }
-
-static int lateness_bin(int64_t lateness)
-{
-    int i = 0;
-    while (i < MVP_CORE_LATENESS_BINS - 1 && lateness >= BIN_EDGES_NS[i]) i++;
-    return i;
-}
+const int64_t *mvp_core_bin_edges_ns(void) { return MVP_LATENESS_EDGES_NS; }
 
 static void log_lateness(mvp_core *c, int64_t k, int64_t lateness)
 {
     mvp_core_timing *t = &c->timing;
     t->steps++;
-    t->histogram[lateness_bin(lateness)]++;
+    t->histogram[mvp_lateness_bin(lateness)]++;
     if (lateness > c->period_ns) t->late_steps++;
     if (t->steps == 1 || lateness > t->worst_lateness_ns) {
         t->worst_lateness_ns = lateness;

@@ -25,6 +25,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "lateness.h"
+
 /* Bumped whenever mvp_core changes; core.py checks it and the struct's size. */
 #define MVP_CORE_ABI 5
 
@@ -72,10 +74,8 @@ enum mvp_core_pace {
     MVP_PACE_SLEEP = 2           /* sleep until each step's release time (absolute deadlines) */
 };
 
-/* Lateness histogram: bin i counts steps whose lateness is below
- * MVP_CORE_BIN_EDGES_NS[i] (and at least the previous edge); the last bin has
- * no upper edge. The edges are in stepping_core.c and in core.py. */
-#define MVP_CORE_LATENESS_BINS 16
+/* Lateness histogram: the bins of lateness.h (shared with the rig emulator). */
+#define MVP_CORE_LATENESS_BINS MVP_LATENESS_BINS
 
 /* The timing log of paced (or measured) steps. Times in ns of CLOCK_MONOTONIC. */
 typedef struct {

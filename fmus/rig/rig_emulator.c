@@ -48,6 +48,7 @@
 #include <unistd.h>
 
 #include "frame.h"
+#include "lateness.h"
 
 #define ERROR_PREFIX "mvp.rig: error: "
 #define HISTORY_SAMPLES 4096            /* SENSOR samples kept for repeats */
@@ -55,7 +56,6 @@
 #define PARENT_CHECK_NS 50000000LL      /* look at the parent process every 50 ms */
 #define MAX_PARAMS 512
 #define ENDED_KEPT 256
-#define LATENESS_BINS 16
 
 /* ---- settings (from the command line of python/mvp/rig/__main__.py) ------ */
 
@@ -150,10 +150,7 @@ static int64_t rig_count[N_RIG_COUNTERS], fault_count[N_FAULT_COUNTERS];
 static int64_t max_block_lag_us = -1;     /* -1: no real-time block yet (the key is then absent) */
 
 /* the rig clock's lateness: how late each real-time block ran after its due time */
-static const int64_t BIN_EDGES_NS[LATENESS_BINS - 1] = {
-    10000, 20000, 50000, 100000, 200000, 500000, 1000000, 2000000, 5000000, 10000000,
-    20000000, 50000000, 100000000, 200000000, 500000000};
-static int64_t block_histogram[LATENESS_BINS], blocks_run, blocks_late, worst_block_lag_ns;
+static int64_t block_histogram[MVP_LATENESS_BINS], blocks_run, blocks_late, worst_block_lag_ns;
 
 /* ---- clock and random numbers -------------------------------------------- */
 
@@ -1144,13 +1141,6 @@ static int realtime_block(void)
     return 0;
 }
 
-static int lateness_bin(int64_t lateness)
-{
-    int i = 0;
-    while (i < LATENESS_BINS - 1 && lateness >= BIN_EDGES_NS[i]) i++;
-    return i;
-}
-
 /* watchdog, then the real-time blocks that are due (at most 100, then serve the socket again) */
 static void on_clock(int64_t now)
 {
@@ -1173,7 +1163,7 @@ static void on_clock(int64_t now)
         int64_t lag_us = (lag + 500) / 1000;
         if (lag_us > max_block_lag_us) max_block_lag_us = lag_us;
         if (lag_us > 50000) rig_count[C_blocks_overrun]++;
-        block_histogram[lateness_bin(lag)]++;
+        block_histogram[mvp_lateness_bin(lag)]++;
         blocks_run++;
         if ((double)lag > block_samples * ts_wall_ns) blocks_late++;
         if (lag > worst_block_lag_ns) worst_block_lag_ns = lag;
@@ -1260,9 +1250,9 @@ static void write_stats(const char *stopped)
                "\"block_samples\": %d, \"block_period_s\": %.9f,\n  \"lateness_histogram\": {\"edges_s\": [",
             (long long)blocks_run, (long long)blocks_late, worst_block_lag_ns * 1e-9, block_samples,
             block_samples * ts_wall_ns * 1e-9);
-    for (int i = 0; i < LATENESS_BINS - 1; i++) fprintf(f, "%s%.6g", i ? ", " : "", BIN_EDGES_NS[i] * 1e-9);
+    for (int i = 0; i < MVP_LATENESS_BINS - 1; i++) fprintf(f, "%s%.6g", i ? ", " : "", MVP_LATENESS_EDGES_NS[i] * 1e-9);
     fprintf(f, "], \"counts\": [");
-    for (int i = 0; i < LATENESS_BINS; i++) fprintf(f, "%s%lld", i ? ", " : "", (long long)block_histogram[i]);
+    for (int i = 0; i < MVP_LATENESS_BINS; i++) fprintf(f, "%s%lld", i ? ", " : "", (long long)block_histogram[i]);
     fprintf(f, "]},\n  \"definitions\": {\"lateness\": \"how long after its due time on the rig clock "
                "(clock start + its last sample's end x Ts / realtime_factor) a block of samples was stepped and sent\", "
                "\"late_blocks\": \"blocks stepped more than one block period after their due time\"}}\n}\n");

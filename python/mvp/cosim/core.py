@@ -51,7 +51,7 @@ __all__ = ["LIBRARY", "CoreUnavailable", "available", "library", "NoiseFeed", "S
 
 LIBRARY = BUILD_DIR / "libmvpcore.so"
 ABI = 5                                   # MVP_CORE_ABI of stepping_core.h
-LATENESS_BINS = 16                        # MVP_CORE_LATENESS_BINS
+LATENESS_BINS = 16                        # MVP_LATENESS_BINS (fmus/core/lateness.h)
 
 #: most steps in one call into the core: the master (and Ctrl-C) gets control back at least this often
 BLOCK_STEPS = 2048

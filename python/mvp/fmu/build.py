@@ -87,7 +87,7 @@ CORE_LIBRARY = BUILD_DIR / "libmvpcore.so"
 #: the rig emulator (``python -m mvp rig`` runs it)
 RIG_EMULATOR = BUILD_DIR / "mvp-rig-emulator"
 #: what they are compiled from (the emulator reuses the adapter's frame codec)
-CORE_SOURCES = ("stepping_core.c", "stepping_core.h", "CMakeLists.txt", "../rig/rig_emulator.c",
+CORE_SOURCES = ("stepping_core.c", "stepping_core.h", "lateness.h", "CMakeLists.txt", "../rig/rig_emulator.c",
                 "../adapter/frame.c", "../adapter/frame.h")
 #: flags of the fallback without CMake (those of CMakeLists.txt)
 _CC_FLAGS = ["-O3", "-DNDEBUG", "-std=c99", "-ffp-contract=off", "-fno-fast-math"]
@@ -124,7 +124,7 @@ def build_core(build_dir: Path = BUILD_DIR) -> list[Path]:
                     adapter = FMUS_DIR / "adapter"
                     subprocess.check_call([cc, *_CC_FLAGS, "-fPIC", "-shared", "-o", str(out_dir / names[0]),
                                            str(CORE_DIR / "stepping_core.c"), "-lm"])
-                    subprocess.check_call([cc, *_CC_FLAGS, f"-I{adapter}", "-o", str(out_dir / names[1]),
+                    subprocess.check_call([cc, *_CC_FLAGS, f"-I{adapter}", f"-I{CORE_DIR}", "-o", str(out_dir / names[1]),
                                            str(FMUS_DIR / "rig" / "rig_emulator.c"), str(adapter / "frame.c"),
                                            "-lm", "-ldl"])
         except Exception:
