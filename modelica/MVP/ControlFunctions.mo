@@ -67,6 +67,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     Real settleTime;
     Real rampTime;
     Real initialRampTime;
+    annotation(Documentation(info = "<html><p>The controller's timing parameters, in s, as <b>parameterProblem</b> receives them: the sample period, the measurement window, the settling time and the two ramps. MVP.Controller builds the record from its parameters of the same names.</p></html>"));
   end TimingSettings;
 
   record IterationSettings "The iteration's parameters"
@@ -78,6 +79,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     Integer modelUpdate;
     Real secantMinStep;
     Real ioDelay(unit = "s");
+    annotation(Documentation(info = "<html><p>The iteration's parameters as <b>parameterProblem</b> receives them: the gain of eq. (12), the iteration count and early-stop tolerances, the force limit, the update law, the secant's smallest step and the known loop delay.</p></html>"));
   end IterationSettings;
 
   record CheckSettings "The noise check's, the identification's and the guards' parameters"
@@ -91,6 +93,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     Real growthTolPct;
     Integer stallIterations;
     Integer windowMaxFactor;
+    annotation(Documentation(info = "<html><p>The noise check's, the identification's and the guards' parameters as <b>parameterProblem</b> receives them: the drive-off windows, the identification's level and limits on its signal-to-noise ratio and conditioning, the warning and abort limits, the growth tolerance, the stall count and the longest window.</p></html>"));
   end CheckSettings;
 
   record SensorSettings "The accelerometers' scalar parameters"
@@ -99,6 +102,7 @@ package ControlFunctions "Functions of the iterative frequency-response controll
     Real residualLimit;
     Real sensorTolPct;
     Integer sensorAction;
+    annotation(Documentation(info = "<html><p>The accelerometers' scalar parameters as <b>parameterProblem</b> receives them: the channels in use, the saturation range, and the consistency check's limits and action.</p></html>"));
   end SensorSettings;
 
   function parameterProblem "First invalid controller parameter: 0 if none, else one of the problem* codes"

@@ -35,6 +35,10 @@ import numpy as np
 
 from mvp import model
 from mvp.cosim.openloop import DOF_NAMES, Plant, initial_forces, line_drive, line_phasors
+from mvp.cosim.linear import linearise
+from mvp.paths import built_fmu
+from mvp.report import targets
+from mvp.scenario import load
 
 #: the virtual prototype's effects, each with its switch (1: on as built, 0: off); FMU parameters
 EFFECTS = {
@@ -57,8 +61,6 @@ STEP_S = 1e-4
 
 def scenario_lines(name: str = "sim-table4") -> tuple[np.ndarray, np.ndarray]:
     """Line frequencies (nL,) in Hz and complex 6-DOF targets (nL, 6) of a scenario."""
-    from mvp.report import targets
-    from mvp.scenario import load
     freqs, amplitude, phase_deg = targets(load(name))
     return freqs, amplitude * np.exp(1j * np.radians(phase_deg))
 
@@ -120,8 +122,6 @@ def effect_table(scenario: str = "sim-table4", cosim: bool = False) -> dict:
     accelerations the controller reconstructs from the accelerometers in use with the nominal
     sensor map, least squares ("measured"). Linearised FRFs; with ``cosim`` the "every effect on" and "every effect
     off" rows are also co-simulated at 100 us (true accelerations, as :func:`compare`)."""
-    from mvp.cosim.linear import linearise
-    from mvp.paths import built_fmu
     freqs, targets = scenario_lines(scenario)
     F0 = initial_forces(model.load_platform(), freqs, targets)
     simplified = linearise("SimplifiedPlant")

@@ -44,6 +44,9 @@ import numpy as np
 from mvp import calibration as _calibration
 from mvp.contract import DOF_NAMES
 from mvp.uncertainty import K_SYSTEMATIC
+from mvp import model
+from mvp import scenario
+from mvp.uncertainty import target_phasors
 
 __all__ = ["sensor_matrix", "noise_amplification", "triaxial_layout", "ring", "LAYOUTS", "layout_study",
            "format_study", "CANDIDATES", "capability", "capability_study", "format_capability"]
@@ -275,8 +278,6 @@ def format_capability(rows: list[dict], tolerance: tuple[float, float] = (1.0, 1
 
 
 def _scenario_targets(name: str) -> tuple[np.ndarray, tuple[float, float] | None]:
-    from mvp import scenario
-    from mvp.uncertainty import target_phasors
     s = scenario.load(name)
     x = target_phasors(s)
     c = s.controller
@@ -287,7 +288,6 @@ def _scenario_targets(name: str) -> tuple[np.ndarray, tuple[float, float] | None
 
 def command(sensor_class=(0.01, 0.01, 0.5), scenario="trial2", tolerance=None, noise=1e-5) -> int:
     """``python -m mvp sensors``'s work (:mod:`mvp.cli.tools` parses its options); returns the exit code."""
-    from mvp import model
     platform = model.load_platform()
     print(format_study(layout_study(platform), platform.upperRadius))
     try:

@@ -112,6 +112,7 @@ from mvp.contract import MAX_SENSORS, vector
 from mvp.cosim.campaign import calibrated, plan as make_plan
 from mvp.cosim.instance import Instance, model_description, model_variables
 from mvp.scenario import Scenario
+from mvp.cosim import libcosim_master as lm
 
 LOADS_MODEL = "MountingLoads"
 #: controller parameters exposed under their own names (the scenario's targets)
@@ -359,7 +360,6 @@ def host_step_cost_s(fmu: Path | str, host: str, steps: int = 5000, step_s: floa
                 inst.check(inst.do_step(inst.c, t, h, one), "fmi2DoStep", k * step_s)
             return (time.perf_counter() - t0) / steps
     from libcosimpy.CosimExecution import CosimExecution
-    from mvp.cosim import libcosim_master as lm
     lm.quiet_libcosim()
     execution = CosimExecution.from_step_size(lm.step_size_ns(step_s))
     try:

@@ -55,6 +55,9 @@ from mvp.report import line_phasors, targets
 from mvp.files import write_json
 from mvp.scenario import DOF_NAMES, DOF_UNITS, Scenario, fixed_lines, load as load_mvp_scenario, start_values
 from mvp.tables import Table, read_toml
+from mvp.cosim import libcosim_master as lm
+from mvp.plots import save
+from mvp.report import amplitude_spectrum
 
 INSTRUMENT_MODEL = "InstrumentOnIsolator"
 #: logged vectors: (key, FMU ("mvp" | "instrument"), variable, size)
@@ -173,7 +176,6 @@ def run_libcosim(sc: SpacecraftScenario) -> SpacecraftRun:
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimObserver import CosimObserver
-    from mvp.cosim import libcosim_master as lm
     lm.quiet_libcosim()
     wall0 = time.perf_counter()
     h = sc.mvp.simulation.step_s
@@ -242,7 +244,6 @@ def figure(sc: SpacecraftScenario, run: SpacecraftRun):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from mvp.report import amplitude_spectrum
     h = sc.mvp.simulation.step_s
     fig, axes = plt.subplots(6, 2, figsize=(13, 13), constrained_layout=True)
     zoom = int(round(0.05 / h))
@@ -281,7 +282,6 @@ def write_results(sc: SpacecraftScenario, run: SpacecraftRun, out_dir: Path | No
         "instrument": sc.instrument, "simulated_time_s": float(run.time_s[-1]), "wall_time_s": run.wall_time_s,
         "window_s": sc.mvp.controller.window_s, "lines": line_table(sc, run)})
     if plot:
-        from mvp.plots import save
         save(figure(sc, run), out / "instrument.png")
     return out
 

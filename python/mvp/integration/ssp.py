@@ -44,6 +44,7 @@ from mvp.cosim.campaign import Plan
 from mvp.cosim.campaign import calibrated, plan as make_plan
 from mvp.cosim.instance import model_description, model_variables, value_references
 from mvp.scenario import Scenario
+from mvp.cosim import libcosim_master as lm
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -199,7 +200,6 @@ def simulate_with_libcosim(path: Path | str, stop_time_s: float, step_s: float |
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimObserver import CosimObserver
-    from mvp.cosim import libcosim_master as lm
     lm.quiet_libcosim()
     path = Path(path).resolve()
     with tempfile.TemporaryDirectory(prefix="mvp-ssp-") as tmp:
@@ -255,6 +255,5 @@ def simulate_with_libcosim(path: Path | str, stop_time_s: float, step_s: float |
 
 
 def _annotated_step_ns(ssd: ET.Element) -> int:
-    from mvp.cosim import libcosim_master as lm
     step = next(ssd.iter(_q("osp", "FixedStepAlgorithm"))).get("baseStepSize")
     return lm.step_size_ns(float(step))

@@ -19,7 +19,6 @@ import os
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -30,6 +29,7 @@ from mvp.rig.adapter_interface import ADAPTER_PARAMETERS
 from mvp.rig.errors import RigError
 from mvp.rig.faults import Faults
 from mvp.rig.settings import RIG_SETTINGS_DEFAULTS, rig_settings
+from mvp.paths import built_fmu
 
 __all__ = ["ADAPTER_PARAMETERS", "RIG_SETTINGS_DEFAULTS", "RigError", "RigProcess", "emulator_for",
            "realtime_lead_samples", "rig_settings", "start_emulator", "rig_for_port"]
@@ -264,7 +264,6 @@ def emulator_for(scenario, plant_values: dict | None = None, workdir: str | Path
     scenario's communication step as its sample period. When the block ends, ``report`` (default:
     print to stderr) gets a one-line summary of the rig's counters.
     """
-    from mvp.paths import built_fmu
     cfg = rig_settings(scenario)
     params = dict(scenario.plant.parameters) if plant_values is None else dict(plant_values)
     plant = str(scenario.plant.fmu)

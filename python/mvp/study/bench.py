@@ -31,6 +31,11 @@ import shutil
 import tempfile
 import time
 from pathlib import Path
+from mvp.study import engine
+from mvp.study import spec
+from mvp.study.store import StudyRun
+from mvp.study.worker import TIMING_COLUMNS
+from mvp.study.worker import columns
 
 GOAL_SPEEDUP = 1.8
 GOAL_OVERHEAD = 0.05
@@ -46,9 +51,6 @@ def run_once(study, workers: int, out: Path, quiet: bool = True) -> tuple[dict, 
     adds ``cpu_overhead_fraction``: the CPU time of the whole engine (the worker processes and this
     one, which holds the scheduler and the nannies) beyond the campaigns' own CPU time, per
     campaign CPU time; unlike the wall-time share it does not grow with the machine's load."""
-    from mvp.study import engine
-    from mvp.study.store import StudyRun
-    from mvp.study.worker import columns
     run = StudyRun.create(study, out, f"bench-{workers}")
     timing = engine.Timing()
     try:
@@ -71,7 +73,6 @@ def run_once(study, workers: int, out: Path, quiet: bool = True) -> tuple[dict, 
 
 
 def _same(a: dict[int, dict], b: dict[int, dict]) -> bool:
-    from mvp.study.worker import TIMING_COLUMNS
     if sorted(a) != sorted(b):
         return False
     for i, ra in a.items():
@@ -86,7 +87,6 @@ def _same(a: dict[int, dict], b: dict[int, dict]) -> bool:
 
 def command(study="quick-payload", samples=200, workers=(1, 2), progress=False) -> int:
     """``python -m mvp study-bench``'s work (:mod:`mvp.cli.tools` parses its options); returns the exit code."""
-    from mvp.study import spec
     study = spec.load(study).with_options(samples=samples)
     load0 = os.getloadavg()
     print(f"mvp.study.bench: {study.name}, {study.samples} samples of {study.base.name} "

@@ -27,6 +27,8 @@ import numpy as np  # noqa: E402
 from mvp import report  # noqa: E402
 from mvp.cosim.campaign import GOOD_ENDINGS  # noqa: E402
 from mvp.study.stats import milestone_key  # noqa: E402
+from mvp.cosim.campaign import resolve_plant
+from mvp.files import atomic_write as _atomic
 
 __all__ = ["iterations_cdf", "errors_vs_parameters", "parameter_labels", "axis_label", "save", "write_all",
            "FIGURES"]
@@ -93,7 +95,6 @@ def parameter_labels(study) -> dict[str, str]:
     density's unit from :class:`mvp.scenario.NoiseSpec`."""
     from fmpy import read_model_description
 
-    from mvp.cosim.campaign import resolve_plant
     units: dict[str, str] = {}
     for v in read_model_description(str(resolve_plant(study.base.plant.fmu).fmu)).modelVariables:
         units.setdefault(v.name.split("[")[0], v.unit or (v.declaredType.unit if v.declaredType else None) or "")
@@ -166,7 +167,6 @@ def _f(v) -> float:
 
 def save(fig, path: Path, dpi: int = 110) -> Path:
     """Write ``fig`` as a PNG at ``path``, atomically, and close it."""
-    from mvp.files import atomic_write as _atomic
     try:
         _atomic(Path(path), lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
     finally:

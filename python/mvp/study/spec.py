@@ -62,6 +62,7 @@ from mvp import scenario as scen
 from mvp.paths import SCENARIOS_DIR
 from mvp.scenario import Scenario, ScenarioError
 from mvp.tables import Table
+from mvp.cosim import campaign
 
 __all__ = ["StudyError", "Distribution", "Draw", "Study", "load", "parse", "study_path", "available", "STUDIES_DIR",
            "DISTRIBUTIONS"]
@@ -380,7 +381,6 @@ def parse(data: dict[str, Any], path: Path | str) -> Study:
     samples = top.integer("samples", minimum=1, maximum=MAX_SAMPLES)
     seed = top.integer("seed", minimum=0)
 
-    from mvp.cosim import campaign
     try:
         plant_choice = campaign.resolve_plant(base.plant.fmu)
     except campaign.PlantError as exc:

@@ -33,6 +33,7 @@ from typing import Any, Iterable
 
 from mvp.study.spec import Study
 from mvp.files import atomic_write as _atomic, link_latest, write_json
+from mvp.liveness import this_process
 
 __all__ = ["RunError", "RunLocked", "StudyRun", "new_run_id", "study_dir", "read_rows", "write_parquet", "read_table"]
 
@@ -123,7 +124,6 @@ class StudyRun:
     def lock(self) -> None:
         """Take the run's lock for this process (until :meth:`unlock` or its exit), or raise
         :class:`RunLocked` naming the process that holds it."""
-        from mvp.liveness import this_process
         fh = open(self.dir / LOCK_FILE, "a+", encoding="utf-8")
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
