@@ -239,8 +239,9 @@ def test_corrupted_frames_are_rejected_counted_and_never_applied(adapter_fmu, si
 
 @pytest.mark.serial
 def test_realtime_with_loss_and_jitter_completes_and_counts(adapter_fmu, simplified_fmu):
-    """Real-time mode, 2 % loss and 1 ms jitter each way, at 1 kHz for 3 s: the run completes and
-    the counters report the faults. The rig applies the command of step k at sample k + L
+    """Real-time mode, 2 % loss and 3 ms jitter each way, at 1 kHz for 3 s: the run completes and
+    the counters report the faults (a jitter beyond the frames' spacing of about 1 ms reorders
+    some; below it, reordering needs a busy machine to bunch the frames). The rig applies the command of step k at sample k + L
     (L = commandLeadSamples), so until the first command that reached the rig late (rig status
     bit 2, e.g. when a busy machine stalls the master for more than L samples) or the first sensor
     sample that never arrived, the outputs are those of the plant driven by the delayed commands,
@@ -248,7 +249,7 @@ def test_realtime_with_loss_and_jitter_completes_and_counts(adapter_fmu, simplif
     ts, n, lead = 1e-3, 3000, 100      # 100 ms of lead: a busy machine stalls processes for tens of ms
     t = np.arange(n)[:, None] * ts
     forces = np.sin(2 * np.pi * 40 * t + np.arange(6)[None, :]) * np.minimum(1.0, t / 0.5)
-    faults = Faults(loss=0.02, jitter=1e-3, seed=3)
+    faults = Faults(loss=0.02, jitter=3e-3, seed=3)     # jitter beyond the ~1 ms frame spacing: reorders
     with start_emulator(simplified_fmu, PARAMS, mode="realtime", sample_period=ts, faults=faults) as rig:
         adapter = Slave(adapter_fmu, {**rig.adapter_parameters(), "commandLeadSamples": lead}, "adapter")
         got, disturbed = np.empty((n, WIDTH)), np.zeros(n, dtype=bool)

@@ -55,6 +55,14 @@ def _pending(pid: int) -> int:
     return int(fields["SigPnd"], 16) | int(fields["ShdPnd"], 16)
 
 
+def _stopped_by_master(pid: int) -> bool:
+    """The master has told the emulator to stop: a SIGTERM pending, or the emulator already gone."""
+    try:
+        return not _alive(pid) or bool(_pending(pid) & SIGTERM_BIT)
+    except FileNotFoundError:                 # it exited between the two looks
+        return True
+
+
 def _run(folder: Path, case: str) -> dict:
     """One case in its own folder: what the master returned and wrote, and its emulators."""
     folder.mkdir()
@@ -90,13 +98,14 @@ def _run(folder: Path, case: str) -> dict:
                 if case == "stalled, then answers":
                     time.sleep(0.5)                    # the adapter's BYE waits for it
                 else:
-                    # the adapter gives its goodbye up, then the master stops the emulator (a SIGTERM,
-                    # pending while it is stopped): only then may it run again, too late to answer
+                    # the adapter gives its goodbye up, then the master stops the emulator: a SIGTERM
+                    # and a SIGCONT (RigProcess.stop), so it runs again only to exit, too late to answer
                     deadline = time.monotonic() + 60
-                    while not _pending(rig) & SIGTERM_BIT and time.monotonic() < deadline and p.poll() is None:
+                    while not _stopped_by_master(rig) and time.monotonic() < deadline and p.poll() is None:
                         time.sleep(0.02)
-                    assert _pending(rig) & SIGTERM_BIT, f"{case}: the master never stopped the emulator"
-                os.kill(rig, signal.SIGCONT)
+                    assert _stopped_by_master(rig), f"{case}: the master never stopped the emulator"
+                if _alive(rig):
+                    os.kill(rig, signal.SIGCONT)
             stdout, stderr = p.communicate(timeout=60)
     finally:
         if p.poll() is None:
