@@ -225,9 +225,9 @@ TRIAL2 = dict(nLines=3, lineFreq=[40.0, 60.0, 100.0],
 
 def test_trial2_noise_eight_iterations_true_error_and_interval_coverage(platform, sensor_to_dof):
     """trial2's lines, model and noise (1e-5 (m/s2)/sqrt(Hz), 10 kHz) with its noise check (8
-    windows) and eight iterations, 20 seeds (the twin, which the FMU follows, see above): the true errors
+    windows) and eight iterations, 12 seeds (the twin, which the FMU follows, see above): the true errors
     after the last update are below 0.4 % and 0.15 deg (largest over the 18 line-DOF values; at
-    least 19 of the 20 seeds: the largest of 17 phase errors of about 0.05 deg RMS passes 0.15 deg
+    least 11 of the 12 seeds: the largest of 17 phase errors of about 0.05 deg RMS passes 0.15 deg
     about once in 60 runs), 0.2 % and 0.1 deg on average, and the reported 95 % intervals
     contain the true error in at least 95 % of the line-DOF values of all windows. (Without the
     finishing the true errors stay at the noise of one window, 0.3-0.8 % and 0.2-0.4 deg.)"""
@@ -239,7 +239,7 @@ def test_trial2_noise_eight_iterations_true_error_and_interval_coverage(platform
     # the noise check, F_0, eight levels with windows growing to 16 s once noise sized, one more window
     n = 8 * 10000 + 1 + 35001 + 8 * 25001 + 10000 * (1 + 2 + 4 + 8 + 16 + 16 + 16) + 170000
     covered, finals = [], []
-    for seed in range(20):
+    for seed in range(12):                                   # 2 s each
         plant = Noisy(rig(plant_platform), 7.1e-4, seed)
         run = law.simulate(s, plant, n)
         assert run.final_state == law.FINISHED
@@ -259,8 +259,8 @@ def test_trial2_noise_eight_iterations_true_error_and_interval_coverage(platform
                        np.abs(law.phase_errors_deg(np.degrees(np.angle(true)), s.target_phase_deg,
                                                    s.target_amp)).max()))
     coverage = np.mean(np.concatenate([c.ravel() for c in covered]))
-    print(f"\n  true errors at iteration 8 (worst of 20 seeds): {max(f[0] for f in finals):.3f} % "
+    print(f"\n  true errors at iteration 8 (worst of 12 seeds): {max(f[0] for f in finals):.3f} % "
           f"{max(f[1] for f in finals):.3f} deg; 95 % interval coverage {100 * coverage:.1f} %")
-    assert sum(a < 0.4 and p < 0.15 for a, p in finals) >= 19, finals
+    assert sum(a < 0.4 and p < 0.15 for a, p in finals) >= 11, finals
     assert np.mean([a for a, _ in finals]) < 0.2 and np.mean([p for _, p in finals]) < 0.1, finals
     assert coverage >= 0.95

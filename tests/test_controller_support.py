@@ -175,7 +175,16 @@ class ExactPlant:
         return self.inner.run(filtered)
 
     def step(self, u: np.ndarray) -> np.ndarray:
-        return self.run(np.asarray(u, float)[None, :])[0]
+        """One sample (a tick-by-tick loop): the FIR from its history, then the inner plant's own
+        step (its direct recursion: :meth:`run`'s vectorised path costs a dozen filter calls for a
+        single row; the two agree to rounding)."""
+        u = np.asarray(u, float)
+        taps = len(self.W)
+        filtered = u @ self.W[0].T
+        for m in range(1, taps):
+            filtered = filtered + self._history[taps - 1 - m] @ self.W[m].T
+        self._history = np.vstack([self._history[1:], u]) if taps > 1 else self._history
+        return self.inner.step(filtered)
 
 
 # ---- settings of the float64 law for the same parameters --------------------------------

@@ -83,7 +83,11 @@ class MountedPlant:
         return y[:, :self.n] + self.rms * self.rng.standard_normal((len(y), self.n))
 
     def step(self, u: np.ndarray) -> np.ndarray:
-        return self.run(np.asarray(u, float)[None, :])[0]
+        """One tick: the inner plant's direct recursion (run's vectorised path costs a dozen filter
+        calls for one row; the two agree to rounding), the same noise draws as :meth:`run`'s."""
+        y = self.inner.step(np.asarray(u, float))
+        self.truth.append(y[None, self.n:])
+        return y[:self.n] + self.rms * self.rng.standard_normal(self.n)
 
     def true_accel(self) -> np.ndarray:
         """(ticks, 6), row k - 1 the true acceleration read at tick k."""
