@@ -46,7 +46,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import stats
+from scipy import special      # chdtri: the chi-square quantile (scipy.stats costs a second to import)
 
 __all__ = ["SensorClass", "Calibration", "CHI2_3DOF_999", "CALIBRATION_LEVEL", "calibration_patterns",
            "sensor_rows", "self_calibrate", "posterior_covariance", "dof_uncertainty", "chain_response",
@@ -58,7 +58,7 @@ CALIBRATION_LEVEL = 1.0
 #: the 0.999 quantile of chi-square with 3 degrees of freedom (about 16.27): a channel whose fitted
 #: axis deviation, normalised by its class, is beyond it is implausible (no in-class channel can
 #: reach it: the uniform draws bound the normalised deviation by 3 + 6 + 6 = 15)
-CHI2_3DOF_999 = float(stats.chi2.ppf(0.999, 3))
+CHI2_3DOF_999 = float(special.chdtri(3, 1 - 0.999))
 
 METHODS = ("none", "self", "file")
 
@@ -409,7 +409,7 @@ def self_calibrate(position: np.ndarray, direction: np.ndarray, cls: SensorClass
         deviation[idx], detection[idx], detection_dof[idx], residual_rms[idx] = stats_[:4]
         dof_total = stats_[4]
         detect_threshold = np.where(detection_dof[idx] > 0,
-                                    stats.chi2.ppf(detect_level, np.maximum(detection_dof[idx], 1)), np.inf)
+                                    special.chdtri(np.maximum(detection_dof[idx], 1), 1 - detect_level), np.inf)
         badness = np.maximum.reduce([deviation[idx] / exclude_threshold, detection[idx] / detect_threshold,
                                      np.nan_to_num(residual_rms[idx], nan=0.0) / residual_threshold])
         worst = int(np.argmax(badness))
