@@ -61,19 +61,20 @@ class Delayed:
 
     def __init__(self, inner, samples: int):
         self.inner = inner
-        self._line = np.zeros((samples, 6))
+        self._line = np.zeros((samples, 6))     # a ring: the oldest input at _head
+        self._head = 0
 
     def run(self, u: np.ndarray) -> np.ndarray:
-        ext = np.vstack([self._line, u])
-        self._line = ext[len(u):]
+        ext = np.vstack([np.roll(self._line, -self._head, axis=0), u])
+        self._line, self._head = ext[len(u):].copy(), 0
         return self.inner.run(ext[:len(u)])
 
     def step(self, u: np.ndarray) -> np.ndarray:
-        self._line = np.roll(self._line, -1, axis=0) if len(self._line) else self._line
         if not len(self._line):
             return self.inner.step(u)
-        oldest = self._line[-1].copy()
-        self._line[-1] = u
+        oldest = self._line[self._head].copy()
+        self._line[self._head] = u
+        self._head = (self._head + 1) % len(self._line)
         return self.inner.step(oldest)
 
 
