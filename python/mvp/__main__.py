@@ -4,11 +4,18 @@ The signal handlers come first, before the (slow) imports: a Ctrl-C or SIGTERM a
 ends with one line and 128 + the signal's number, never a traceback."""
 import sys
 
-from mvp.interrupts import Interrupts
+from mvp.interrupts import Interrupts, deferred
 
 _interrupts = Interrupts().install()
 try:
-    from mvp.cli import main
+    # The modules every campaign command needs are imported with the signals held (deferred
+    # delivers the first one right after): CPython 3.11 can lose a KeyboardInterrupt raised
+    # inside an import that runs through a module's __getattr__ (numpy's and scipy's lazy
+    # submodules), and the command then ran to its end as if nothing had come (measured: a
+    # SIGTERM 0.39 s into `simulate`, about 1 run in 40).
+    with deferred():
+        from mvp.cli import main
+        import mvp.cosim.campaign  # noqa: F401
     code = main()
 except KeyboardInterrupt:
     print(f"mvp: {_interrupts.describe()}", file=sys.stderr)
