@@ -73,9 +73,14 @@ class LiveRun:
             s = self.get("/api/status")
             if predicate(s):
                 return s
-            assert self.proc.poll() is None, f"the run ended before {what}:\n" + "".join(self.lines)
+            ended = self.ended(s)
+            assert ended is None, f"the run ended before {what}: {ended}"
             time.sleep(0.05)
         raise AssertionError(f"no {what} within {timeout_s} s: {s}")
+
+    def ended(self, status: dict) -> str | None:
+        """None while the run goes on, else what it left (its output)."""
+        return None if self.proc.poll() is None else "\n" + "".join(self.lines)
 
     def end(self, timeout_s: float = 60.0) -> int:
         code = self.proc.wait(timeout=timeout_s)
@@ -140,17 +145,11 @@ class InProcessRun:
         self.thread = threading.Thread(target=run, daemon=True)
         self.thread.start()
 
-    get, post = LiveRun.get, LiveRun.post
+    get, post, wait_for = LiveRun.get, LiveRun.post, LiveRun.wait_for
 
-    def wait_for(self, predicate, what: str, timeout_s: float = 30.0) -> dict:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            s = self.get("/api/status")
-            if predicate(s):
-                return s
-            assert self.thread.is_alive(), f"the run ended before {what}: {s['phase']}"
-            time.sleep(0.05)
-        raise AssertionError(f"no {what} within {timeout_s} s: {s}")
+    def ended(self, status: dict) -> str | None:
+        """None while the campaign's thread runs, else the phase it ended in."""
+        return None if self.thread.is_alive() else status["phase"]
 
     def close(self):
         self.view.operator.abort()

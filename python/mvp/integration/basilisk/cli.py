@@ -21,10 +21,6 @@ from mvp.scenario import DOF_NAMES, DOF_UNITS, ScenarioError
 from mvp.files import write_json
 
 
-def _write_json(path: Path, data: dict) -> None:
-    write_json(path, data)
-
-
 def cmd_profile(args) -> int:
     cfg = load(args.config)
     out_dir = Path(args.out or RESULTS_DIR / cfg.name)
@@ -50,7 +46,7 @@ def cmd_profile(args) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "report.txt").write_text(table + "\n", encoding="utf-8")
     summary = profile_summary(p, record, info)
-    _write_json(out_dir / "profile.json", summary)
+    write_json(out_dir / "profile.json", summary)
     campaign_failed = info is not None and info["status"] not in GOOD_ENDINGS
     if not args.no_plot:
         save(basilisk_plots.profile_figure(p, record), out_dir / "profile.png")
@@ -76,7 +72,7 @@ def cmd_mount(args) -> int:
           f"its FMU doStep {r.cost['fmu_do_step_per_step_us']:.1f} us)")
     summary = mount_summary(r)
     out_dir.mkdir(parents=True, exist_ok=True)
-    _write_json(out_dir / "mount.json", summary)
+    write_json(out_dir / "mount.json", summary)
     np.savez_compressed(out_dir / "mount.npz", time_s=r.run.time_s, wheel_speed=r.run.wheel_speed,
                         **{k: v for k, v in r.log.items()})
     rms = summary["rms_last_second"]
