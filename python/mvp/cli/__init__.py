@@ -370,7 +370,7 @@ def measure_frf(args: argparse.Namespace) -> int:
     import numpy as np
     from mvp import frf, model
     from mvp.cosim.openloop import measure_frf as run
-    from mvp.files import atomic_write as _atomic, check_results_folder, new_run_id, write_json
+    from mvp.files import atomic_write, check_results_folder, new_run_id, write_json
     interrupts = Interrupts().install()
     try:
         if args.out.exists() and not args.out.is_dir():
@@ -409,7 +409,7 @@ def measure_frf(args: argparse.Namespace) -> int:
         def savez(tmp: Path) -> None:
             with open(tmp, "wb") as fh:
                 np.savez_compressed(fh, **arrays)
-        _atomic(out / "frf.npz", savez)
+        atomic_write(out / "frf.npz", savez)
         write_json(out / "summary.json", {"scenario": sc.name, "plant_fmu": str(p.plant.fmu),
                                           "status": "clipped" if result.adc_clipped else "measured",
                                           "adc_clipped": result.adc_clipped,

@@ -28,7 +28,7 @@ from mvp import report  # noqa: E402
 from mvp.cosim.campaign import GOOD_ENDINGS  # noqa: E402
 from mvp.study.stats import milestone_key  # noqa: E402
 from mvp.cosim.campaign import resolve_plant
-from mvp.files import atomic_write as _atomic
+from mvp.files import atomic_write
 
 __all__ = ["iterations_cdf", "errors_vs_parameters", "parameter_labels", "axis_label", "save", "write_all",
            "FIGURES"]
@@ -168,7 +168,7 @@ def _f(v) -> float:
 def save(fig, path: Path, dpi: int = 110) -> Path:
     """Write ``fig`` as a PNG at ``path``, atomically, and close it."""
     try:
-        _atomic(Path(path), lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
+        atomic_write(Path(path), lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
     finally:
         plt.close(fig)
     return Path(path)

@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from mvp.study.spec import Study
-from mvp.files import atomic_write as _atomic, link_latest, write_json
+from mvp.files import atomic_write, link_latest, write_json
 from mvp.liveness import this_process
 
 __all__ = ["RunError", "RunLocked", "StudyRun", "new_run_id", "study_dir", "read_rows", "write_parquet", "read_table"]
@@ -281,7 +281,7 @@ def write_parquet(path: Path, rows: Iterable[dict[str, Any]], kinds: dict[str, s
     """The rows as a Parquet file (columns and types of ``kinds``), written atomically."""
     import pyarrow.parquet as pq
     table = _arrow_table(rows, kinds, metadata or {})
-    _atomic(Path(path), lambda tmp: pq.write_table(table, str(tmp)))
+    atomic_write(Path(path), lambda tmp: pq.write_table(table, str(tmp)))
 
 
 def read_table(path: Path):
