@@ -183,3 +183,16 @@ def test_the_figures_show_the_final_drive_in_units_and_the_tolerance_bands(open_
     true_points = fig.axes[1].lines[0].get_ydata()
     np.testing.assert_allclose(true_points, 100 * (np.abs(ph[:, 0]) / ta[:, 0] - 1), atol=1e-6)
     plt.close(fig)
+
+
+def test_the_verdict_gives_intervals_for_a_measurement_and_none_for_the_true_motion():
+    from mvp.uncertainty import verdict
+    errors_pct, errors_deg = np.full((1, 6), 0.5), np.full((1, 6), 0.2)
+    errors_pct[0, 4] = 1.5
+    measured = verdict(errors_pct, errors_deg, np.full((1, 6), 0.3), np.full((1, 6), 0.1), [(3.0, 1.0)])[0]
+    true = verdict(errors_pct, errors_deg, None, None, [(3.0, 1.0)])[0]
+    text = report.verdict_sentence(measured, [40.0])
+    assert "MET" in text and "worst Ary at 40 Hz" in text and "1.5 % +- 0.3" in text and "(95 %)" in text
+    text = report.verdict_sentence(true, [40.0])
+    assert "worst Ary at 40 Hz: |amplitude error| 1.5 %, |phase error| 0.2 deg" in text
+    assert "+-" not in text and "95 %" not in text

@@ -319,11 +319,18 @@ def verdict_sentence(verdict: dict, frequency_Hz) -> str:
     verifiable, the worst line-DOF with its 95 % intervals, the DOFs that cannot be verified.
     ``frequency_Hz``: the lines' frequencies (the worst line is named by its frequency)."""
     v, w = verdict, verdict["worst"]
+    # The true motion (a simulated plant's own output) has no measurement interval: its verdict
+    # prints none rather than "+- 0".
+    exact = not w.get("amplitude_ci95_pct") and not w.get("phase_ci95_deg")
+
+    def interval(value) -> str:
+        return "" if exact else f" +- {value:.3g}"
     phase = ("" if w.get("phase_error_deg") is None
-             else f", |phase error| {w['phase_error_deg']:.3g} deg +- {w['phase_ci95_deg']:.3g}")
+             else f", |phase error| {w['phase_error_deg']:.3g} deg{interval(w['phase_ci95_deg'])}")
     text = (f"{v['amplitude_tolerance_pct']:g} % / {v['phase_tolerance_deg']:g} deg: {v['overall'].upper()}; "
             f"worst {w['dof']} at {frequency_Hz[w['line'] - 1]:g} Hz: |amplitude error| "
-            f"{w['amplitude_error_pct']:.3g} % +- {w['amplitude_ci95_pct']:.3g}{phase} (95 %)")
+            f"{w['amplitude_error_pct']:.3g} %{interval(w['amplitude_ci95_pct'])}{phase}"
+            f"{'' if exact else ' (95 %)'}")
     if v["not_verifiable"]:
         text += f"; not verifiable with this layout and calibration: {' '.join(v['not_verifiable'])}"
     return text
