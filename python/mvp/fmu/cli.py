@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from mvp.fmu import adapter_export, build, controller_export, export
+from mvp.fmu import adapter_export, build, controller_export, export, stamps, sweep_export
 from mvp.paths import BUILD_DIR, FMUS_DIR
 
 
@@ -16,16 +16,18 @@ def export_main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="only check the stamps")
     args = parser.parse_args(argv)
     if args.check:
-        problems = export.check()
+        problems = export.check() + stamps.check(sweep_export.MODEL_IDENTIFIER, sweep_export.sources())
         print("\n".join(problems) or "all source FMUs are in step with their sources")
         return 1 if problems else 0
-    wanted = args.models or [*export.MODELICA_MODELS, "Controller", "HardwareAdapter"]
+    wanted = args.models or [*export.MODELICA_MODELS, "Controller", "SweepController", "HardwareAdapter"]
     for model in wanted:
         print(f"mvp.fmu.export: {model}", flush=True)
         if model in export.MODELICA_MODELS:
             export.export_plant(model)
         elif model == "Controller":
             controller_export.export_controller()
+        elif model == "SweepController":
+            sweep_export.export_sweep_controller()
         elif model == "HardwareAdapter":
             adapter_export.export_adapter()
         else:
