@@ -63,11 +63,11 @@ def test_fmu_loads_and_steps_in_libcosim(name, request):
     with Plant(path) as plant:
         for _ in range(100):
             accel_fmpy = plant.step([1.0, 0, 0, 0, 0, 0], dt)[:6]
-    # Same FMU, same steps, same force held: the same numbers. The prototype's fast dynamics make its
-    # own error-controlled integrator take substeps, whose last one ends at the communication point:
-    # libcosim's points (integer nanoseconds) and fmpy's (a sum of steps) differ in the last bits,
-    # which moves the substeps and the result by about 1e-7, within the integrator's tolerance (1e-6).
-    np.testing.assert_allclose(accel_libcosim, accel_fmpy, rtol=1e-12 if name == "SimplifiedPlant" else 1e-5)
+    # Same FMU, same steps, same force held: the same numbers. libcosim's communication points
+    # (integer nanoseconds) and fmpy's (a sum of steps) differ in the last bits; the simplified
+    # plant's DOPRI5 ends its substeps there and the prototype's exponential step caches its
+    # matrices for step sizes within 1e-9 of each other, so both give the same numbers to rounding.
+    np.testing.assert_allclose(accel_libcosim, accel_fmpy, rtol=1e-12)
 
 
 def _zoh_model(p: model.Platform, dt: float):
@@ -298,15 +298,14 @@ def test_simplified_plant_reads_the_sensor_matrix_times_the_acceleration(simplif
 def test_a_direction_scaled_by_1_05_reads_5_percent_more(name, request):
     # A direction's length is the channel's sensitivity: channel 9 of twelve (the prototype as built:
     # its drawn errors scale with the channel, and so does everything after). The simplified plant
-    # computes the same products (rounding); the prototype's error-controlled integrator sees 5 %
-    # larger states on that channel, which moves its substeps: 1e-7 of the peak (measured 1.4e-9;
-    # the integrator's tolerance is 1e-6 absolute on states of order 1e-2 to 1e1).
+    # computes the same products (rounding); so does the prototype, whose exponential step is
+    # linear in that channel's states (its Jacobian's and Gammas' rows for the channel scale with it).
     path = request.getfixturevalue("simplified_fmu" if name == "SimplifiedPlant" else "prototype_fmu")
     d = model.load_platform().sensorDirection
     forces = _forces(300 if name == "SimplifiedPlant" else 150)
     _, base = _run(path, forces, nSensors=12)
     _, high = _run(path, forces, nSensors=12, **{f"sensorDirection[9,{j + 1}]": 1.05 * d[8, j] for j in range(3)})
-    tol = 1e-12 if name == "SimplifiedPlant" else 1e-7
+    tol = 1e-12
     np.testing.assert_allclose(high[:, 8], 1.05 * base[:, 8], rtol=0, atol=tol * np.abs(base[:, 8]).max())
     np.testing.assert_allclose(np.delete(high, 8, 1), np.delete(base, 8, 1), rtol=0, atol=tol * np.abs(base).max())
 

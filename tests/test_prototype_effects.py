@@ -296,13 +296,13 @@ def test_manufacturing_scatter_drawn_from_a_seed():
 
 
 def test_cosimulation_at_100_us_integrates_every_effect_exactly():
-    # The FMU's own integrator (error-controlled Dormand-Prince, tolerance 1e-6) against the exact
-    # zero-order-hold discretisation of the linearised prototype, every effect on, at the
-    # project's 100 us step: 0.15 s of 50 and 80 Hz lines on all legs, switched on abruptly so
-    # that the 2 kHz current loop, the 790 Hz leg modes, the 4 kHz filter and the 10 kHz mounted
-    # resonance are all excited. Agreement to 1e-5 of the peak (measured: 3e-6, the same with a tolerance of
-    # 1e-9, so the rest is the linearisation; the integrator's local error
-    # tolerance is 1e-6 absolute on states of order 1e-2 to 1e1).
+    # The FMU's Co-Simulation step (the exponential step: its linear part exact over the held
+    # step) against the exact zero-order-hold discretisation of the linearised prototype, every
+    # effect on, at the project's 100 us step: 0.15 s of 50 and 80 Hz lines on all legs, switched
+    # on abruptly so that the 2 kHz current loop, the 790 Hz leg modes, the 4 kHz filter and the
+    # 10 kHz mounted resonance are all excited. Agreement to 1e-5 of the peak (measured: 2.95e-6,
+    # as Dormand-Prince gave at tolerances 1e-6 and 1e-9: the rest is this Model Exchange
+    # linearisation's own central differences).
     from scipy.signal import cont2discrete
     from mvp.cosim.openloop import Plant
     h, n = 1e-4, 1500

@@ -282,8 +282,8 @@ def composite_host_row(name: str = "trial2", steps: int = 5000) -> str:
 def prototype_row(name: str = "trial2", prototype: str = "trial2-prototype") -> str:
     """The trial2 campaign on the virtual prototype (its default effects: scenarios/trial2-prototype.toml)
     beside the same campaign on the simplified plant, one run each through the stepping core, one after
-    the other in this process (the prototype's campaign takes minutes: its fastest dynamics make the
-    FMU's own integrator take several substeps per 100 us step)."""
+    the other in this process, with the load average (issue 24's goal: prototype / simplified <= 3 per
+    step; the prototype's exponential Co-Simulation step evaluates the model once per step)."""
     walls = {}
     for label, scenario_name in (("simplified", name), ("prototype", prototype)):
         sc = scen.load(scenario_name)
@@ -293,7 +293,7 @@ def prototype_row(name: str = "trial2", prototype: str = "trial2-prototype") -> 
     return (f"{name} campaign: SimplifiedPlant {ws:.2f} s wall for {ss:.2f} s simulated ({1e6 * ws / max(1, ns):.1f} us "
             f"per step), VirtualPrototype ({prototype}, every effect on) {wp:.2f} s wall for {sp:.2f} s simulated "
             f"({1e6 * wp / max(1, npr):.1f} us per step); prototype / simplified = {wp / ws:.1f} in wall time, "
-            f"{(wp / max(1, npr)) / (ws / max(1, ns)):.1f} per step")
+            f"{(wp / max(1, npr)) / (ws / max(1, ns)):.1f} per step (goal <= 3); load {os.getloadavg()[0]:.1f}")
 
 
 def command(scenario="trial2", plant=None, repeat=3, realtime=None, rig_runs=0, lead=None, factor=None, json_path=None, no_libcosim=False, no_live=False, no_prototype=False) -> int:

@@ -4,7 +4,10 @@
   ``InstrumentOnIsolator``: Rumoca's ``fmi2`` target on ``modelica/MVP`` (run in
   the FMI-enabled Rumoca of :mod:`mvp.fmu.rumoca`), post-processed here: units in
   modelDescription.xml, a reproducible GUID and model identifier, and a log
-  message for every call the generated C refuses (:func:`_log_refused_calls`);
+  message for every call the generated C refuses (:func:`_log_refused_calls`), and for
+  the models of ``EXPONENTIAL_STEP_MODELS`` the exponential Co-Simulation step of
+  ``fmus/runtime/exponential/exponential_step.c`` instead of Rumoca's DOPRI5
+  (:func:`_use_exponential_step`);
 - ``Controller``: :mod:`mvp.fmu.controller_export` (Rumoca's GALEC C and the
   project's FMI runtime in ``fmus/runtime``);
 - ``HardwareAdapter``: :mod:`mvp.fmu.adapter_export` (C only, no Modelica).
@@ -33,6 +36,12 @@ PLATFORM_SOURCES = ("package.mo", "Functions.mo", "PlatformData.mo", "PlatformPa
 MODEL_SOURCES = {"VirtualPrototype": ("PrototypeEffects.mo",)}
 #: Modelica models exported with Rumoca's fmi2 target, each to fmus/<name>.fmu
 MODELICA_MODELS = ("SimplifiedPlant", "VirtualPrototype", "InstrumentOnIsolator", "MountingLoads")
+#: models whose Co-Simulation step is the exponential step (stiff linear parts: one derivative
+#: evaluation per step instead of DOPRI5's substeps); the others keep Rumoca's DOPRI5
+EXPONENTIAL_STEP_MODELS = ("VirtualPrototype",)
+#: the exponential step's C, inserted into those models' model.c (not in fmus/runtime itself, whose
+#: C files are compiled into every fixed-sample FMU)
+EXPONENTIAL_STEP_C = FMUS_DIR / "runtime" / "exponential" / "exponential_step.c"
 
 # Runs inside the FMI-enabled Rumoca's interpreter: argv = roots, file, model, out.
 # Prints the version, then the declared unit of every variable (JSON).
@@ -54,8 +63,10 @@ def modelica_sources(model: str) -> list[Path]:
 
 def plant_sources(model: str) -> list[Path]:
     """Every file ``fmus/<model>.fmu`` is made from (what its stamp records): the Modelica
-    files and this module, whose post-processing is part of the FMU's C code."""
-    return modelica_sources(model) + [Path(__file__).resolve()]
+    files and this module, whose post-processing is part of the FMU's C code (and the
+    exponential step's C for the models that use it)."""
+    extra = [EXPONENTIAL_STEP_C] if model in EXPONENTIAL_STEP_MODELS else []
+    return modelica_sources(model) + extra + [Path(__file__).resolve()]
 
 
 def export_plant(model: str) -> Path:
@@ -74,6 +85,8 @@ def export_plant(model: str) -> Path:
         _name_identity(fmu_root, model, plant_sources(model))
         _add_units(fmu_root / "modelDescription.xml", {**json.loads(units), **_array_units(modelica_sources(model))})
         _log_refused_calls(fmu_root)
+        if model in EXPONENTIAL_STEP_MODELS:
+            _use_exponential_step(fmu_root)
         target = FMUS_DIR / f"{model}.fmu"
         write_fmu(directory_files(fmu_root), target)
     stamps.write_stamp(model, plant_sources(model), f"rumoca {version} fmi2 target (fmu-packaging)")
@@ -293,6 +306,70 @@ def _log_refused_calls(fmu_root: Path) -> None:
     for _, old, new in _PATCHES:
         code = code.replace(old, new)
     source.write_text(code)
+
+
+# ---- the exponential Co-Simulation step (fmus/runtime/README.md) ------------------------
+#
+# For EXPONENTIAL_STEP_MODELS: the instance gets a pointer to the step's data, model.c gets
+# exponential_step.c (after the log helpers, whose MVP_LOG_ERROR it uses), fmi2DoStep calls it
+# instead of integrate_dopri5, a Co-Simulation instance linearises at the end of
+# fmi2ExitInitializationMode, and fmi2FreeInstance frees the data. Model Exchange is untouched.
+
+#: (what, Rumoca's code, its replacement) in model.h
+_EXPONENTIAL_MODEL_H = (
+    ("the instance's callbacks member",
+     "    fmi2CallbackFunctions callbacks;\n",
+     "    fmi2CallbackFunctions callbacks;\n"
+     "    struct MvpExponentialStep* exponential_step; /* mvp.fmu.export: the exponential CS step */\n"
+     "    bool outputs_settled; /* mvp.fmu.export: the step's settled values stand until a set */\n"),
+)
+#: (what, Rumoca's code, its replacement) in model.c
+_EXPONENTIAL_MODEL_C = (
+    ("fmi2DoStep's call of integrate_dopri5",
+     "    fmi2Status advanced = integrate_dopri5(m, current, step);\n",
+     "    fmi2Status advanced = mvp_exponential_step(m, current, step);\n"),
+    ("fmi2ExitInitializationMode's end",
+     "m->state = m->type == fmi2ModelExchange ? MODEL_EVENT : MODEL_STEP; return fmi2OK; }",
+     "if (m->type == fmi2CoSimulation && (mvp_etd_allocate(m) != fmi2OK || mvp_etd_linearise(m) != fmi2OK))"
+     " return fmi2Error; m->state = m->type == fmi2ModelExchange ? MODEL_EVENT : MODEL_STEP; return fmi2OK; }"),
+    ("fmi2FreeInstance's release",
+     "rmc_release_text(m); m->callbacks.freeMemory(m); } }",
+     "rmc_release_text(m); mvp_etd_free(m); m->callbacks.freeMemory(m); } }"),
+    # A getter settles the algebraic variables for every value it returns (8 us each in the
+    # prototype: reading its 18 outputs cost more than the step). After a completed
+    # exponential step they are settled already: they stand until a setter, a reset or the next step.
+    ("the getters' settle",
+     "static fmi2Status rmc_get_numeric(ModelInstance* m, const RmcValueReference* ref, double* value) {\n"
+     "    if (settle_values(m) != fmi2OK) return fmi2Error;\n",
+     "static fmi2Status rmc_get_numeric(ModelInstance* m, const RmcValueReference* ref, double* value) {\n"
+     "    if (!m->outputs_settled && settle_values(m) != fmi2OK) return fmi2Error;\n"),
+    ("the numeric setters' store",
+     "        if (ref->marks_parameters) m->parameters_dirty = true; \\\n",
+     "        if (ref->marks_parameters) m->parameters_dirty = true; \\\n"
+     "        m->outputs_settled = false; \\\n"),
+    ("fmi2SetString's store",
+     "    for (size_t i = 0; i < n; ++i) if (!rmc_set_text(",
+     "    m->outputs_settled = false;\n    for (size_t i = 0; i < n; ++i) if (!rmc_set_text("),
+    ("initialize_values' flags",
+     "m->assertions_initialized=false; m->assertion_failed=false; m->parameters_dirty=true;",
+     "m->assertions_initialized=false; m->assertion_failed=false; m->parameters_dirty=true; m->outputs_settled=false;"),
+)
+
+
+def _use_exponential_step(fmu_root: Path) -> None:
+    """Replace the generated Co-Simulation step with the exponential step (see the comment above)."""
+    header, source = fmu_root / "sources" / "model.h", fmu_root / "sources" / "model.c"
+    for path, patches in ((header, _EXPONENTIAL_MODEL_H), (source, _EXPONENTIAL_MODEL_C)):
+        code = path.read_text()
+        for what, old, _ in patches:
+            _require_once(code, old, path, what)
+        if path == source:
+            _require_once(code, _HELPERS_ANCHOR, path, "the getters' macro")
+            code = code.replace(_HELPERS_ANCHOR, f"/* {EXPONENTIAL_STEP_C.name}, inserted by mvp.fmu.export */\n"
+                                + EXPONENTIAL_STEP_C.read_text() + "\n" + _HELPERS_ANCHOR)
+        for _, old, new in patches:
+            code = code.replace(old, new)
+        path.write_text(code)
 
 
 def _fmu_root(out: Path) -> Path:
