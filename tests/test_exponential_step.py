@@ -1,5 +1,6 @@
-"""The exponential Co-Simulation step's matrices (fmus/runtime/exponential/exponential_step.c)
-against scipy.linalg.expm on a small known linear system.
+"""The exponential Co-Simulation step (fmus/runtime/exponential/exponential_step.c): its matrices
+against scipy.linalg.expm on a small known linear system, and the prototype's step linearising
+again when a tunable parameter changes.
 
 The C's ``mvp_etd_matrices`` is compiled alone (``-DMVP_ETD_MATRICES_ONLY``) and called through
 ctypes. The reference: the top block row of expm of the augmented matrix
@@ -102,3 +103,26 @@ def test_a_non_finite_system_is_refused(matrices):
     A[2, 2] = np.inf
     status, _ = matrices(A, 1e-4)
     assert status == -1
+
+
+def _forces(n, seed=4):
+    t = 1e-4 * np.arange(n)
+    rng = np.random.default_rng(seed)
+    return 0.01 * (np.outer(np.sin(2 * np.pi * 50 * t), rng.normal(size=6))
+                   + np.outer(np.sin(2 * np.pi * 80 * t), rng.normal(size=6)))
+
+
+def test_a_tunable_parameter_set_in_step_mode_relinearises(prototype_fmu):
+    # The prototype's current loop at 1 kHz instead of 2 kHz, set after initialization (a tunable
+    # parameter) or before it: the step linearises again at the next step, so both runs are the
+    # same rig (measured: the same bits). Kept on the 2 kHz loop's A, the explicit part carries a
+    # stiff 6e3 1/s difference: with the relinearisation taken out the runs part by 2.5 % of the peak.
+    from mvp.cosim.openloop import Plant
+    forces = _forces(300)
+    with Plant(prototype_fmu, currentLoopBandwidth=1000.0) as before:
+        expected = before.run(forces, 1e-4)
+    with Plant(prototype_fmu) as after:
+        after.instance.set_reals({"currentLoopBandwidth": 1000.0}, 0.0)
+        got = after.run(forces, 1e-4)
+    for a, b in ((got.platform_accel, expected.platform_accel), (got.sensor_accel, expected.sensor_accel)):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(b).max())
