@@ -156,7 +156,7 @@ package SweepFunctions "Functions of MVP.SweepController: the sweep's frequency,
     end for;
   end profile;
 
-  function forcePerAccel "Part (1: Re, 2: Im) of H(f) e^(+j 2 pi f ioDelay), 36 row-major (leg, DOF), interpolated from the table: f^2 H linear in f between points (exact for a mass-spring-damper's H), the end values outside"
+  function forcePerAccel "Part (1: Re, 2: Im) of H(f) e^(+j 2 pi f ioDelay), 36 row-major (leg, DOF), interpolated from the table: f^2 H linear in f between points (smooth where H has its modes' structure: f^2 H of a mass-spring-damper is a quadratic in f), the end values outside"
     input Real f(unit = "Hz");
     input Integer nTable;
     input Real tableFreq[64];

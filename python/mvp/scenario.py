@@ -58,6 +58,10 @@ The format, with units (every key is required unless marked optional)::
     stop_Hz = 200.0                     #   profile in [[stepped.breakpoint]] tables; every key and the
     steps_per_octave = 6                #   interpolation: mvp.stepped; the run: mvp.cosim.stepped);
                                         #   simulation.stop_time_s is then each step's limit
+    [sweep]                             # or instead: a closed-loop swept sine (start_Hz, stop_Hz,
+    start_Hz = 10.0                     #   rate_oct_per_min or rate_Hz_per_s, h_source, the law, the
+    stop_Hz = 200.0                     #   bands, [[sweep.breakpoint]]: mvp.swept; the run:
+    rate_oct_per_min = 2.0              #   mvp.cosim.swept, with controller.fmu = "SweepController")
 
     [simulation]
     step_s = 1e-4                       # communication step = controller sample period
@@ -151,6 +155,8 @@ from mvp.tables import ScenarioError, Table, field_error, read_toml  # noqa: F40
 from mvp.rig.settings import RIG_SETTINGS_DEFAULTS, RIG_SETTINGS_RULES, rig_setting_problem
 from mvp import stepped as _stepped
 from mvp.stepped import SteppedSpec
+from mvp import swept as _swept
+from mvp.swept import SweepSpec
 
 COUPLINGS = ("gauss-seidel", "jacobi")
 
@@ -312,6 +318,8 @@ class Scenario:
     acquisition: AcquisitionSpec | None = None    # None: no chain stated, nothing compensated
     #: a stepped-sine survey (mvp.stepped): ``lines`` is then its first step's line; None: fixed lines
     stepped: SteppedSpec | None = None
+    #: a closed-loop swept sine (mvp.swept): ``lines`` is then the line at its start frequency
+    sweep: SweepSpec | None = None
 
     @property
     def n_lines(self) -> int:
@@ -642,7 +650,7 @@ def parse(data: dict[str, Any], path: Path | str) -> Scenario:
     plant = _plant(top.table("plant"))
     controller = _controller(top.table("controller"))
     simulation = _simulation(top.table("simulation"))
-    survey = None
+    survey = sweep = None
     if top.has("stepped"):        # a survey: one line at a time, the first step's stands for the file
         if top.has("line"):
             raise top.error("line", "no [[line]] tables beside [stepped] (the survey's profile gives each step's "
@@ -650,6 +658,18 @@ def parse(data: dict[str, Any], path: Path | str) -> Scenario:
         survey = _stepped.parse(top.table("stepped"), controller.window_s, simulation.step_s,
                                 MAX_TARGET_AMPLITUDE, MAX_TARGET_PHASE_DEG)
         lines = [step_line(survey, 0)]
+    elif top.has("sweep"):        # a swept sine: the line at the start frequency stands for the file
+        if top.has("line"):
+            raise top.error("line", "no [[line]] tables beside [sweep] (the sweep's profile gives the target)")
+        sweep = _swept.parse(top.table("sweep"), path.parent, simulation.step_s, MAX_TARGET_AMPLITUDE,
+                             MAX_TARGET_PHASE_DEG)
+        amplitude, phase = sweep.profile(sweep.start_Hz)
+        lines = [Line(frequency_Hz=sweep.start_Hz, amplitude=tuple(float(v) for v in amplitude),
+                      phase_deg=tuple(float(v) for v in phase))]
+        needed = controller.initial_ramp_s + controller.settle_s + sweep.duration_s + controller.ramp_s
+        if simulation.stop_time_s < needed:
+            raise field_error(path, "simulation.stop_time_s", f"at least the sweep's {needed:g} s (initial_ramp_s + "
+                              f"settle_s + the sweep + ramp_s)", simulation.stop_time_s)
     else:
         lines = _lines(path, top.raw("line"), top)
     noise = _noise(top.table("noise")) if top.has("noise") else NoiseSpec()
@@ -667,7 +687,7 @@ def parse(data: dict[str, Any], path: Path | str) -> Scenario:
     return Scenario(name=name, path=path, title=title, source=source,
                     assumptions=tuple(a.strip() for a in assumptions), plant=plant, controller=controller,
                     lines=tuple(lines), simulation=simulation, noise=noise, rig=rig, sensors=sensors,
-                    acquisition=acquisition, stepped=survey)
+                    acquisition=acquisition, stepped=survey, sweep=sweep)
 
 
 def fixed_lines(scenario: Scenario, tool: str) -> Scenario:
@@ -677,6 +697,9 @@ def fixed_lines(scenario: Scenario, tool: str) -> Scenario:
     if scenario.stepped is not None:
         raise ScenarioError(scenario.path, "stepped", f"[[line]] tables: {tool} runs one fixed-line campaign; a "
                             "[stepped] survey runs through `python -m mvp simulate` (one campaign per step)")
+    if scenario.sweep is not None:
+        raise ScenarioError(scenario.path, "sweep", f"[[line]] tables: {tool} runs one fixed-line campaign; a "
+                            "[sweep] runs through `python -m mvp simulate` (the SweepController FMU)")
     return scenario
 
 

@@ -43,7 +43,7 @@ import numpy as np
 from mvp.contract import DOF_NAMES
 from mvp.tables import Table
 
-__all__ = ["SteppedSpec", "parse", "profile_at", "DEFAULT_TOLERANCE"]
+__all__ = ["SteppedSpec", "parse", "parse_breakpoints", "profile_at", "DEFAULT_TOLERANCE"]
 
 #: the survey's acceptance when the table states none: the paper's 3 % / 1 deg
 DEFAULT_TOLERANCE = (3.0, 1.0)
@@ -147,6 +147,34 @@ def _listed(t: Table, window_s: float) -> tuple[float, ...]:
     return freqs
 
 
+def parse_breakpoints(t: Table, max_amplitude: float, max_phase_deg: float) -> tuple[list, list, list]:
+    """The ``[[<table>.breakpoint]]`` rows of ``t`` (a ``[stepped]`` or ``[sweep]`` table): their
+    frequencies, amplitudes (6 each) and phases (6 each), checked as the profile needs them
+    (frequencies increasing, a DOF > 0 at every breakpoint or 0 at every one, Ax > 0)."""
+    rows = t.tables("breakpoint", minimum=1, what="tables (frequency_Hz, amplitude, phase_deg)")
+    bf, ba, bp = [], [], []
+    for row in rows:
+        bf.append(row.number("frequency_Hz", minimum=0.0, strict_minimum=True, what="a frequency in Hz"))
+        ba.append(row.vector("amplitude", 6, "peak amplitudes, m/s2 and rad/s2", names=DOF_NAMES, minimum=0.0,
+                             maximum=max_amplitude))
+        bp.append(row.vector("phase_deg", 6, "sine phases in deg", names=DOF_NAMES, minimum=-max_phase_deg,
+                             maximum=max_phase_deg))
+        row.finish()
+        if len(bf) > 1 and bf[-1] <= bf[-2]:
+            raise row.error("frequency_Hz", f"a frequency above the previous breakpoint's ({bf[-2]:g} Hz)", bf[-1])
+    amp = np.array(ba)
+    for d, dof in enumerate(DOF_NAMES):
+        zero = amp[:, d] == 0
+        if zero.any() and not zero.all():
+            i = int(np.flatnonzero(zero)[0])
+            raise rows[i].error("amplitude", f"{dof} > 0 here as at the other breakpoints, or 0 at every one "
+                                f"(log-log interpolation has no zero)", list(ba[i]))
+    if (amp[:, 0] <= 0).any():
+        i = int(np.flatnonzero(amp[:, 0] <= 0)[0])
+        raise rows[i].error("amplitude", "a non-zero Ax amplitude (the reference of the relative phase)", list(ba[i]))
+    return bf, ba, bp
+
+
 def parse(t: Table, window_s: float, step_s: float, max_amplitude: float, max_phase_deg: float) -> SteppedSpec:
     """The ``[stepped]`` table ``t`` of a scenario whose controller measures over ``window_s`` at
     the step ``step_s``; amplitudes up to ``max_amplitude``, phases within +-``max_phase_deg``
@@ -169,27 +197,7 @@ def parse(t: Table, window_s: float, step_s: float, max_amplitude: float, max_ph
     tolerance = dict(minimum=0.0, strict_minimum=True, maximum=1.0e3)
     amp_tol = t.number("amplitude_tolerance_pct", default=DEFAULT_TOLERANCE[0], what="a percentage", **tolerance)
     phase_tol = t.number("phase_tolerance_deg", default=DEFAULT_TOLERANCE[1], what="an angle in deg", **tolerance)
-    rows = t.tables("breakpoint", minimum=1, what="tables (frequency_Hz, amplitude, phase_deg)")
-    bf, ba, bp = [], [], []
-    for row in rows:
-        bf.append(row.number("frequency_Hz", minimum=0.0, strict_minimum=True, what="a frequency in Hz"))
-        ba.append(row.vector("amplitude", 6, "peak amplitudes, m/s2 and rad/s2", names=DOF_NAMES, minimum=0.0,
-                             maximum=max_amplitude))
-        bp.append(row.vector("phase_deg", 6, "sine phases in deg", names=DOF_NAMES, minimum=-max_phase_deg,
-                             maximum=max_phase_deg))
-        row.finish()
-        if len(bf) > 1 and bf[-1] <= bf[-2]:
-            raise row.error("frequency_Hz", f"a frequency above the previous breakpoint's ({bf[-2]:g} Hz)", bf[-1])
-    amp = np.array(ba)
-    for d, dof in enumerate(DOF_NAMES):
-        zero = amp[:, d] == 0
-        if zero.any() and not zero.all():
-            i = int(np.flatnonzero(zero)[0])
-            raise rows[i].error("amplitude", f"{dof} > 0 here as at the other breakpoints, or 0 at every one "
-                                f"(log-log interpolation has no zero)", list(ba[i]))
-    if (amp[:, 0] <= 0).any():
-        i = int(np.flatnonzero(amp[:, 0] <= 0)[0])
-        raise rows[i].error("amplitude", "a non-zero Ax amplitude (the reference of the relative phase)", list(ba[i]))
+    bf, ba, bp = parse_breakpoints(t, max_amplitude, max_phase_deg)
     if len(bf) > 1 and (freqs[0] < bf[0] * (1 - 1e-9) or freqs[-1] > bf[-1] * (1 + 1e-9)):
         outside = freqs[0] if freqs[0] < bf[0] else freqs[-1]
         raise t.error("breakpoint", f"breakpoints spanning every step ({freqs[0]:g} to {freqs[-1]:g} Hz; nothing is "

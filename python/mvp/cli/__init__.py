@@ -218,6 +218,9 @@ def simulate(args: argparse.Namespace) -> int:
         if sc.stepped is not None:       # a stepped-sine survey: a campaign per step (mvp.cosim.stepped)
             from mvp.cli.survey import simulate_survey
             return simulate_survey(args, p, master, interrupts, run)
+        if sc.sweep is not None:         # a closed-loop swept sine: the SweepController FMU (mvp.cosim.swept)
+            from mvp.cli.sweep import simulate_sweep
+            return simulate_sweep(args, p, master, interrupts, run)
         if args.live:            # its port and the controller's enable input, refused before anything is written
             from mvp.live import LiveView
             live = LiveView(p, run, port=args.port)
@@ -354,6 +357,9 @@ def check(args: argparse.Namespace) -> int:
                 print(f"{sc.path}: ok (stepped sine, {sc.stepped.n_steps} steps {sc.stepped.frequencies_Hz[0]:g}-"
                       f"{sc.stepped.frequencies_Hz[-1]:g} Hz, each up to {sc.controller.max_iterations} iterations "
                       f"and {sc.campaign_time_s():g} s)")
+            elif sc.sweep is not None:
+                print(f"{sc.path}: ok (swept sine {sc.sweep.start_Hz:g}-{sc.sweep.stop_Hz:g} Hz, {sc.sweep.duration_s:.1f} s, "
+                      f"H from {sc.sweep.h_source})")
             else:
                 print(f"{sc.path}: ok ({sc.n_lines} line(s), up to {sc.controller.max_iterations} iterations, "
                       f"{sc.campaign_time_s():g} s)")

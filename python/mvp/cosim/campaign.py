@@ -45,6 +45,7 @@ from mvp.records import IterationRecord, Outcome, Series
 from mvp.report import line_phasors, max_abs, record_errors, relative_phase_deg, targets
 from mvp.scenario import Scenario, ScenarioError
 from mvp.scenario_values import check_parameter_names, controller_start_values, plant_start_values
+from mvp import sweep_values
 from mvp.uncertainty import Budget, budget, verdict, verdict_tolerances
 from mvp.cosim import sensor_calibration
 from mvp.cosim.operation import EnableControl, Operator, Progress
@@ -61,7 +62,7 @@ GOOD_ENDINGS = ("converged", "max-iterations")
 
 PLANT_ALIASES = {"simplified": "SimplifiedPlant", "prototype": "VirtualPrototype", "rig": "HardwareAdapter"}
 #: FMUs that are not plants: a scenario or ``--plant`` naming one is refused
-NOT_PLANTS = ("Controller", "MountingLoads", "InstrumentOnIsolator")
+NOT_PLANTS = ("Controller", "SweepController", "MountingLoads", "InstrumentOnIsolator")
 
 
 class PlantError(ValueError):
@@ -177,10 +178,14 @@ def plan(scenario: Scenario, plant: PlantChoice | None = None) -> Plan:
             n_sensors = sensors_in_use(md, plant_values)
     h = scenario.simulation.step_s
     freq, amp, phase = targets(scenario)
+    controller_values = controller_start_values(scenario)
+    if scenario.sweep is not None:       # the SweepController's values; H from its model until mvp.cosim.swept
+        names = {v.name for v in model_description(ctrl).modelVariables}       # fills in a measured one
+        controller_values = sweep_values.controller_values(scenario, names, sweep_values.model_table(scenario, ctrl))
     p = Plan(scenario=scenario, plant=plant, controller_fmu=ctrl, physics_fmu=physics, step_s=h,
              n_steps=int(round(scenario.simulation.stop_time_s / h)),
              jacobi=scenario.simulation.coupling == "jacobi",
-             controller_values=controller_start_values(scenario), plant_values=plant_values,
+             controller_values=controller_values, plant_values=plant_values,
              frequency_Hz=freq, target_amplitude=amp, target_phase_deg=phase,
              window_samples=int(round(scenario.controller.window_s / h)), n_sensors=n_sensors)
     try:

@@ -1,0 +1,209 @@
+"""The closed-loop swept sine (issue 25): the [sweep] format, the SweepController FMU's single-precision
+sweep clock against the master's float64 one, the H table from an FRF, and short sweeps through the
+modes via the real command line (the fmpy master, the SweepController and SimplifiedPlant FMUs)."""
+import json
+import math
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mvp import scenario as scen
+from mvp import sweep_values
+from mvp.cosim import campaign, swept
+from mvp.cosim.instance import Instance
+from mvp.fmu import stamps, sweep_export
+from mvp.paths import SCENARIOS_DIR, built_fmu
+
+SWEEP = SCENARIOS_DIR / "sweep-2oct.toml"
+
+
+@pytest.fixture(scope="module")
+def sweep_fmu() -> Path:
+    path = built_fmu("SweepController")
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run `make fmus` (make test does)")
+    return path
+
+
+def _short_sweep(tmp_path: Path, name: str = "short-sweep", **sweep) -> Path:
+    """sweep-2oct from 14 to 24 Hz at 8 oct/min (5.8 s, across the modes at 16.7-19.8 Hz), H from the
+    controller's model with the plant's damping (the simplified plant's own H: no pretest FRF to
+    measure, so the test stays short), ``sweep`` replacing [sweep] fields."""
+    data = tomllib.loads(SWEEP.read_text())
+    data["name"] = name
+    data["sweep"].update({"start_Hz": 14.0, "stop_Hz": 24.0, "rate_oct_per_min": 8.0, "h_source": "model", **sweep})
+    data["controller"]["model"]["legDamping"] = 300.0
+    data["simulation"]["stop_time_s"] = 8.0
+    path = tmp_path / f"{name}.toml"
+    path.write_text(_toml(data))
+    return path
+
+
+def _toml(data: dict, prefix: str = "") -> str:
+    """A small TOML writer for the scenario's tables (numbers, strings, lists, tables, arrays of tables)."""
+    def value(v):
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return repr(v)
+    lines, tables = [], []
+    for k, v in data.items():
+        if isinstance(v, dict):
+            tables.append((k, v))
+        elif isinstance(v, list) and v and isinstance(v[0], dict):
+            tables.append((k, v))
+        else:
+            lines.append(f"{k} = {value(v)}")
+    out = "\n".join(lines) + "\n"
+    for k, v in tables:
+        name = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out += f"\n[{name}]\n" + _toml(v, name + ".")
+        else:
+            for row in v:
+                out += f"\n[[{name}]]\n" + _toml(row, name + ".")
+    return out
+
+
+def test_a_short_sweep_through_the_modes_meets_its_bands_through_the_command_line(tmp_path, simplified_fmu,
+                                                                                   sweep_fmu):
+    path, out = _short_sweep(tmp_path), tmp_path / "results"
+    r = subprocess.run([sys.executable, "-m", "mvp", "simulate", str(path), "--out", str(out), "--quiet"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    run = out / "short-sweep" / "latest"
+    assert {p.name for p in run.iterdir()} >= {"summary.json", "table.txt", "series.npz", "sweep_profile.png"}
+    s = json.loads((run / "summary.json").read_text())
+    sw, spec = s["sweep"], scen.load(path).sweep
+    assert s["status"] in ("converged", "max-iterations")
+    assert (sw["start_Hz"], sw["stop_Hz"], sw["rate_oct_per_min"]) == (14.0, 24.0, 8.0)
+    # the acceptance (5 % / 3 deg) on the plant's true motion, and no block beyond the abort band
+    assert sw["true_max_amplitude_error_pct"] < spec.amplitude_tolerance_pct
+    assert sw["true_max_phase_error_deg"] < spec.phase_tolerance_deg
+    assert sw["max_amplitude_error_pct"] < spec.abort_amplitude_pct[0] and sw["blocks_beyond_abort"] == 0
+    assert s["verdict"]["true"]["met"]
+    # the blocks: periods of the drive lasting >= block_s, centre frequencies across the sweep, judged
+    # from a tenth of an octave in; the maxima are those of the series' errors
+    with np.load(run / "series.npz") as z:
+        f, true_amp_err = z["frequency_Hz"], z["true_amplitude_error_pct"]
+        assert z["measured_phase_error_deg"].shape == (len(f), 6)
+    assert np.all(np.diff(f) > 0) and f[0] < 14.2 and f[-1] > 23.5
+    assert sw["blocks"] == len(f) and 60 < len(f) < 120          # 5.8 s of blocks of 0.05 to 0.07 s
+    judged = f >= 14.0 * 2 ** 0.1
+    assert sw["true_max_amplitude_error_pct"] == pytest.approx(np.abs(true_amp_err[judged]).max())
+    assert "true: 5 % / 3 deg MET" in (run / "table.txt").read_text()
+
+
+def test_a_sweep_beyond_its_abort_band_ramps_down_and_ends_aborted(tmp_path, simplified_fmu, sweep_fmu):
+    """Bands far inside the noise: the first block of the sweep aborts it; the drive ramps down
+    (the run ends ramp_s later), exit code 1, the summary says where."""
+    path = _short_sweep(tmp_path, "abort-sweep", warning_amplitude_pct=0.01, abort_amplitude_pct=0.01)
+    out = tmp_path / "results"
+    r = subprocess.run([sys.executable, "-m", "mvp", "simulate", str(path), "--out", str(out), "--quiet"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 1, r.stdout + r.stderr
+    s = json.loads((out / "abort-sweep" / "latest" / "summary.json").read_text())
+    assert s["status"] == "aborted" and "beyond the abort band" in s["message"]
+    sc = scen.load(path)
+    sweep_starts = sc.controller.initial_ramp_s + sc.controller.settle_s
+    # aborted at the sweep's first blocks, the drive ramped down over ramp_s before the run ended
+    assert sweep_starts < s["simulated_time_s"] < sweep_starts + 0.2 + sc.controller.ramp_s
+    assert s["sweep"]["first_beyond_abort"]["frequency_Hz"] < 14.1
+
+
+def test_the_fmus_single_precision_clock_follows_the_masters_float64_one(sweep_fmu, tmp_path):
+    """The FMU's frequency (from the tick count) and phase (accumulated, wrapped) against
+    mvp.cosim.swept.clock, over a whole 10-200 Hz sweep at 60 oct/min (4.3 s): the frequency to
+    1e-6 of itself, the phase to 2e-3 rad (float's rounding of theta + dtheta, accumulated)."""
+    data = tomllib.loads(SWEEP.read_text())
+    data["name"] = "clock-sweep"
+    # no plant: the response reads 0, so bands and gain keep the sweep going (nothing to correct)
+    data["sweep"].update({"rate_oct_per_min": 60.0, "h_source": "model", "gain": 1e-9,
+                          "abort_amplitude_pct": 1e5, "warning_amplitude_pct": 1e5, "abort_phase_deg": 1e5,
+                          "warning_phase_deg": 1e5})
+    data["simulation"]["stop_time_s"] = 7.0
+    path = tmp_path / "clock-sweep.toml"
+    path.write_text(_toml(data))
+    p = campaign.plan(scen.load(path))
+    n_rows = int(round(6.5 / p.step_s))
+    ck = swept.clock(p, n_rows)
+    reads = np.arange(500, n_rows, 500)          # every 50 ms
+    f_fmu, theta_fmu, states = [], [], []
+    with Instance("controller", p.controller_fmu, p.controller_values) as inst:
+        t = 0.0
+        for k in reads:
+            inst.step(t, k * p.step_s - t)
+            t = k * p.step_s
+            f_fmu.append(inst.get_reals(["sweepFreq"])[0])
+            theta_fmu.append(inst.get_reals(["sweepPhase"])[0])
+            states.append(inst.get_integers(["state"])[0])
+    assert 3 in states and states[-1] == 4                 # it swept and completed
+    np.testing.assert_allclose(f_fmu, ck.frequency_Hz[reads], rtol=1e-6)
+    dphase = np.angle(np.exp(1j * (np.array(theta_fmu) - ck.phase[reads])))
+    assert np.abs(dphase).max() < 2e-3, np.abs(dphase).max()
+
+
+def test_the_h_table_from_an_frf_spans_the_sweep_and_inverts_it():
+    f = np.arange(2.0, 202.0, 2.0)
+    rng = np.random.default_rng(0)
+    G = rng.normal(size=(len(f), 6, 6)) + 1j * rng.normal(size=(len(f), 6, 6)) + 5 * np.eye(6)
+    freqs, H = sweep_values.frf_table(f, G, 10.0, 200.0)
+    assert freqs[0] == 10.0 and freqs[-1] == 200.0 and len(freqs) <= sweep_values.TABLE_CAPACITY
+    assert np.all(np.diff(np.log2(freqs))[:-1] >= sweep_values.TABLE_SPACING_OCT - 1e-9) or np.all(np.diff(freqs) >= 2.0)
+    i = int(np.flatnonzero(f == freqs[5])[0])
+    np.testing.assert_allclose(H[5] @ G[i], np.eye(6), atol=1e-10)
+    with pytest.raises(ValueError, match="do not span"):
+        sweep_values.frf_table(f, G, 1.0, 200.0)
+
+
+def test_the_sweep_controller_is_in_step_with_its_sources():
+    assert stamps.check(sweep_export.MODEL_IDENTIFIER, sweep_export.sources()) == []
+
+
+def _data(**sweep) -> dict:
+    data = tomllib.loads(SWEEP.read_text())
+    data["sweep"].update(sweep)
+    return data
+
+
+@pytest.mark.parametrize("change, field, expected", [
+    ({"stop_Hz": 5.0}, "sweep.stop_Hz", "a frequency above start_Hz"),
+    ({"rate_Hz_per_s": 1.0}, "sweep.rate_Hz_per_s", "either rate_oct_per_min"),
+    ({"rate_oct_per_min": 0.01}, "sweep.rate_oct_per_min", "less than 1500 s"),
+    ({"h_source": "measured"}, "sweep.h_source", "or an frf.npz"),
+    ({"law": "pid"}, "sweep.law", "proportional"),
+    ({"abort_amplitude_pct": 2.0}, "sweep.abort_amplitude_pct", "at least warning_amplitude_pct"),
+    ({"warning_phase_deg": [1, 2, 3]}, "sweep.warning_phase_deg", "6 numbers"),
+    ({"gain": 3.0}, "sweep.gain", "2"),
+    ({"start_Hz": 5.0}, "sweep.breakpoint", "spanning the sweep"),
+])
+def test_a_bad_sweep_field_is_named_with_the_file_and_what_was_expected(change, field, expected):
+    with pytest.raises(scen.ScenarioError) as info:
+        scen.parse(_data(**change), SWEEP)
+    text = str(info.value)
+    assert str(SWEEP) in text and field in text and expected in text, text
+
+
+def test_lines_beside_a_sweep_and_a_short_time_limit_are_refused():
+    data = _data()
+    data["line"] = [{"frequency_Hz": 40.0, "amplitude": [0.01] * 6, "phase_deg": [0] * 6}]
+    with pytest.raises(scen.ScenarioError, match="no \\[\\[line\\]\\] tables beside \\[sweep\\]"):
+        scen.parse(data, SWEEP)
+    data = _data()
+    data["simulation"]["stop_time_s"] = 100.0
+    with pytest.raises(scen.ScenarioError, match="simulation.stop_time_s.*at least the sweep's 131.6"):
+        scen.parse(data, SWEEP)
+
+
+def test_the_sweep_s_duration_and_frequency_follow_the_rate():
+    s = scen.load(SWEEP).sweep
+    assert s.duration_s == pytest.approx(60 * math.log2(20) / 2)
+    assert s.frequency_at(30.0) == pytest.approx(20.0)           # one octave in 30 s
+    assert s.frequency_at(1e3) == 200.0
