@@ -20,12 +20,12 @@ is read instead when the scenario names one. The controller is pre-flighted agai
 The analysis (:func:`analyse`). The master demodulates the logged signals the way the FMU does:
 the same sweep clock (the FMU's ramps, hold at start_Hz and sweep, recomputed in float64 from
 its parameters: the frequency from the tick count, the phase accumulated and wrapped), the same
-blocks (a period of the drive, from wrap to wrap) and the same least-squares fit of
+blocks (whole periods of the drive lasting at least block_s) and the same least-squares fit of
 Re sin(theta) + Im cos(theta) per block, on
 
 - the controller's input (the accelerometers after noise and ADC, through the controller's
-  sensor map): the **measured** errors, what the controller saw (the FMU computes them in single
-  precision; its last block's outputs agree with these to rounding, tests/test_swept.py);
+  sensor map): the **measured** errors, what the controller saw (the FMU computes the same fit in
+  single precision; its outputs ``measAmp`` ... ``maxPhaseErrDeg`` hold its last block's);
 - the plant's true ``platformAccel``: the **true** errors.
 
 Errors per DOF against the profile at the block's centre frequency: amplitude in %, phase in
