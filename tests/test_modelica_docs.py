@@ -111,7 +111,7 @@ def test_examples_are_in_the_examples_package():
     # of one (the virtual prototype's effects, PrototypeEffects.*); anything else (an example, a
     # test model) belongs in MVP.Examples
     from mvp.fmu.export import MODELICA_MODELS
-    exported = set(MODELICA_MODELS) | {"Controller"}
+    exported = set(MODELICA_MODELS) | {"Controller", "SweepController"}
     components = {m for model in exported for m in
                   re.findall(r"^\s*(?:\w+\.)*(\w+)\s+\w+\s*\(", (PACKAGE / f"{model}.mo").read_text(), re.M)}
     for path, kind, name, own in ALL:

@@ -323,4 +323,35 @@ equation
     abortReason = SweepFunctions.toInteger(reasonCode);
     worstIndex = SweepFunctions.toInteger(worstCode);
   end when;
+  annotation(Documentation(info = "<html>
+<p>The closed-loop swept-sine controller of the 6-MVP as one fixed-sample block with the plant-facing
+interface of <b>Controller</b>: it ramps the drive up at startFreq, holds it there for settleTime,
+sweeps logarithmically (sweepRateOct, oct/min) or linearly (sweepRateHz, Hz/s) to stopFreq and ramps
+the drive down. Each tick forms the frequency from the tick count and accumulates the phase; each
+block (whole periods lasting at least blockTime) fits the 6-DOF acceleration by Re sin + Im cos in
+least squares (the tracking filter), compares it with the profile (breakpoints, amplitude log-log,
+phase linear in log frequency) and forms the next block's drive F = H(f) A_target(f) + c, with H
+interpolated from a table the master fills (the pretest FRF's inverse, or the controller's model)
+and the correction c updated by c - g H e (updateLaw 1: g = correctionGain; 0: g = alpha). Blocks
+beyond a DOF's warning band count warnings, beyond its abort band the sweep aborts (ramp down,
+state 11). Exported through Rumoca's GALEC C target (single precision) as fmus/SweepController.fmu;
+the comments at the top of SweepController.mo and python/mvp/cosim/SWEPT_SINE.md describe it in full.</p>
+<h4>Interface</h4>
+<table border=1 cellpadding=3>
+<tr><th>variable</th><th>causality</th><th>unit</th><th>meaning</th></tr>
+<tr><td>sensorAccel[12]</td><td>input</td><td>m/s2</td><td>the accelerometer signals, channels 1..nSensors</td></tr>
+<tr><td>enable</td><td>input</td><td>1</td><td>&ge; 0.5 (start 1): run; &lt; 0.5 or NaN: ramp the drive to zero and hold the sweep (state 8)</td></tr>
+<tr><td>legForce[6]</td><td>output</td><td>N</td><td>actuator force of each leg, held over the next sample</td></tr>
+<tr><td>state</td><td>output</td><td>code</td><td>0 configured, 1 ramping, 2 settling at startFreq, 3 sweeping, 4 completed, 5 completed with warnings, 6 stopped: force limit, 7 stopped: not finite, 8 disabled, 11 aborted</td></tr>
+<tr><td>iteration, acquisitions</td><td>output</td><td>count</td><td>0 (the interface of Controller)</td></tr>
+<tr><td>parameterProblem</td><td>output</td><td>code</td><td>0, or the first invalid parameter (SweepFunctions.parameterProblem)</td></tr>
+<tr><td>blocks, warnings</td><td>output</td><td>count</td><td>blocks completed; blocks beyond a warning band while sweeping</td></tr>
+<tr><td>abortReason, worstIndex</td><td>output</td><td>code</td><td>why the drive stopped (1 amplitude, 2 phase, 3 force limit, 4 not finite) and the DOF</td></tr>
+<tr><td>sweepFreq, sweepPhase</td><td>output</td><td>Hz, rad</td><td>the drive's frequency and phase at this tick</td></tr>
+<tr><td>blockFreq</td><td>output</td><td>Hz</td><td>centre frequency of the last evaluated block</td></tr>
+<tr><td>dofAccel[6]</td><td>output</td><td>m/s2, rad/s2</td><td>the reconstructed 6-DOF acceleration</td></tr>
+<tr><td>measAmp[6], measPhase[6], ampErrPct[6], phaseErrDeg[6], maxAmpErrPct, maxPhaseErrDeg</td><td>output</td><td>-, deg, %</td><td>the last evaluated block: amplitudes, relative phases, errors and their largest magnitudes</td></tr>
+<tr><td>ampCiPct[6], phaseCiDeg[6], sensorInUse[12]</td><td>output</td><td>%, deg, 1</td><td>0 (no noise check) and the channels in use (the interface of Controller)</td></tr>
+</table>
+</html>"));
 end SweepController;

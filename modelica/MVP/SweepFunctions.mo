@@ -577,4 +577,11 @@ package SweepFunctions "Functions of MVP.SweepController: the sweep's frequency,
       end if;
     end if;
   end parameterProblem;
+  annotation(Documentation(info = "<html><p>The functions of <b>SweepController</b>: the sweep's duration and
+its frequency from the tick count, the phase's wrap, the raised-cosine ramp, the profile between
+breakpoints (amplitude log-log, phase linear in log frequency), H interpolated from the table
+(f^2 H linear in f) and rotated by the loop delay, the drive H A_target + c and its correction
+c - g H e, the tracking filter's least-squares fit of a block, the errors against the profile, the
+bands, and the parameter checks (the problem* constants: code and the FMU's log text). Every result
+is a Real, flags as 1.0 / 0.0, so the block's state machine meets the GALEC rules.</p></html>"));
 end SweepFunctions;
