@@ -102,20 +102,22 @@ def test_a_short_sweep_through_the_modes_meets_its_bands_through_the_command_lin
 
 
 def test_a_sweep_beyond_its_abort_band_ramps_down_and_ends_aborted(tmp_path, simplified_fmu, sweep_fmu):
-    """Bands far inside the noise: the first block of the sweep aborts it; the drive ramps down
-    (the run ends ramp_s later), exit code 1, the summary says where."""
-    path = _short_sweep(tmp_path, "abort-sweep", warning_amplitude_pct=0.01, abort_amplitude_pct=0.01)
-    out = tmp_path / "results"
-    r = subprocess.run([sys.executable, "-m", "mvp", "simulate", str(path), "--out", str(out), "--quiet"],
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 1, r.stdout + r.stderr
-    s = json.loads((out / "abort-sweep" / "latest" / "summary.json").read_text())
-    assert s["status"] == "aborted" and "beyond the abort band" in s["message"]
-    sc = scen.load(path)
+    """Bands far inside the noise: the first block of the sweep aborts it and the drive ramps down
+    over ramp_s before the run ends (the master's own loop, in this process)."""
+    from mvp import swept_report
+    from mvp.cosim import fmpy_master
+    sc = scen.load(_short_sweep(tmp_path, "abort-sweep", warning_amplitude_pct=0.01, abort_amplitude_pct=0.01))
+    p = campaign.plan(sc)
+    result = fmpy_master.run_closed_loop(sc, p.plant, plan=p)
+    assert result.outcome.status == "aborted"
     sweep_starts = sc.controller.initial_ramp_s + sc.controller.settle_s
-    # aborted at the sweep's first blocks, the drive ramped down over ramp_s before the run ended
-    assert sweep_starts < s["simulated_time_s"] < sweep_starts + 0.2 + sc.controller.ramp_s
-    assert s["sweep"]["first_beyond_abort"]["frequency_Hz"] < 14.1
+    assert sweep_starts < result.outcome.simulated_time_s < sweep_starts + 0.2 + sc.controller.ramp_s
+    force = np.abs(result.series.leg_force_N)
+    ramp = int(round(sc.controller.ramp_s / p.step_s))
+    peak = force[-ramp - 2000:-ramp].max()
+    assert force[-1].max() == 0.0 and force[-ramp // 20:].max() < 0.01 * peak      # ramped to zero
+    entry = swept_report.sweep_entry(sc, swept.analyse(p, result.series))
+    assert entry["first_beyond_abort"]["frequency_Hz"] < 14.1 and entry["blocks_beyond_abort"] >= 1
 
 
 def test_the_fmus_single_precision_clock_follows_the_masters_float64_one(sweep_fmu, tmp_path):
