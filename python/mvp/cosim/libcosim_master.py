@@ -279,6 +279,8 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
             # the controller's end-of-run report (noise floor, identification, guards): its own
             # two-sample series, read once at the end
             report_reals, report_ints = report_variables(p.n_lines)
+            if report_reals[-1] not in ctrl.variables:      # a controller without the report (SweepController)
+                report_reals, report_ints = [], []
             last = CosimObserver.create_time_series(2)
             execution.add_observer(last)
             for vr in ctrl.refs(report_reals):
@@ -308,7 +310,7 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
                 with contextlib.suppress(FMUError):
                     _Samples(raw, raw.every_step, 1).latest_integers(plnt.index, plnt.refs(counters), steps, values)
                     link_counters = dict(zip(counters, values))
-            if steps > 0:
+            if steps > 0 and report_reals:
                 reals = np.zeros(len(report_reals))
                 ints = (ctypes.c_int * len(report_ints))()
                 with contextlib.suppress(FMUError):
