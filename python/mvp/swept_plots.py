@@ -7,7 +7,7 @@ import numpy as np
 from mvp.contract import DOF_NAMES, DOF_UNITS
 from mvp.scenario import Scenario
 
-__all__ = ["profile_figure"]
+__all__ = ["profile_figure", "comparison_figure"]
 
 
 def profile_figure(sc: Scenario, arrays: dict):
@@ -74,4 +74,32 @@ def profile_figure(sc: Scenario, arrays: dict):
     rate = f"{s.rate_oct_per_min:g} oct/min" if s.rate_oct_per_min else f"{s.rate_Hz_per_s:g} Hz/s"
     fig.suptitle(f"{sc.name}: swept sine {s.start_Hz:g}-{s.stop_Hz:g} Hz at {rate}, law {s.law}; per block, "
                  f"the true motion and the controller's measurement against the profile")
+    return fig
+
+
+def comparison_figure(runs: dict[str, dict], title: str):
+    """The largest true amplitude and phase error over the DOF against frequency, per block, for
+    several runs of one sweep (``runs``: label -> :func:`mvp.swept_report.series_arrays`, or an
+    opened series.npz): the side by side of two laws."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
+    fig.subplots_adjust(left=0.09, right=0.98, top=0.92, bottom=0.09, hspace=0.08)
+    for k, (label, z) in enumerate(runs.items()):
+        f = np.asarray(z["frequency_Hz"])
+        for ax, key in zip(axes, ("true_amplitude_error_pct", "true_phase_error_deg")):
+            ax.plot(f, np.abs(np.asarray(z[key])).max(axis=1), ".", ms=2, color=f"C{k}", label=label)
+    axes[0].set_ylabel("largest |amplitude error| [%]")
+    axes[1].set_ylabel("largest |phase error| [deg]")
+    axes[1].set_xlabel("frequency [Hz]")
+    import matplotlib.ticker
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.FuncFormatter(
+            lambda v, _: f"{v:g}" if f"{v:g}"[0] in "25" else ""))
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(markerscale=6, frameon=False)
+    fig.suptitle(title)
     return fig
