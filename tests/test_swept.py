@@ -152,6 +152,34 @@ def test_the_fmus_single_precision_clock_follows_the_masters_float64_one(sweep_f
     assert np.abs(dphase).max() < 2e-3, np.abs(dphase).max()
 
 
+def test_the_fmus_tracking_filter_measures_a_known_response(sweep_fmu, tmp_path):
+    """The FMU's single-precision block fit and errors on accelerometer signals made in float64 from
+    a known 6-DOF response on the master's clock: the profile with Ay 2 % high and Az 1.5 deg late,
+    at 10 Hz while the drive is held there (the blocks are evaluated, the bands not yet applied)."""
+    from mvp import model
+    p = campaign.plan(scen.load(_short_sweep(tmp_path, "fit-sweep", start_Hz=10.0, stop_Hz=12.0)))
+    ticks = int(round(1.2 / p.step_s))
+    ck = swept.clock(p, ticks + 1)
+    layout = {k: v for k, v in p.controller_values.items() if k.startswith(("sensorPosition[", "sensorDirection["))}
+    S = model.sensor_matrix(model.load_platform(p.controller_fmu, **layout))
+    amp, phase = p.scenario.sweep.profile(10.0)
+    injected = amp * np.array([1, 1.02, 1, 1, 1, 1]) * np.exp(1j * np.radians(phase - np.array([0, 0, 1.5, 0, 0, 0])))
+    names = [f"sensorAccel[{k + 1}]" for k in range(len(S))]
+    with Instance("controller", p.controller_fmu, p.controller_values) as inst:
+        for n in range(1, ticks + 1):           # the tick at t_n reads the sample of t_n
+            a = (injected * np.exp(1j * ck.phase[n])).imag
+            inst.set_reals(dict(zip(names, S @ a)))
+            inst.step((n - 1) * p.step_s, p.step_s)
+        measured = inst.get_reals([f"measAmp[{d + 1}]" for d in range(6)])
+        amp_err = inst.get_reals([f"ampErrPct[{d + 1}]" for d in range(6)])
+        phase_err = inst.get_reals([f"phaseErrDeg[{d + 1}]" for d in range(6)])
+        assert inst.get_integers(["blocks"])[0] >= 6 and inst.get_reals(["blockFreq"])[0] == 10.0
+    # single precision over 1000-sample blocks: 4e-6 of the amplitude, 2e-4 deg measured; 5x that allowed
+    np.testing.assert_allclose(measured, np.abs(injected), rtol=2e-5)
+    np.testing.assert_allclose(amp_err, [0, 2.0, 0, 0, 0, 0], atol=2e-3)
+    np.testing.assert_allclose(phase_err, [0, 0, -1.5, 0, 0, 0], atol=2e-3)
+
+
 def test_the_h_table_from_an_frf_spans_the_sweep_and_inverts_it():
     f = np.arange(2.0, 202.0, 2.0)
     rng = np.random.default_rng(0)
