@@ -993,6 +993,29 @@ package ControlFunctions "Functions of the iterative frequency-response controll
       end for;
     end for;
   end secant;
+  function secantApply "Part (1: Re, 2: Im) of the per-line product G_i z_i, G the secant-updated model (secant)"
+    // For eq. (12) and its step back at an evaluation tick: the updated model is formed here, where
+    // it is used, instead of being a 48x6 pair of the block, which GALEC would write (as a zero, one
+    // conditional per element) and copy at every tick.
+    input Real Hre[48, 6];
+    input Real Him[48, 6];
+    input Real dFRe[48];
+    input Real dFIm[48];
+    input Real dARe[48];
+    input Real dAIm[48];
+    input Real w[8] "1.0: update the line, 0.0: keep it";
+    input Real zRe[48];
+    input Real zIm[48];
+    input Integer part "1: the real part, 2: the imaginary part";
+    output Real y[48];
+  protected
+    Real Gre[48, 6];
+    Real Gim[48, 6];
+  algorithm
+    Gre := ControlFunctions.secant(Hre, Him, dFRe, dFIm, dARe, dAIm, w, 1);
+    Gim := ControlFunctions.secant(Hre, Him, dFRe, dFIm, dARe, dAIm, w, 2);
+    y := ControlFunctions.apply(Gre, Gim, zRe, zIm, part);
+  end secantApply;
 
   function secantScale "w_i/(dA_i^H dA_i) on every element of line i (0 where w_i = 0)"
     // Q*w is 1 on the lines to update; there dA^H dA > 0 (secantApplies), elsewhere
@@ -1353,6 +1376,36 @@ package ControlFunctions "Functions of the iterative frequency-response controll
       end if;
     end for;
   end identified;
+  function identifiedPart "Part (1: Re, 2: Im) of the identified model H_i = F_i A_i^-1 of every active line (identified)"
+    input Real Fre[48, 6];
+    input Real Fim[48, 6];
+    input Real Are[48, 6];
+    input Real Aim[48, 6];
+    input Integer nLines;
+    input Integer part "1: the real part, 2: the imaginary part";
+    output Real P[48, 6];
+  protected
+    Real H[96, 6];
+  algorithm
+    H := ControlFunctions.identified(Fre, Fim, Are, Aim, nLines);
+    P := ControlFunctions.rows(H, part);
+  end identifiedPart;
+  function identifiedApply "Part (1: Re, 2: Im) of H z per line, H = F A^-1 the identified model (identified)"
+    input Real Fre[48, 6];
+    input Real Fim[48, 6];
+    input Real Are[48, 6];
+    input Real Aim[48, 6];
+    input Integer nLines;
+    input Real zRe[48];
+    input Real zIm[48];
+    input Integer part "1: the real part, 2: the imaginary part";
+    output Real y[48];
+  protected
+    Real H[96, 6];
+  algorithm
+    H := ControlFunctions.identified(Fre, Fim, Are, Aim, nLines);
+    y := ControlFunctions.apply(ControlFunctions.rows(H, 1), ControlFunctions.rows(H, 2), zRe, zIm, part);
+  end identifiedApply;
 
   function rows "Part (1: rows 1..48, the Re; 2: rows 49..96, the Im) of a stacked 96x6 matrix"
     input Real M[96, 6];

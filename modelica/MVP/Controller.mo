@@ -399,6 +399,11 @@ protected
   discrete Boolean enabledIn(start = true) "input enable >= 0.5 at this tick";
   Boolean disabling "enable < 0.5 at this tick: the next tick is disabled (or stopped)";
   Boolean enabling "enable >= 0.5 again in the disabled state: the next tick ramps back up";
+  // Whether a held 48-vector or 48x6 changes at this tick: tested first, so that the ticks in
+  // between (all but a few per window) take one branch per element, not the whole chain
+  Boolean modelChanges "Hre/Him change: configuration, the identification's end or an update";
+  Boolean levelChanges "currentRe/Im change: configuration, an identification step, an update or a stop";
+  Boolean rampStartChanges "previousRe/Im change: a new ramp starts";
 
   // ---- drive levels (phasors of the leg forces, N) --------------------------------------
   discrete Real currentRe[48](each start = 0) "F_j, the level being ramped to or held";
@@ -475,8 +480,6 @@ protected
   Real stepAccelRe[48] "dA = A_j - A_(j-1), against the phase clock";
   Real stepAccelIm[48];
   Real secantLine[8] "1: line i's model is updated at this evaluation, else 0";
-  Real secantHre[48, 6] "the secant-updated model of this evaluation (computed once: eq. 12 and the update read it)";
-  Real secantHim[48, 6];
   Real nextRe[48] "F_(j+1) of eq. (12)";
   Real nextIm[48];
   Real nextPeakForce(unit = "N") "peak-force bound of F_(j+1)";
@@ -492,7 +495,6 @@ protected
   discrete Real identScale[8](each start = 0) "identLevel |A_target,i| of each line: the patterns' scale";
   discrete Real respRe[48, 6](each start = 0) "the patterns' measured responses (phase clock), column p";
   discrete Real respIm[48, 6](each start = 0);
-  Real identH[96, 6] "after the sixth pattern: H_i = F_i A_i^-1, Re in rows 1..48 and Im in rows 49..96 (one inversion)";
   Real newSnr[8];
   Real newCond[8];
   Real identRe[48] "F_0 = H A with the identified H = F A^-1";
@@ -579,16 +581,24 @@ equation
     chainIm = if configuring then ControlFunctions.chainInverse(lineFreq, samplePeriod, acquisitionDelaySamples,
       acquisitionCutoff, acquisitionFilterOrder, 2) else pre(chainIm);
     // eq. (11), rotated by the loop's known transport delay: H_i e^(+j w_i ioDelay)
-    Hre = if configuring then ControlFunctions.delayed(ControlFunctions.forcePerAccel(modelJacobian, modelMass,
+    Hre = if not modelChanges then pre(Hre)
+      elseif configuring then ControlFunctions.delayed(ControlFunctions.forcePerAccel(modelJacobian, modelMass,
       legStiffness, legDamping, lineFreq, nLines, 1), ControlFunctions.forcePerAccel(modelJacobian, modelMass,
       legStiffness, legDamping, lineFreq, nLines, 2), lineFreq, ioDelay, 1)
-      elseif identStep and identPattern == 6 then ControlFunctions.rows(identH, 1)
-      elseif update then secantHre else pre(Hre);
-    Him = if configuring then ControlFunctions.delayed(ControlFunctions.forcePerAccel(modelJacobian, modelMass,
+      elseif identStep and identPattern == 6 then ControlFunctions.identifiedPart(
+        ControlFunctions.scaleRows(pre(Hre), pre(identScale)), ControlFunctions.scaleRows(pre(Him), pre(identScale)),
+        respRe, respIm, nLines, 1)
+      else ControlFunctions.secant(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe,
+        stepAccelIm, secantLine, 1);
+    Him = if not modelChanges then pre(Him)
+      elseif configuring then ControlFunctions.delayed(ControlFunctions.forcePerAccel(modelJacobian, modelMass,
       legStiffness, legDamping, lineFreq, nLines, 1), ControlFunctions.forcePerAccel(modelJacobian, modelMass,
       legStiffness, legDamping, lineFreq, nLines, 2), lineFreq, ioDelay, 2)
-      elseif identStep and identPattern == 6 then ControlFunctions.rows(identH, 2)
-      elseif update then secantHim else pre(Him);
+      elseif identStep and identPattern == 6 then ControlFunctions.identifiedPart(
+        ControlFunctions.scaleRows(pre(Hre), pre(identScale)), ControlFunctions.scaleRows(pre(Him), pre(identScale)),
+        respRe, respIm, nLines, 2)
+      else ControlFunctions.secant(pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe,
+        stepAccelIm, secantLine, 2);
     // the identification patterns: the model's force for identLevel |A_target,i| in DOF p alone
     identScale = if configuring then identLevel*ControlFunctions.lineNorms(targetRe, targetIm) else pre(identScale);
     targetRe = if configuring then ControlFunctions.target(targetAmp, targetPhase, nLines, 1) else pre(targetRe);
@@ -647,7 +657,9 @@ equation
     // the secant (Broyden) update of every line's model (modelUpdate = 1): the step
     // F_(j-1) -> F_j and its measurements against the phase clock, per line
     // H_i + (dF - H_i dA) dA^H/(dA^H dA) where |dA| >= secantMinStep |A_target|.
-    // Evaluated only at evaluation ticks (pre(windowDone)); applied if `update`.
+    // The updated model is formed where it is read, at evaluation ticks only: by Hre/Him when
+    // `update` applies it, by ControlFunctions.secantApply in eq. (12) (a held 48x6 pair would cost
+    // its conditionals and copies at every tick).
     stepForceRe = if pre(windowDone) then pre(currentRe) - pre(lastLevelRe) else zeros(48);
     stepForceIm = if pre(windowDone) then pre(currentIm) - pre(lastLevelIm) else zeros(48);
     stepAccelRe = if pre(windowDone) then clockRe - pre(lastClockRe) else zeros(48);
@@ -657,10 +669,6 @@ equation
       then ControlFunctions.secantApplies(stepAccelRe, stepAccelIm, pre(targetRe), pre(targetIm), secantMinStep,
         noiseBase)
       else zeros(8);
-    secantHre = if pre(windowDone) then ControlFunctions.secant(pre(Hre), pre(Him), stepForceRe, stepForceIm,
-      stepAccelRe, stepAccelIm, secantLine, 1) else zeros(48, 6);
-    secantHim = if pre(windowDone) then ControlFunctions.secant(pre(Hre), pre(Him), stepForceRe, stepForceIm,
-      stepAccelRe, stepAccelIm, secantLine, 2) else zeros(48, 6);
     // ---- the noise check (drive off): the floor per line and DOF, and the DC ---------------
     noisePower = if configuring then zeros(48) elseif pre(windowDone) and pre(state) == noiseCheck
       then pre(noisePower) + clockRe .* clockRe + clockIm .* clockIm else pre(noisePower);
@@ -685,18 +693,18 @@ equation
       then ControlFunctions.storeColumn(pre(respRe), clockRe, pre(identPattern)) else pre(respRe);
     respIm = if not pre(isConfigured) then zeros(48, 6) elseif pre(windowDone) and pre(identPattern) > 0
       then ControlFunctions.storeColumn(pre(respIm), clockIm, pre(identPattern)) else pre(respIm);
-    // F_0 with H_i = F_i A_i^-1, F_i the patterns scaleRows(H, identScale) of the configured model
-    identH = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identified(
-      ControlFunctions.scaleRows(pre(Hre), pre(identScale)), ControlFunctions.scaleRows(pre(Him), pre(identScale)),
-      respRe, respIm, nLines) else zeros(96, 6);
     newSnr = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identificationSnr(respRe,
       respIm, noiseBase, nLines) else pre(identSnr);
     newCond = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identificationCond(respRe,
       respIm, nLines) else pre(identCond);
-    identRe = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.apply(ControlFunctions.rows(identH, 1),
-      ControlFunctions.rows(identH, 2), pre(targetRe), pre(targetIm), 1) else pre(currentRe);
-    identIm = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.apply(ControlFunctions.rows(identH, 1),
-      ControlFunctions.rows(identH, 2), pre(targetRe), pre(targetIm), 2) else pre(currentIm);
+    // F_0 with H_i = F_i A_i^-1, F_i the patterns scaleRows(H, identScale) of the configured model
+    // (formed where it is read, here and by Hre/Him at that tick: not held as a 96x6 at every tick)
+    identRe = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identifiedApply(
+      ControlFunctions.scaleRows(pre(Hre), pre(identScale)), ControlFunctions.scaleRows(pre(Him), pre(identScale)),
+      respRe, respIm, nLines, pre(targetRe), pre(targetIm), 1) else pre(currentRe);
+    identIm = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.identifiedApply(
+      ControlFunctions.scaleRows(pre(Hre), pre(identScale)), ControlFunctions.scaleRows(pre(Him), pre(identScale)),
+      respRe, respIm, nLines, pre(targetRe), pre(targetIm), 2) else pre(currentIm);
     identPeakForce = if pre(windowDone) and pre(identPattern) == 6 then ControlFunctions.peakForceBound(identRe, identIm)
       else 0.0;
     identSnr = if configuring then zeros(8) else newSnr;
@@ -732,12 +740,14 @@ equation
       and newGuardErr > warnErrPct then 1.0 else 0.0;
     // eq. (12): F_(j+1) = F_j - K_j H (A_j - A), H the (secant-updated) model; evaluation ticks
     // only. After a growth (grewFlag): back to the best level with half the step the model asks.
-    nextRe = if pre(windowDone) then (1.0 - grewFlag)*(pre(currentRe) - gainsNow .* ControlFunctions.apply(
-        secantHre, secantHim, errRe, errIm, 1)) + grewFlag*(pre(bestLevelRe) - 0.5*gainsNow .* ControlFunctions.apply(
-        secantHre, secantHim, pre(bestErrRe), pre(bestErrIm), 1)) else pre(currentRe);
-    nextIm = if pre(windowDone) then (1.0 - grewFlag)*(pre(currentIm) - gainsNow .* ControlFunctions.apply(
-        secantHre, secantHim, errRe, errIm, 2)) + grewFlag*(pre(bestLevelIm) - 0.5*gainsNow .* ControlFunctions.apply(
-        secantHre, secantHim, pre(bestErrRe), pre(bestErrIm), 2)) else pre(currentIm);
+    nextRe = if pre(windowDone) then (1.0 - grewFlag)*(pre(currentRe) - gainsNow .* ControlFunctions.secantApply(
+        pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine, errRe, errIm, 1))
+      + grewFlag*(pre(bestLevelRe) - 0.5*gainsNow .* ControlFunctions.secantApply(pre(Hre), pre(Him), stepForceRe,
+        stepForceIm, stepAccelRe, stepAccelIm, secantLine, pre(bestErrRe), pre(bestErrIm), 1)) else pre(currentRe);
+    nextIm = if pre(windowDone) then (1.0 - grewFlag)*(pre(currentIm) - gainsNow .* ControlFunctions.secantApply(
+        pre(Hre), pre(Him), stepForceRe, stepForceIm, stepAccelRe, stepAccelIm, secantLine, errRe, errIm, 2))
+      + grewFlag*(pre(bestLevelIm) - 0.5*gainsNow .* ControlFunctions.secantApply(pre(Hre), pre(Him), stepForceRe,
+        stepForceIm, stepAccelRe, stepAccelIm, secantLine, pre(bestErrRe), pre(bestErrIm), 2)) else pre(currentIm);
     nextPeakForce = if pre(windowDone) then ControlFunctions.peakForceBound(nextRe, nextIm) else 0.0;
 
     // ---- state machine (state codes: the constants above) --------------------------------
@@ -776,6 +786,10 @@ equation
     update = evaluating and state == acquiring and identPattern == 0 and decision == ramping;
     stopNow = evaluating and (decision == stoppedOther or decision == stoppedForceLimit
       or decision == stoppedIdentification or decision == aborted);
+    modelChanges = configuring or (identStep and identPattern == 6) or update;
+    levelChanges = configuring or identStep or update or stopNow;
+    rampStartChanges = configuring or disabling or enabling or update or identStep or stopNow
+      or (phaseEnded and rampingDrive);
     phaseEnded = configuring
       or (state == ramping and iteration == 0 and identPattern == identification and tick >= initialRampSamples)
       or ((state == ramping and not (iteration == 0 and identPattern == identification)
@@ -804,14 +818,14 @@ equation
     // the step control's memory, at updates
     bestNorm = if configuring then 1e30 elseif update and (newErrorNorm < pre(bestNorm) or excluding > 0.5)
       then newErrorNorm else pre(bestNorm);
-    bestLevelRe = if configuring then zeros(48) elseif update and (newErrorNorm < pre(bestNorm) or excluding > 0.5)
-      then pre(currentRe) else pre(bestLevelRe);
-    bestLevelIm = if configuring then zeros(48) elseif update and (newErrorNorm < pre(bestNorm) or excluding > 0.5)
-      then pre(currentIm) else pre(bestLevelIm);
-    bestErrRe = if configuring then zeros(48) elseif update and (newErrorNorm < pre(bestNorm) or excluding > 0.5)
-      then errRe else pre(bestErrRe);
-    bestErrIm = if configuring then zeros(48) elseif update and (newErrorNorm < pre(bestNorm) or excluding > 0.5)
-      then errIm else pre(bestErrIm);
+    bestLevelRe = if not (configuring or update) then pre(bestLevelRe) elseif configuring then zeros(48)
+      elseif newErrorNorm < pre(bestNorm) or excluding > 0.5 then pre(currentRe) else pre(bestLevelRe);
+    bestLevelIm = if not (configuring or update) then pre(bestLevelIm) elseif configuring then zeros(48)
+      elseif newErrorNorm < pre(bestNorm) or excluding > 0.5 then pre(currentIm) else pre(bestLevelIm);
+    bestErrRe = if not (configuring or update) then pre(bestErrRe) elseif configuring then zeros(48)
+      elseif newErrorNorm < pre(bestNorm) or excluding > 0.5 then errRe else pre(bestErrRe);
+    bestErrIm = if not (configuring or update) then pre(bestErrIm) elseif configuring then zeros(48)
+      elseif newErrorNorm < pre(bestNorm) or excluding > 0.5 then errIm else pre(bestErrIm);
     growths = if configuring then 0.0 elseif update then grewFlag*(pre(growths) + 1.0) else pre(growths);
     sinceBest = if configuring then 0.0 elseif update then (if newErrorNorm < pre(bestNorm) or excluding > 0.5
       then 0.0 else pre(sinceBest) + 1.0) else pre(sinceBest);
@@ -834,28 +848,30 @@ equation
     // pattern p + 1, after pattern 6 F_0 with the identified H. (A blend, not an
     // if-expression on the parameter: Rumoca's GALEC target folds such a branch with the
     // parameter's default value.)
-    currentRe = if configuring then (if parameterProblem <> 0 then zeros(48)
+    currentRe = if not levelChanges then pre(currentRe)
+      elseif configuring then (if parameterProblem <> 0 then zeros(48)
         else identification*ControlFunctions.column(ControlFunctions.scaleRows(Hre, identScale), 1)
           + (1 - identification)*ControlFunctions.apply(Hre, Him, targetRe, targetIm, 1))
       elseif identStep then (if identPattern < 6 then ControlFunctions.column(ControlFunctions.scaleRows(pre(Hre),
           pre(identScale)), identPattern + 1)
         else identRe)
-      elseif update then nextRe elseif stopNow then zeros(48) else pre(currentRe);
-    currentIm = if configuring then (if parameterProblem <> 0 then zeros(48)
+      elseif update then nextRe else zeros(48);
+    currentIm = if not levelChanges then pre(currentIm)
+      elseif configuring then (if parameterProblem <> 0 then zeros(48)
         else identification*ControlFunctions.column(ControlFunctions.scaleRows(Him, identScale), 1)
           + (1 - identification)*ControlFunctions.apply(Hre, Him, targetRe, targetIm, 2))
       elseif identStep then (if identPattern < 6 then ControlFunctions.column(ControlFunctions.scaleRows(pre(Him),
           pre(identScale)), identPattern + 1)
         else identIm)
-      elseif update then nextIm elseif stopNow then zeros(48) else pre(currentIm);
+      elseif update then nextIm else zeros(48);
     // disabling/enabling: the next ramp (down to zero, or back up to F_j) starts from this tick's drive
     // (a stop during the noise check ramps down from the drive it had: zero)
-    previousRe = if configuring then zeros(48) elseif disabling or enabling then driveRe
-      elseif stopNow and state == noiseCheck then zeros(48)
-      elseif update or identStep or stopNow or (phaseEnded and rampingDrive) then pre(currentRe) else pre(previousRe);
-    previousIm = if configuring then zeros(48) elseif disabling or enabling then driveIm
-      elseif stopNow and state == noiseCheck then zeros(48)
-      elseif update or identStep or stopNow or (phaseEnded and rampingDrive) then pre(currentIm) else pre(previousIm);
+    previousRe = if not rampStartChanges then pre(previousRe) elseif configuring then zeros(48)
+      elseif disabling or enabling then driveRe elseif stopNow and state == noiseCheck then zeros(48)
+      else pre(currentRe);
+    previousIm = if not rampStartChanges then pre(previousIm) elseif configuring then zeros(48)
+      elseif disabling or enabling then driveIm elseif stopNow and state == noiseCheck then zeros(48)
+      else pre(currentIm);
     // the step of the iteration the next secant update will use: F_j and A_j (phase clock)
     lastLevelRe = if configuring then zeros(48) elseif update then pre(currentRe) else pre(lastLevelRe);
     lastLevelIm = if configuring then zeros(48) elseif update then pre(currentIm) else pre(lastLevelIm);

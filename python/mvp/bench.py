@@ -86,7 +86,7 @@ def exchange_work_s(scenario, choice, calls: int = 20000) -> float:
             inst.do_step(inst.c, ctypes.c_double(0.0), ctypes.c_double(scenario.simulation.step_s), ctypes.c_int(1))
         loop_calls = [(f, inst.c, inst.refs(names), len(names), b) for f, inst, names, b in (
             (plant.set_real, plant, contract.PLANT_INPUTS, buf),
-            (plant.get_real, plant, contract.PLANT_OUTPUTS, buf),
+            (plant.get_real, plant, contract.plant_outputs_read(campaign.plan(scenario, choice).n_sensors), buf),
             (ctrl.set_real, ctrl, contract.CONTROLLER_INPUTS, buf),
             (ctrl.get_real, ctrl, contract.CONTROLLER_OUTPUTS, buf),
             (ctrl.get_integer, ctrl, contract.CONTROLLER_STATUS, ibuf))]

@@ -25,7 +25,7 @@ __all__ = ["DOF_NAMES", "DOF_UNITS", "MAX_LINES", "LEG_FORCE", "PLATFORM_ACCEL",
            "MIN_SENSORS", "SENSOR_IN_USE", "SENSOR_REPORT_REALS", "SENSOR_STATUS",
            "SENSOR_NOT_IN_USE",
            "CONTROLLER_STATUS", "ControllerState", "STATES", "TERMINAL_STATES", "state_name",
-           "LINK_COUNTERS", "vector", "start_values", "PLANT_INPUTS", "PLANT_OUTPUTS",
+           "LINK_COUNTERS", "vector", "start_values", "PLANT_INPUTS", "PLANT_OUTPUTS", "plant_outputs_read",
            "CONTROLLER_INPUTS", "CONTROLLER_OUTPUTS"]
 
 #: DOF order everywhere (accelerations of the {P} origin, in {B})
@@ -133,6 +133,15 @@ def vector(name: str, size: int) -> list[str]:
 PLANT_INPUTS = tuple(vector(LEG_FORCE, 6))
 #: plant outputs: the true 6-DOF acceleration, then every accelerometer channel (in use or not)
 PLANT_OUTPUTS = tuple(vector(PLATFORM_ACCEL, 6) + vector(SENSOR_ACCEL, MAX_SENSORS))
+
+
+def plant_outputs_read(n_sensors: int) -> tuple[str, ...]:
+    """What a master reads of :data:`PLANT_OUTPUTS` at every step: platformAccel and the channels in
+    use. The channels beyond nSensors are 0 by the interface, and a plant FMU may pay for every value
+    it serves (Rumoca's ``fmi2GetReal`` settles the model's algebraics once per value)."""
+    return PLANT_OUTPUTS[:len(PLANT_OUTPUTS) - MAX_SENSORS + n_sensors]
+
+
 #: controller inputs: every accelerometer channel (after the noise and ADC)
 CONTROLLER_INPUTS = tuple(vector(SENSOR_ACCEL, MAX_SENSORS))
 #: controller outputs: the leg forces it holds over the next step (N)

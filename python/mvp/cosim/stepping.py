@@ -63,9 +63,10 @@ def step_with_core(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: 
     bus = Bus()
     col = {name: sl.start for name, sl in LOG_COLUMNS.items()}
     sensor_col, input_col = col["sensorAccel"], col["controllerInput"]
-    # the controller reads the noisy copy, or (without noise) the plant's own slice
+    # the controller reads the noisy copy, or (without noise) the plant's own slice; of the plant's
+    # outputs, platformAccel and the channels in use (the bus holds the others' 0)
     plant_stage = (plant, plant.refs(contract.PLANT_INPUTS, "input"), col["legForce"],
-                   plant.refs(contract.PLANT_OUTPUTS, "output"), col["platformAccel"])
+                   plant.refs(contract.plant_outputs_read(p.n_sensors), "output"), col["platformAccel"])
     ctrl_stage = (ctrl, ctrl.refs(contract.CONTROLLER_INPUTS, "input"),
                   input_col if noise is not None else sensor_col,
                   ctrl.refs(contract.CONTROLLER_OUTPUTS, "output"), col["legForce"])

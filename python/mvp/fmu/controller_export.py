@@ -144,7 +144,45 @@ def generate_block(out_dir: Path) -> tuple[Path, Path]:
     model.codegen("galec-production").save_all(str(out_dir))
     code_dir, manifest = out_dir / "ProductionCode", out_dir / "AlgorithmCode" / "manifest.xml"
     _apply_input_starts(code_dir / "MVP_Controller.c", manifest)
+    _inline_copies(code_dir / "MVP_Controller.c")
     return code_dir, manifest
+
+
+#: the kernels' include in the generated block (the inline copies go after it)
+_KERNELS_ANCHOR = '#include "rumoca_galec_kernels.h"\n'
+#: the copy kernels of rumoca_galec_kernels.c, as element types
+_COPY_KERNELS = {"real": "float", "integer": "int32_t", "boolean": "bool"}
+
+
+def _inline_copies(block_c: Path) -> None:
+    """Make GALEC's whole-array copies in ``Controller_dostep`` inline ``memmove`` calls.
+
+    GALEC copies every held variable into its pre() value at the end of a tick, and many
+    function results into scratch, through ``rumoca_galec_copy_real`` (an element loop in another
+    translation unit, called once per matrix row): about a third of a tick's instructions
+    (callgrind, trial2). A ``memmove`` of the same bytes, which the compiler inlines, moves the same
+    values (bit for bit), in a fifth of the time; a held matrix, copied row by row, is copied as
+    one block of its contiguous rows."""
+    code = block_c.read_text()
+    if code.count(_KERNELS_ANCHOR) != 1 or "rumoca_galec_copy_real(" not in code:
+        raise ValueError(f"{block_c.name}: the kernels' include or the copy calls are not as expected")
+    defs = ["#include <string.h>\n",
+            "/* mvp.fmu.controller_export: the copy kernels inline (same bytes moved, no call per row) */\n"]
+    defs += [f"#define rumoca_galec_copy_{kind}(count, target, source) "
+             f"((void)memmove((target), (source), (size_t)(count) * sizeof({c_type})))\n"
+             for kind, c_type in _COPY_KERNELS.items()]
+    code, held = _ROW_COPY.subn(lambda m: f"{m['indent']}rumoca_galec_copy_real(INT32_C({int(m['rows']) * int(m['cols'])}), "
+                                f"&self->previous_{m['name']}[0][0], &self->{m['name']}[0][0]);", code)
+    if held == 0:
+        raise ValueError(f"{block_c.name}: no row-by-row pre() copy of a matrix found (the generated code changed)")
+    block_c.write_text(code.replace(_KERNELS_ANCHOR, _KERNELS_ANCHOR + "".join(defs)))
+
+
+#: a held matrix copied into its pre() value row by row (one copy of the contiguous rows instead)
+_ROW_COPY = re.compile(
+    r"(?P<indent>[ ]*)for \(int32_t rumoca_galec_copy_0 = INT32_C\(0\);\s*rumoca_galec_copy_0 < INT32_C\((?P<rows>\d+)\);"
+    r"\s*\+\+rumoca_galec_copy_0\) \{\s*rumoca_galec_copy_real\(INT32_C\((?P<cols>\d+)\), "
+    r"self->previous_(?P<name>\w+)\[rumoca_galec_copy_0\], self->(?P=name)\[rumoca_galec_copy_0\]\);\s*\}")
 
 
 #: the first statement of the generated ``Controller_startup`` (the input starts go after it)
