@@ -275,6 +275,28 @@ def test_realtime_with_loss_and_jitter_completes_and_counts(adapter_fmu, simplif
     assert got[:clean].tobytes() == want[:clean].tobytes()
 
 
+def test_realtime_first_command_lost_is_sent_again(adapter_fmu, simplified_fmu):
+    """The rig's clock starts at the first COMMAND it receives. With seed 36 and 2 % loss the
+    emulator drops the second datagram it receives, the session's first COMMAND (the HELLO and the
+    WELCOME pass: the emulator draws each datagram's faults from (seed, direction, index)), so
+    without a resend neither side would move until the rig's watchdog ended the session (2 s).
+    The adapter sends the command again every retransmitInterval until the first SENSOR frame."""
+    ts, n, lead = 1e-3, 300, 100
+    with start_emulator(simplified_fmu, PARAMS, mode="realtime", sample_period=ts,
+                        faults=Faults(loss=0.02, seed=36)) as rig:
+        adapter = Slave(adapter_fmu, {**rig.adapter_parameters(), "commandLeadSamples": lead}, "adapter")
+        adapter.step(np.zeros(6), h=ts)                   # the step whose command was lost
+        first = adapter.counters()
+        for _ in range(n - 1):
+            adapter.step(np.zeros(6), h=ts)
+        adapter.close()
+        rig.stop()
+        stats = rig.stats()
+    assert stats["faults"]["dropped_in"] >= 1
+    assert first["retransmissions"] >= 1                  # the first command went out again
+    assert stats["rig"].get("watchdog_trips", 0) == 0 and stats["rig"]["sessions_ended_bye"] == 1
+
+
 def rig_block_samples(ts: float) -> int:
     """Samples per SENSOR frame the emulator sends in real time (about 1 ms of rig time)."""
     return max(1, round(1e-3 / ts))

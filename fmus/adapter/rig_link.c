@@ -451,12 +451,18 @@ static int realtime_step(mvp_link *link, const double force[MVP_COMMAND_CHANNELS
     send_realtime_commands(link, force, n);
     link->counters.rig_status = 0; /* the bits of this step's frames, OR-ed */
     int64_t first = link->next_sample, last = first + n - 1;
-    double start = mvp_monotonic_s(), give_up_at = -1.0;
+    double start = mvp_monotonic_s(), give_up_at = -1.0, next_resend = start + s->retransmit_interval;
     for (;;) {
         int complete = 1;
         for (int64_t j = first; j <= last && complete; j++) complete = have_sample(link, j);
         if (complete) break;
         double now = mvp_monotonic_s();
+        /* the rig's clock starts at the first COMMAND it receives: until its first SENSOR frame
+         * arrives, a lost command would leave both sides waiting, so it is sent again */
+        if (link->rx_newest < 0 && now >= next_resend) {
+            resend(link);
+            next_resend = now + s->retransmit_interval;
+        }
         if (link->rx_newest > last && give_up_at < 0) give_up_at = now + s->late_tolerance;
         if (give_up_at >= 0 && now >= give_up_at) break;      /* the rig has moved on: hold the missing */
         if (now - start >= s->reply_timeout) {
@@ -467,6 +473,7 @@ static int realtime_step(mvp_link *link, const double force[MVP_COMMAND_CHANNELS
         }
         double until = start + s->reply_timeout;
         if (give_up_at >= 0 && give_up_at < until) until = give_up_at;
+        if (link->rx_newest < 0 && next_resend < until) until = next_resend;
         int got = receive(link, until - now);
         if (got == MVP_LINK_INTERRUPTED) return interrupted(link, "the rig's sensor samples (the step is not done)");
         if (got < 0) return -1;
