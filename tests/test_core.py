@@ -92,8 +92,8 @@ PROTOTYPE_EFFECTS_OFF = dict(actuatorDynamics=0, legCompliance=0, jointBending=0
 
 @pytest.mark.parametrize("coupling, effects", [("gauss-seidel", "as built"), ("jacobi", "off")])
 def test_sim_table4_is_the_reference_loops_bit_for_bit(prototype_fmu, coupling, effects):
-    # the prototype as built costs about 1 ms per step: F0's acquisition only with it, one
-    # iteration with its effects off
+    # the suite's time budget: F0's acquisition only with the prototype as built (about 34 us per
+    # step, 2.5x the simplified plant: make bench), one iteration with its effects off
     s = quick("sim-table4", iterations=0 if effects == "as built" else 1, coupling=coupling)
     if effects == "off":
         s = dataclasses.replace(s, plant=dataclasses.replace(
