@@ -8,6 +8,12 @@ def test_every_source_fmu_matches_its_stamp():
     assert export.check() == []
 
 
+def test_every_committed_fmu_is_checked():
+    # an FMU left out of export.all_sources() would have a stamp that nothing checks
+    from mvp.paths import FMUS_DIR
+    assert {p.stem for p in FMUS_DIR.glob("*.fmu")} == set(export.all_sources())
+
+
 def test_plant_stamps_record_the_post_processing():
     # export.py's post-processing (units, identity, log messages) is part of every plant
     # FMU's C code, so a change to it must make the plant FMUs stale like a Modelica change

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from mvp.fmu import adapter_export, build, controller_export, export, stamps, sweep_export
+from mvp.fmu import adapter_export, build, controller_export, export, sweep_export
 from mvp.paths import BUILD_DIR, FMUS_DIR
 
 
@@ -16,7 +16,7 @@ def export_main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="only check the stamps")
     args = parser.parse_args(argv)
     if args.check:
-        problems = export.check() + stamps.check(sweep_export.MODEL_IDENTIFIER, sweep_export.sources())
+        problems = export.check()
         print("\n".join(problems) or "all source FMUs are in step with their sources")
         return 1 if problems else 0
     wanted = args.models or [*export.MODELICA_MODELS, "Controller", "SweepController", "HardwareAdapter"]

@@ -382,9 +382,10 @@ def _fmu_root(out: Path) -> Path:
 
 def all_sources() -> dict[str, list[Path]]:
     """Every exported FMU and the files it is made from."""
-    from mvp.fmu import adapter_export, controller_export
+    from mvp.fmu import adapter_export, controller_export, sweep_export
     sources = {m: plant_sources(m) for m in MODELICA_MODELS}
     sources["Controller"] = controller_export.sources()
+    sources[sweep_export.MODEL_IDENTIFIER] = sweep_export.sources()
     sources["HardwareAdapter"] = adapter_export.sources()
     return sources
 
