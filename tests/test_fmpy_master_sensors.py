@@ -23,7 +23,8 @@ from test_master import quick
 def test_the_log_has_every_channel():
     assert MAX_SENSORS == 12
     assert LOG_COLUMNS == {"platformAccel": slice(0, 6), "sensorAccel": slice(6, 18),
-                           "controllerInput": slice(18, 30), "legForce": slice(30, 36)}
+                           "controllerInput": slice(18, 30), "legForce": slice(30, 36),
+                           "sweepClock": slice(36, 40)}          # a sweep's log only (Plan.log_width)
     assert LOG_WIDTH == 36
 
 

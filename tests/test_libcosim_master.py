@@ -96,3 +96,19 @@ def test_twelve_accelerometers_with_noise_are_the_fmpy_masters_jacobi_run():
     assert np.mean(b.series.controller_input[1:, 6:] != 0) > 0.9    # noise on channels 7..12 too (some codes 0)
     peak = np.max(np.abs(a.series.sensor_accel))
     assert peak > 0 and np.max(np.abs(a.series.sensor_accel - b.series.sensor_accel)) <= 1e-9 * peak
+
+
+def test_libcosim_logs_the_sweep_controllers_clock_as_the_fmpy_master_does(tmp_path):
+    """A sweep's log holds the SweepController's clock after the leg forces (contract.SWEEP_CLOCK):
+    libcosim's the fmpy master's Jacobi run's, number for number (0.2 s: the ramp up at start_Hz and
+    its first blocks)."""
+    from mvp.cosim import fmpy_master as master
+    from test_swept import _short_sweep
+    sc = scenario.load(_short_sweep(tmp_path))
+    sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, stop_time_s=0.2))
+    a = master.run_closed_loop(lm.with_coupling(sc, "jacobi"))
+    b = lm.run_closed_loop(sc)
+    assert b.outcome.status == a.outcome.status == "time-limit"
+    assert np.array_equal(a.series.leg_force_N, b.series.leg_force_N) and np.abs(b.series.leg_force_N).max() > 0
+    assert np.array_equal(a.series.sweep_clock, b.series.sweep_clock)
+    assert b.series.sweep_clock[-1, 0] == 14.0 and b.series.sweep_clock[-1, 2] >= 2     # start_Hz; blocks counted

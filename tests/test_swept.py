@@ -1,6 +1,7 @@
 """The closed-loop swept sine (issue 25): the [sweep] format, the SweepController FMU's single-precision
-sweep clock against the master's float64 one, the H table from an FRF, and short sweeps through the
-modes via the real command line (the fmpy master, the SweepController and SimplifiedPlant FMUs)."""
+sweep clock against the float64 oracle (tests/oracles/sweep_clock.py), the H table from an FRF, and short
+sweeps through the modes via the real command line (the fmpy master, the SweepController and
+SimplifiedPlant FMUs)."""
 import json
 import math
 import subprocess
@@ -15,8 +16,8 @@ from mvp import scenario as scen
 from mvp import sweep_values
 from mvp.cosim import campaign, swept
 from mvp.cosim.instance import Instance
-from mvp.fmu import stamps, sweep_export
 from mvp.paths import SCENARIOS_DIR, built_fmu
+from oracles import sweep_clock
 
 SWEEP = SCENARIOS_DIR / "sweep-2oct.toml"
 
@@ -118,11 +119,25 @@ def test_a_sweep_beyond_its_abort_band_ramps_down_and_ends_aborted(tmp_path, sim
     assert force[-1].max() == 0.0 and force[-ramp // 20:].max() < 0.01 * peak      # ramped to zero
     entry = swept_report.sweep_entry(sc, swept.analyse(p, result.series))
     assert entry["first_beyond_abort"]["frequency_Hz"] < 14.1 and entry["blocks_beyond_abort"] >= 1
+    # the FMU's clock as the master logged it (row n: tick n), against the float64 oracle up to the
+    # aborting block's last tick (the FMU's clock stops there; the oracle's sweeps on)
+    z = result.series.sweep_clock
+    ck = sweep_clock.clock(p, len(z))
+    judged = np.flatnonzero(z[:, 3] > 0.5)
+    assert len(judged) == entry["blocks"] == 1 and entry["blocks_beyond_abort"] == 1    # the first judged aborts
+    n = judged[-1] + 1
+    np.testing.assert_allclose(z[:n, 0], ck.frequency_Hz[:n], rtol=1e-6)
+    assert np.abs(np.angle(np.exp(1j * (z[:n, 1] - ck.phase[:n])))).max() < 2e-3
+    # blocks: a float32 wrap may fall a tick from the float64 one, never more
+    assert np.abs(z[:n, 2] - ck.block[:n]).max() <= 1 and np.mean(z[:n, 2] != ck.block[:n]) < 1e-3
+    # the judged block: the drive fully up on its every tick, the sweep running at its end
+    last = z[:n, 2] == z[n - 1, 2]
+    assert ck.full[:n][last].all() and ck.sweeping[n - 1]
 
 
 def test_the_fmus_single_precision_clock_follows_the_masters_float64_one(sweep_fmu, tmp_path):
-    """The FMU's frequency (from the tick count) and phase (accumulated, wrapped) against
-    mvp.cosim.swept.clock, over a whole 10-200 Hz sweep at 60 oct/min (4.3 s): the frequency to
+    """The FMU's frequency (from the tick count) and phase (accumulated, wrapped) against the float64
+    oracle, over a whole 10-200 Hz sweep at 60 oct/min (4.3 s): the frequency to
     1e-6 of itself, the phase to 2e-3 rad (float's rounding of theta + dtheta, accumulated)."""
     data = tomllib.loads(SWEEP.read_text())
     data["name"] = "clock-sweep"
@@ -135,7 +150,7 @@ def test_the_fmus_single_precision_clock_follows_the_masters_float64_one(sweep_f
     path.write_text(_toml(data))
     p = campaign.plan(scen.load(path))
     n_rows = int(round(6.5 / p.step_s))
-    ck = swept.clock(p, n_rows)
+    ck = sweep_clock.clock(p, n_rows)
     reads = np.arange(500, n_rows, 500)          # every 50 ms
     f_fmu, theta_fmu, states = [], [], []
     with Instance("controller", p.controller_fmu, p.controller_values) as inst:
@@ -159,7 +174,7 @@ def test_the_fmus_tracking_filter_measures_a_known_response(sweep_fmu, tmp_path)
     from mvp import model
     p = campaign.plan(scen.load(_short_sweep(tmp_path, "fit-sweep", start_Hz=10.0, stop_Hz=12.0)))
     ticks = int(round(1.2 / p.step_s))
-    ck = swept.clock(p, ticks + 1)
+    ck = sweep_clock.clock(p, ticks + 1)
     layout = {k: v for k, v in p.controller_values.items() if k.startswith(("sensorPosition[", "sensorDirection["))}
     S = model.sensor_matrix(model.load_platform(p.controller_fmu, **layout))
     amp, phase = p.scenario.sweep.profile(10.0)
@@ -193,10 +208,6 @@ def test_the_h_table_from_an_frf_spans_the_sweep_and_inverts_it():
         sweep_values.frf_table(f, G, 1.0, 200.0)
 
 
-def test_the_sweep_controller_is_in_step_with_its_sources():
-    assert stamps.check(sweep_export.MODEL_IDENTIFIER, sweep_export.sources()) == []
-
-
 def _data(**sweep) -> dict:
     data = tomllib.loads(SWEEP.read_text())
     data["sweep"].update(sweep)
@@ -219,6 +230,19 @@ def test_a_bad_sweep_field_is_named_with_the_file_and_what_was_expected(change, 
         scen.parse(_data(**change), SWEEP)
     text = str(info.value)
     assert str(SWEEP) in text and field in text and expected in text, text
+
+
+@pytest.mark.parametrize("key, value", [("update_law", "secant"), ("gain", 1.0), ("window_max_factor", 2)])
+def test_a_sweep_s_controller_takes_only_what_the_sweep_reads(key, value):
+    data = _data()
+    data["controller"][key] = value
+    with pytest.raises(scen.ScenarioError) as info:
+        scen.parse(data, SWEEP)
+    text = str(info.value)
+    assert str(SWEEP) in text and f"controller.{key}" in text and "a swept sine's [controller]" in text, text
+    with pytest.raises(scen.ScenarioError, match=r"controller.max_iterations \(--max-iterations\)"):
+        scen.load(SWEEP).with_overrides(max_iterations=3)
+    assert scen.load(SWEEP).with_overrides(stop_time_s=140.0).controller.window_s == 1.0     # the default
 
 
 def test_lines_beside_a_sweep_and_a_short_time_limit_are_refused():

@@ -111,6 +111,8 @@ block SweepController "Closed-loop swept-sine controller of the 6-MVP: a logarit
   output Integer worstIndex(start = 1) "the DOF (1..6) of abortReason 1 or 2, else of the last block's largest |amplitude error|";
   output Real sweepFreq(unit = "Hz", start = 0) "the drive's frequency at this tick";
   output Real sweepPhase(unit = "rad", start = 0) "the drive's phase theta at this tick, 0 .. 2 pi";
+  output Real sweepBlock(start = 0) "the tracking filter's block this tick's sample is fitted in, 0 (the configuration tick's), 1, 2, ...: a Real, so that a master reads the sweep's clock with legForce in one fmi2GetReal";
+  output Real blockJudged(start = 0) "1.0 at the last tick of a block evaluated against the bands (the drive fully up over the whole block, the sweep running), else 0.0";
   output Real blockFreq(unit = "Hz", start = 0) "centre frequency of the last evaluated block";
   output Real dofAccel[6](each start = 0) "6-DOF acceleration reconstructed from the sensors (m/s2, rad/s2)";
   output Real measAmp[6](each start = 0) "amplitudes of the last evaluated block";
@@ -299,6 +301,8 @@ equation
       else pre(worstCode);
     warnCount = pre(warnCount) + (if guard > 0.5 and ampBeyondWarn + phaseBeyondWarn > 0.5 then 1.0 else 0.0);
     blockCount = pre(blockCount) + blockEnd;
+    sweepBlock = pre(blockCount);
+    blockJudged = guard;
     blockFreq = if evaluate > 0.5 then fBlock else pre(blockFreq);
     measAmp = if evaluate > 0.5 then SweepFunctions.magnitudes(fitRe, fitIm) else pre(measAmp);
     measPhase = if evaluate > 0.5 then SweepFunctions.errors(fitRe, fitIm, targetAmp, targetPhase, 3) else pre(measPhase);
@@ -348,6 +352,7 @@ the comments at the top of SweepController.mo and python/mvp/cosim/SWEPT_SINE.md
 <tr><td>blocks, warnings</td><td>output</td><td>count</td><td>blocks completed; blocks beyond a warning band while sweeping</td></tr>
 <tr><td>abortReason, worstIndex</td><td>output</td><td>code</td><td>why the drive stopped (1 amplitude, 2 phase, 3 force limit, 4 not finite) and the DOF</td></tr>
 <tr><td>sweepFreq, sweepPhase</td><td>output</td><td>Hz, rad</td><td>the drive's frequency and phase at this tick</td></tr>
+<tr><td>sweepBlock, blockJudged</td><td>output</td><td>count, 1</td><td>the block this tick's sample is fitted in (from 0); 1.0 at the last tick of a block judged against the bands (the master logs these four with legForce and analyses the blocks the FMU judged)</td></tr>
 <tr><td>blockFreq</td><td>output</td><td>Hz</td><td>centre frequency of the last evaluated block</td></tr>
 <tr><td>dofAccel[6]</td><td>output</td><td>m/s2, rad/s2</td><td>the reconstructed 6-DOF acceleration</td></tr>
 <tr><td>measAmp[6], measPhase[6], ampErrPct[6], phaseErrDeg[6], maxAmpErrPct, maxPhaseErrDeg</td><td>output</td><td>-, deg, %</td><td>the last evaluated block: amplitudes, relative phases, errors and their largest magnitudes</td></tr>

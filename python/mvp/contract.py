@@ -26,7 +26,7 @@ __all__ = ["DOF_NAMES", "DOF_UNITS", "MAX_LINES", "LEG_FORCE", "PLATFORM_ACCEL",
            "SENSOR_NOT_IN_USE",
            "CONTROLLER_STATUS", "ControllerState", "STATES", "TERMINAL_STATES", "state_name",
            "LINK_COUNTERS", "vector", "start_values", "PLANT_INPUTS", "PLANT_OUTPUTS", "plant_outputs_read",
-           "CONTROLLER_INPUTS", "CONTROLLER_OUTPUTS"]
+           "CONTROLLER_INPUTS", "CONTROLLER_OUTPUTS", "SWEEP_CLOCK"]
 
 #: DOF order everywhere (accelerations of the {P} origin, in {B})
 DOF_NAMES = ("Ax", "Ay", "Az", "Arx", "Ary", "Arz")
@@ -146,6 +146,11 @@ def plant_outputs_read(n_sensors: int) -> tuple[str, ...]:
 CONTROLLER_INPUTS = tuple(vector(SENSOR_ACCEL, MAX_SENSORS))
 #: controller outputs: the leg forces it holds over the next step (N)
 CONTROLLER_OUTPUTS = tuple(vector(LEG_FORCE, 6))
+#: the SweepController's clock, read after every tick with the leg forces (one fmi2GetReal) and
+#: logged after them: the drive's frequency (Hz) and phase theta (rad, 0 .. 2 pi) at the tick, the
+#: tracking filter's block the tick's sample is fitted in, and 1.0 at the last tick of a block it judged
+#: against its bands (modelica/MVP/SweepController.mo); the master analyses the sweep with these
+SWEEP_CLOCK = ("sweepFreq", "sweepPhase", "sweepBlock", "blockJudged")
 
 
 def start_values(parameters: Mapping[str, Any]) -> dict[str, float]:

@@ -59,6 +59,8 @@ class Series:
     controller_input: np.ndarray       # m/s2, noisy
     leg_force_N: np.ndarray            # N
     events: list[tuple[float, int, int]] = field(default_factory=list)   # (t_s, iteration, state) at changes
+    #: a sweep's: the SweepController's clock at t_k, (n, 4) columns contract.SWEEP_CLOCK (else None)
+    sweep_clock: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.time_s)
@@ -69,7 +71,8 @@ class Series:
             return self
         s = slice(None, None, factor)
         return Series(self.time_s[s], self.platform_accel[s], self.sensor_accel[s],
-                      self.controller_input[s], self.leg_force_N[s], list(self.events))
+                      self.controller_input[s], self.leg_force_N[s], list(self.events),
+                      None if self.sweep_clock is None else self.sweep_clock[s])
 
 
 @dataclass

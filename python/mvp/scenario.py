@@ -341,6 +341,8 @@ class Scenario:
         origins = {OVERRIDE_OPTIONS[k][0]: OVERRIDE_OPTIONS[k][1] for k, v in given.items() if v is not None}
         raw_plant = {"fmu": self.plant.fmu, "parameters": copy.deepcopy(self.plant.parameters)}
         raw_controller = {k: v for k, v in dataclasses.asdict(self.controller).items() if v is not None}
+        if self.sweep is not None:       # a sweep's file holds none of the fixed-line fields (an override is refused)
+            raw_controller = {k: v for k, v in raw_controller.items() if k not in (*SWEEP_UNREAD, *_SWEEP_REFUSED)}
         raw_simulation = dataclasses.asdict(self.simulation)
         raw_noise = dataclasses.asdict(self.noise)
         if plant is not None:
@@ -359,7 +361,8 @@ class Scenario:
         if update_law is not None:
             raw_controller["update_law"] = update_law
         new_plant = _plant(Table(self.path, "plant", raw_plant, origins))
-        new_controller = _controller(Table(self.path, "controller", raw_controller, origins))
+        new_controller = _controller(Table(self.path, "controller", raw_controller, origins),
+                                     sweep=self.sweep is not None)
         new_simulation = _simulation(Table(self.path, "simulation", raw_simulation, origins))
         new_noise = _noise(Table(self.path, "noise", raw_noise, origins))
         _check_consistency(self.path, new_plant, new_controller, self.lines, new_simulation, self.rig, origins)
@@ -530,17 +533,41 @@ def _plant(t: Table) -> PlantSpec:
     return spec
 
 
-def _controller(t: Table) -> ControllerSpec:
+#: what a swept sine's ControllerSpec holds for the fixed-line fields it does not read (no iteration,
+#: no stop rule: the SweepController's law, gain and bands are [sweep]'s); given in its [controller],
+#: they are refused (:func:`_controller`)
+SWEEP_UNREAD = {"update_law": "fixed", "gain": 1.0, "max_iterations": 0, "amplitude_tolerance_pct": 0.0,
+                "phase_tolerance_deg": 0.0}
+#: ... and the fixed-line fields a sweep refuses besides those (the Controller's; absent: None anyway)
+_SWEEP_REFUSED = ("secant_min_step", "noise_windows", "identification", "ident_level", "ident_min_snr",
+                  "ident_max_cond", "warn_error_pct", "abort_error_pct", "growth_tolerance_pct", "stall_iterations",
+                  "window_max_factor")
+
+
+def _controller(t: Table, sweep: bool = False) -> ControllerSpec:
+    """``[controller]``; of a swept sine (``sweep``), only what the sweep reads: ``fmu``,
+    ``force_limit_N``, the ramps and ``settle_s``, ``window_s`` (optional, 1 s: the in-situ
+    calibration's window, ``sensors.calibration = "self"``) and ``[controller.model]``."""
     fmu_time = dict(maximum=_FMU_MAX_TIME_S, strict_maximum=True, what="a time in s")
     tolerance = dict(minimum=0.0, maximum=_FMU_MAX_TOLERANCE, strict_maximum=True)
+    if sweep:
+        for key in (*SWEEP_UNREAD, *_SWEEP_REFUSED):
+            if t.has(key):
+                raise t.error(key, "no such field in a swept sine's [controller] (a fixed-line campaign's, which "
+                              "the SweepController does not read: its law, gain, tolerances and bands are "
+                              "[sweep]'s law, gain, alpha, amplitude_tolerance_pct, ...)", t.raw(key))
+    fmu = t.string("fmu")
+    if sweep:
+        iteration = dict(SWEEP_UNREAD)
+    else:
+        iteration = dict(update_law=t.string("update_law", tuple(UPDATE_LAWS)),
+                         gain=t.number("gain", minimum=0.0, strict_minimum=True, maximum=2.0),
+                         max_iterations=t.integer("max_iterations", minimum=0, maximum=100),
+                         amplitude_tolerance_pct=t.number("amplitude_tolerance_pct", **tolerance),
+                         phase_tolerance_deg=t.number("phase_tolerance_deg", **tolerance))
     spec = ControllerSpec(
-        fmu=t.string("fmu"),
-        update_law=t.string("update_law", tuple(UPDATE_LAWS)),
+        fmu=fmu, **iteration,
         secant_min_step=t.number("secant_min_step", default=0.01, **tolerance),
-        gain=t.number("gain", minimum=0.0, strict_minimum=True, maximum=2.0),
-        max_iterations=t.integer("max_iterations", minimum=0, maximum=100),
-        amplitude_tolerance_pct=t.number("amplitude_tolerance_pct", **tolerance),
-        phase_tolerance_deg=t.number("phase_tolerance_deg", **tolerance),
         force_limit_N=t.number("force_limit_N", minimum=0.0, strict_minimum=True, maximum=_FMU_MAX_FORCE_N,
                                strict_maximum=True, what="a force in N"),
         initial_ramp_s=t.number("initial_ramp_s", minimum=0.0, **fmu_time),
@@ -548,7 +575,8 @@ def _controller(t: Table) -> ControllerSpec:
         settle_s=t.number("settle_s", minimum=0.0, strict_minimum=True, **fmu_time,
                           why="the controller measures only after the drive has settled after each ramp, "
                               "and its ioDelay (default 0) must be below settle_s"),
-        window_s=t.number("window_s", minimum=0.0, strict_minimum=True, **fmu_time),
+        window_s=t.number("window_s", minimum=0.0, strict_minimum=True, **fmu_time,
+                          **({"default": 1.0} if sweep else {})),
         model=t.table("model", optional=True).parameters(),
         **_guards(t),
     )
@@ -648,7 +676,7 @@ def parse(data: dict[str, Any], path: Path | str) -> Scenario:
         raise top.error("assumptions", "a non-empty array of sentences (strings)", assumptions)
 
     plant = _plant(top.table("plant"))
-    controller = _controller(top.table("controller"))
+    controller = _controller(top.table("controller"), sweep=top.has("sweep"))
     simulation = _simulation(top.table("simulation"))
     survey = sweep = None
     if top.has("stepped"):        # a survey: one line at a time, the first step's stands for the file

@@ -30,10 +30,10 @@ runs it; the design is python/mvp/cosim/SWEPT_SINE.md). The table::
     phase_deg = [0, 10, 30, 45, 20, 10]
 
 ``[controller]`` gives the ramps (``initial_ramp_s``: up at start_Hz; ``settle_s``: the drive held
-at start_Hz before the sweep starts; ``ramp_s``: down at the end), ``force_limit_N`` and the
-controller's model (``[controller.model]``, for ``h_source = "model"``); its iteration fields
-(``update_law``, ``gain``, ``max_iterations``, the tolerances, ``window_s``) belong to fixed-line
-campaigns and are not read by a sweep.
+at start_Hz before the sweep starts; ``ramp_s``: down at the end), ``force_limit_N``, the
+controller's model (``[controller.model]``, for ``h_source = "model"``) and optionally ``window_s``
+(the in-situ calibration's window); the fixed-line fields (``update_law``, ``gain``,
+``max_iterations``, the tolerances, the guards) are refused there (:func:`mvp.scenario._controller`).
 
 Nothing here runs anything; :func:`parse` is called by :mod:`mvp.scenario` with its Table.
 """

@@ -22,7 +22,7 @@ import functools
 
 from mvp import contract
 from mvp.cosim import fmpy_master
-from mvp.cosim.campaign import LOG_COLUMNS, LOG_WIDTH, Campaign, Log, Plan, StatusWatch, record_variables
+from mvp.cosim.campaign import LOG_COLUMNS, Campaign, Log, Plan, StatusWatch, record_variables
 from mvp.cosim.instance import FMUError, Instance
 from mvp.cosim.stepping import Bus
 from mvp.records import Outcome
@@ -55,13 +55,13 @@ class _Stopped(Exception):
         self.steps, self.cause = steps, cause
 
 
-def _gauss_seidel_steps(stages, noise_in, k0: int, k1: int, log_addr: int, bus_addr: int, h: float,
+def _gauss_seidel_steps(stages, noise_in, k0: int, k1: int, log_addr: int, bus_addr: int, row: int, h: float,
                         t_c, h_c, status_poll, last: list) -> int:
     """Steps k0 .. k1 - 1, Gauss-Seidel with the plant first. Returns the steps taken: k1, or
     fewer when the controller's status moved away from ``last``."""
     (p_inst, p_comp, p_in_vr, p_n_in, p_in_ptr, p_out_vr, p_n_out, p_out_ptr, p_set, p_do, p_get), \
         (c_inst, c_comp, c_in_vr, c_n_in, c_in_ptr, c_out_vr, c_n_out, c_out_ptr, c_set, c_do, c_get) = stages
-    row, status, poll = 8 * LOG_WIDTH, status_poll[0], status_poll[1]
+    status, poll = status_poll[0], status_poll[1]
     k = k0
     try:
         for k in range(k0, k1):
@@ -98,11 +98,11 @@ def _gauss_seidel_steps(stages, noise_in, k0: int, k1: int, log_addr: int, bus_a
     return k1
 
 
-def _jacobi_steps(stages, noise_in, k0: int, k1: int, log_addr: int, bus_addr: int, h: float,
+def _jacobi_steps(stages, noise_in, k0: int, k1: int, log_addr: int, bus_addr: int, row: int, h: float,
                   t_c, h_c, status_poll, last: list) -> int:
     """Steps k0 .. k1 - 1, Jacobi: both FMUs step from the outputs at t_k (the controller's tick at
     t_k+1 reads the sample of t_k: one sample of delay). As :func:`_gauss_seidel_steps`."""
-    row, status, poll = 8 * LOG_WIDTH, status_poll[0], status_poll[1]
+    status, poll = status_poll[0], status_poll[1]
     k = k0
     try:
         for k in range(k0, k1):
@@ -139,13 +139,14 @@ def python_steps(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: Lo
     ``stepper`` signature of :func:`mvp.cosim.stepping.step_with_core` (``profile`` and
     ``realtime`` are not this loop's: see :func:`run_closed_loop`)."""
     h, jacobi, noise = p.step_s, p.jacobi, cp.noise
-    bus = Bus()
-    # the controller reads the noisy copy, or (without noise) the plant's own slice
+    bus = Bus(p.log_width)
+    # the controller reads the noisy copy, or (without noise) the plant's own slice; its one
+    # fmi2GetReal reads the leg forces and a sweep's clock after them
     sensor_col, input_col = LOG_COLUMNS["sensorAccel"].start, LOG_COLUMNS["controllerInput"].start
     stages = [
         _stage(plant, contract.PLANT_INPUTS, "legForce", contract.PLANT_OUTPUTS, "platformAccel", bus),
         _stage(ctrl, contract.CONTROLLER_INPUTS, "controllerInput" if noise is not None else "sensorAccel",
-               contract.CONTROLLER_OUTPUTS, "legForce", bus),
+               p.controller_logged, "legForce", bus),
     ]
     steps = _jacobi_steps if jacobi else _gauss_seidel_steps
     status_vr = ctrl.refs(contract.CONTROLLER_STATUS, "output")
@@ -161,7 +162,7 @@ def python_steps(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: Lo
         noise.apply_at(bus.c_array, sensor_col, bus.c_array, input_col)
 
     k = 0
-    row_bytes, bus_addr = 8 * LOG_WIDTH, bus.address
+    row_bytes, bus_addr = 8 * bus.width, bus.address
     ctrl_comp = ctrl.c
     record_buf = (ctypes.c_double * len(record_vr))()
     n_record = ctypes.c_size_t(len(record_vr))
@@ -181,7 +182,7 @@ def python_steps(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: Lo
             chunk, j = log.chunk(k)
             end = min(p.n_steps, k + len(chunk) - j)
             addr = chunk.ctypes.data - (k - j) * row_bytes    # row k of the log is at addr + k * row_bytes
-            k = steps(stages, noise_in, k, end, addr, bus_addr, h, t_c, h_c, poll, watch.last)
+            k = steps(stages, noise_in, k, end, addr, bus_addr, row_bytes, h, t_c, h_c, poll, watch.last)
             if status[:] != watch.last:
                 ended = watch.changed(status, k * h)
                 if ended is not None:

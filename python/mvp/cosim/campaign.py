@@ -134,6 +134,15 @@ class Plan:
     #: the controller's sensor calibration before the campaign (a file's, or the nominal axes with the
     #: stated class; None without a class); ``calibration = "self"`` refines it in the campaign
     calibration: Any = None
+    #: the controller outputs a master reads after every tick and logs from column legForce on: the leg
+    #: forces, and for the SweepController its clock (contract.SWEEP_CLOCK: the analysis uses what the
+    #: FMU did, not a copy of its clock)
+    controller_logged: tuple[str, ...] = contract.CONTROLLER_OUTPUTS
+
+    @property
+    def log_width(self) -> int:
+        """Columns of this campaign's log (and bus): :data:`LOG_WIDTH`, and a sweep's clock after them."""
+        return LOG_COLUMNS["legForce"].start + len(self.controller_logged)
 
     @property
     def n_lines(self) -> int:
@@ -187,7 +196,8 @@ def plan(scenario: Scenario, plant: PlantChoice | None = None) -> Plan:
              jacobi=scenario.simulation.coupling == "jacobi",
              controller_values=controller_values, plant_values=plant_values,
              frequency_Hz=freq, target_amplitude=amp, target_phase_deg=phase,
-             window_samples=int(round(scenario.controller.window_s / h)), n_sensors=n_sensors)
+             window_samples=int(round(scenario.controller.window_s / h)), n_sensors=n_sensors,
+             controller_logged=contract.CONTROLLER_OUTPUTS + (contract.SWEEP_CLOCK if scenario.sweep else ()))
     try:
         p.calibration = sensor_calibration.calibration_for(p)
     except ValueError as exc:
@@ -390,10 +400,12 @@ def record_variables(n_lines: int) -> list[str]:
 
 
 #: log columns every master writes, in this order (row k = time t_k)
-#: (platformAccel 6, sensorAccel and controllerInput MAX_SENSORS each: channels beyond nSensors are 0)
+#: (platformAccel 6, sensorAccel and controllerInput MAX_SENSORS each: channels beyond nSensors are 0),
+#: and in a sweep's log (:attr:`Plan.log_width`) the SweepController's clock (contract.SWEEP_CLOCK) at t_k
 _M = contract.MAX_SENSORS
 LOG_COLUMNS = {"platformAccel": slice(0, 6), "sensorAccel": slice(6, 6 + _M),
-               "controllerInput": slice(6 + _M, 6 + 2 * _M), "legForce": slice(6 + 2 * _M, 12 + 2 * _M)}
+               "controllerInput": slice(6 + _M, 6 + 2 * _M), "legForce": slice(6 + 2 * _M, 12 + 2 * _M),
+               "sweepClock": slice(12 + 2 * _M, 12 + 2 * _M + len(contract.SWEEP_CLOCK))}
 LOG_WIDTH = 12 + 2 * _M
 
 
@@ -563,7 +575,8 @@ class Campaign:
         series = Series(time_s=np.arange(rows) * p.step_s, platform_accel=data[:, LOG_COLUMNS["platformAccel"]],
                         sensor_accel=data[:, LOG_COLUMNS["sensorAccel"]],
                         controller_input=data[:, LOG_COLUMNS["controllerInput"]],
-                        leg_force_N=data[:, LOG_COLUMNS["legForce"]], events=self.events)
+                        leg_force_N=data[:, LOG_COLUMNS["legForce"]], events=self.events,
+                        sweep_clock=data[:, LOG_COLUMNS["sweepClock"]] if p.log_width > LOG_WIDTH else None)
         outcome.simulated_time_s = steps * p.step_s
         outcome.steps = steps
         outcome.wall_time_s = time.perf_counter() - self.wall0

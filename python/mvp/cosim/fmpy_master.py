@@ -66,7 +66,7 @@ from __future__ import annotations
 from typing import Callable
 
 from mvp.cosim import core as stepping_core
-from mvp.cosim.campaign import LOG_WIDTH, Campaign, Log, Plan, PlantChoice, RunResult
+from mvp.cosim.campaign import Campaign, Log, Plan, PlantChoice, RunResult
 from mvp.cosim.campaign import plan as make_plan
 from mvp.cosim.instance import FMUError, Instance
 from mvp.cosim.operation import Operator, Progress
@@ -109,7 +109,7 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
     with Campaign(p, "fmpy", on_record=on_record, on_start=on_start, context=context, on_progress=on_progress,
                   operator=operator) as cp:
         instances: dict[str, Instance] = {}
-        log = Log(LOG_WIDTH)
+        log = Log(p.log_width)
         timing = None
         try:
             instances["controller"] = Instance("controller", p.controller_fmu, cp.controller_values)

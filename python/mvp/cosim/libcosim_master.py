@@ -38,7 +38,9 @@ What libcosim does, and what this module does around it:
   at every step, about 55 us per step here): a 4-sample one for what is needed
   at every step (``sensorAccel`` for the noise, ``iteration``, ``state``,
   ``acquisitions``), and a long one read in blocks of :data:`BLOCK_STEPS` for the
-  log and at each acquisition (a read costs in proportion to its buffer).
+  log (the leg forces and, from the SweepController, its clock:
+  :attr:`mvp.cosim.campaign.Plan.controller_logged`) and at each acquisition (a
+  read costs in proportion to its buffer).
 - The master's own measurement of the true ``platformAccel``, the iteration
   records and the stop rules are those of :mod:`mvp.cosim.fmpy_master` (``acquisitions``
   increments: a record; a terminal ``state``: the end).
@@ -66,9 +68,9 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from mvp.contract import (CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, CONTROLLER_STATUS, LINK_COUNTERS, MAX_SENSORS,
+from mvp.contract import (CONTROLLER_INPUTS, CONTROLLER_STATUS, LINK_COUNTERS, MAX_SENSORS,
                           PLANT_OUTPUTS, vector)
-from mvp.cosim.campaign import (LOG_COLUMNS, LOG_WIDTH, Campaign, Log, Plan, PlantChoice, RunResult, StatusWatch,
+from mvp.cosim.campaign import (LOG_COLUMNS, Campaign, Log, Plan, PlantChoice, RunResult, StatusWatch,
                                 controller_report, record_variables, report_variables)
 from mvp import report
 from mvp.cosim import fmpy_master
@@ -256,7 +258,7 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
     p = plan or make_plan(scenario, plant)
     h = p.step_s
     with Campaign(p, "libcosim", on_record=on_record, on_start=on_start, context=context) as cp:
-        log = Log(LOG_WIDTH)
+        log = Log(p.log_width)
         execution = CosimExecution.from_step_size(step_size_ns(h))
         outcome, rows, steps = Outcome(status="error", message="libcosim did not start"), 0, 0
         link_counters: dict[str, int] = {}
@@ -292,7 +294,7 @@ def run_closed_loop(scenario: Scenario, plant: PlantChoice | None = None, *,
             per_step = {plnt.index: (plnt.refs(in_use), plnt.refs(counters)),
                         ctrl.index: ([], ctrl.refs(CONTROLLER_STATUS))}
             per_block = {plnt.index: (plnt.refs(PLANT_OUTPUTS), []),
-                         ctrl.index: (ctrl.refs(list(CONTROLLER_OUTPUTS) + record_variables(p.n_lines)), [])}
+                         ctrl.index: (ctrl.refs(list(p.controller_logged) + record_variables(p.n_lines)), [])}
             for observer, watched in ((every_step, per_step), (blocks, per_block)):
                 for index, (reals, integers) in watched.items():
                     for vr in reals:
@@ -337,7 +339,7 @@ def _loop(p: Plan, cp: Campaign, raw: "_Raw", ctrl: Slave, plnt: Slave, noise, l
     plant_refs = plnt.refs(PLANT_OUTPUTS)
     # the channels in use only, read at every step (the noise writes 0 to the others)
     sensor_refs = plnt.refs(vector("sensorAccel", noise.channels)) if noise is not None else []
-    force_refs = ctrl.refs(CONTROLLER_OUTPUTS)
+    force_refs = ctrl.refs(p.controller_logged)          # the leg forces (and a sweep's clock after them)
     status_refs = ctrl.refs(CONTROLLER_STATUS)
     record_refs = ctrl.refs(record_variables(p.n_lines))
     input_vr = _uint_array(ctrl.refs(CONTROLLER_INPUTS))
@@ -349,7 +351,7 @@ def _loop(p: Plan, cp: Campaign, raw: "_Raw", ctrl: Slave, plnt: Slave, noise, l
     ex, man = raw.execution, raw.manipulator
     step, set_real = raw.step, raw.set_real
     cols_plant = slice(LOG_COLUMNS["platformAccel"].start, LOG_COLUMNS["sensorAccel"].stop)
-    cols_input, cols_force = LOG_COLUMNS["controllerInput"], LOG_COLUMNS["legForce"]
+    cols_input, cols_force = LOG_COLUMNS["controllerInput"], slice(LOG_COLUMNS["legForce"].start, p.log_width)
     flushed = 0
 
     def flush(upto: int) -> None:
@@ -397,6 +399,8 @@ def _loop(p: Plan, cp: Campaign, raw: "_Raw", ctrl: Slave, plnt: Slave, noise, l
                 raise FMUError("libcosim", "cosim_execution_step", time_s=t, reasons=[_last_error()])
             if k == 0:
                 _check_initial_outputs(samples, plnt.index, plant_refs)
+                chunk, j = log.chunk(0)          # row 0: the controller's configuration tick (a sweep's clock at t_0)
+                samples.reals(ctrl.index, force_refs, 0, 1, chunk[0:1, cols_force])
             k += 1
             if noise is not None:
                 now.latest_reals(plnt.index, sensor_refs, k, sensor_address)

@@ -10,7 +10,8 @@ The bus. Every real signal the loop moves lives in one preallocated float64 arra
 like a log row (:class:`Bus`, :data:`mvp.cosim.campaign.LOG_COLUMNS`): each FMU's
 ``fmi2GetReal`` writes straight into its slice and ``fmi2SetReal`` reads from its slice (a
 connection without noise aliases the source slice, no copy), so a step allocates nothing and
-logging is one row copy.
+logging is one row copy. The controller's one ``fmi2GetReal`` reads the leg forces and, for the
+SweepController, its clock after them (:attr:`mvp.cosim.campaign.Plan.controller_logged`).
 
 A stepper. ``run_closed_loop(stepper=...)`` takes any function with the signature of
 :func:`step_with_core`: ``(plan, campaign, plant, controller, log, profile, realtime) ->
@@ -43,8 +44,9 @@ class Bus:
     """One float64 array laid out like a log row (:data:`LOG_COLUMNS`); the FMUs read from and
     write to its slices directly."""
 
-    def __init__(self):
-        self.c_array = (ctypes.c_double * LOG_WIDTH)()
+    def __init__(self, width: int = LOG_WIDTH):
+        self.width = width
+        self.c_array = (ctypes.c_double * width)()
         self.address = ctypes.addressof(self.c_array)
 
     def pointer(self, column: str):
@@ -60,7 +62,7 @@ def step_with_core(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: 
     the core times every FMI call (``outcome.fmu_time_s``, ``outcome.exchange_time_s``);
     ``realtime``: pace at that many simulated seconds per wall second."""
     h, jacobi, noise = p.step_s, p.jacobi, cp.noise
-    bus = Bus()
+    bus = Bus(p.log_width)
     col = {name: sl.start for name, sl in LOG_COLUMNS.items()}
     sensor_col, input_col = col["sensorAccel"], col["controllerInput"]
     # the controller reads the noisy copy, or (without noise) the plant's own slice; of the plant's
@@ -69,7 +71,7 @@ def step_with_core(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: 
                    plant.refs(contract.plant_outputs_read(p.n_sensors), "output"), col["platformAccel"])
     ctrl_stage = (ctrl, ctrl.refs(contract.CONTROLLER_INPUTS, "input"),
                   input_col if noise is not None else sensor_col,
-                  ctrl.refs(contract.CONTROLLER_OUTPUTS, "output"), col["legForce"])
+                  ctrl.refs(p.controller_logged, "output"), col["legForce"])
     status_vr = ctrl.refs(contract.CONTROLLER_STATUS, "output")
     status = (ctypes.c_int * len(contract.CONTROLLER_STATUS))()
     n_status = ctypes.c_size_t(len(status))
@@ -92,12 +94,12 @@ def step_with_core(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: 
         deadline = int(cp.plant_values.get("commandLeadSamples", 0)) * h / rig_factor or None
     else:
         pace, factor = stepping_core.PACE_OFF, 1.0
-    core = stepping_core.SteppingCore(bus.c_array, LOG_WIDTH, plant_stage, ctrl_stage, jacobi=jacobi, h=h,
+    core = stepping_core.SteppingCore(bus.c_array, bus.width, plant_stage, ctrl_stage, jacobi=jacobi, h=h,
                                       status=status, status_vr=status_vr, noise=noise, sensor_col=sensor_col,
                                       input_col=input_col, pace=pace, realtime_factor=factor, deadline_s=deadline,
                                       profile=profile, steps=p.n_steps)
     k = 0
-    row_bytes, bus_addr = 8 * LOG_WIDTH, bus.address
+    row_bytes, bus_addr = 8 * bus.width, bus.address
     ctrl_comp = ctrl.c
     record_buf = (ctypes.c_double * len(record_vr))()
     n_record = ctypes.c_size_t(len(record_vr))

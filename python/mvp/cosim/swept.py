@@ -17,21 +17,26 @@ is measured here on the plan's plant (:func:`mvp.cosim.openloop.measure_frf`, th
 replaces the table (:func:`mvp.sweep_values.frf_table`); an ``frf.npz`` of ``python -m mvp frf``
 is read instead when the scenario names one. The controller is pre-flighted again with it.
 
-The analysis (:func:`analyse`). The master demodulates the logged signals the way the FMU does:
-the same sweep clock (the FMU's ramps, hold at start_Hz and sweep, recomputed in float64 from
-its parameters: the frequency from the tick count, the phase accumulated and wrapped), the same
-blocks (whole periods of the drive lasting at least block_s) and the same least-squares fit of
-Re sin(theta) + Im cos(theta) per block, on
+The analysis (:func:`analyse`). The master reads the FMU's own clock with the leg forces at every
+tick (:data:`mvp.contract.SWEEP_CLOCK`, logged after ``legForce``): the drive's phase theta, its
+frequency, the tracking filter's block of each tick and the blocks the FMU judged against its bands
+(the drive fully up over the whole block, the sweep running). Over each judged block it makes the
+FMU's least-squares fit of Re sin(theta) + Im cos(theta), with the logged theta, on
 
 - the controller's input (the accelerometers after noise and ADC, through the controller's
   sensor map): the **measured** errors, what the controller saw (the FMU computes the same fit in
   single precision; its outputs ``measAmp`` ... ``maxPhaseErrDeg`` hold its last block's);
 - the plant's true ``platformAccel``: the **true** errors.
 
-Errors per DOF against the profile at the block's centre frequency: amplitude in %, phase in
+theta is the FMU's single-precision phase, the one its drive is made with: its rounding is at most
+half a float32 ulp below 2 pi, 2.4e-7 rad (1.4e-5 deg), far below anything the fit resolves; its
+drift from the exact phase (float's rounding of theta + dtheta accumulated, 2e-3 rad over a
+10-200 Hz sweep at 60 oct/min, tests/test_swept.py) is the drive's own and common to every DOF, so
+it leaves the phases relative to Ax alone. Errors per DOF against the profile at the block's centre
+frequency (its first and last tick's frequency averaged, as the FMU's): amplitude in %, phase in
 deg relative to Ax (the profile's phases are relative to Ax). The summary's maxima are over the
-blocks of the sweep after its first tenth of an octave (:data:`mvp.swept.TENTH_OCTAVE`). A hold
-(the enable input low) is not replicated: a sweep is analysed as run without one.
+blocks of the sweep after its first tenth of an octave (:data:`mvp.swept.TENTH_OCTAVE`). The
+float64 clock in tests/oracles/sweep_clock.py is the test oracle of the FMU's.
 """
 from __future__ import annotations
 
@@ -41,16 +46,14 @@ from pathlib import Path
 
 import numpy as np
 
-from mvp import model, sweep_values
+from mvp import contract, model, sweep_values
 from mvp.cosim.campaign import Plan, preflight
 from mvp.files import atomic_write, write_text
 from mvp.records import Series
 from mvp.scenario import ScenarioError
 from mvp.writer import RunWriter
 
-__all__ = ["prepare", "SweepClock", "clock", "BlockAnalysis", "analyse", "frf_settings", "SweepWriter"]
-
-TWO_PI = 2.0 * math.pi
+__all__ = ["prepare", "BlockAnalysis", "analyse", "frf_settings", "SweepWriter"]
 
 
 def frf_settings(p: Plan):
@@ -103,49 +106,6 @@ def prepare(p: Plan, on_frf=None) -> tuple[Plan, dict]:
 
 
 @dataclass
-class SweepClock:
-    """The FMU's sweep clock per tick n = 0 .. n_rows - 1 (float64): frequency, phase after the
-    tick, the block each tick belongs to, and whether the drive was fully up (and no stop)."""
-    frequency_Hz: np.ndarray
-    phase: np.ndarray
-    block: np.ndarray          # block index of tick n (block 0 holds the configuration tick)
-    full: np.ndarray           # bool
-    sweeping: np.ndarray       # bool: the sweep's clock has started (the bands apply)
-    stop_tick: int             # the last tick before the drive's ramp down
-
-
-def clock(p: Plan, n_rows: int) -> SweepClock:
-    """The sweep clock of ``p``'s SweepController over ``n_rows`` logged ticks (the run's log)."""
-    v, s, h = p.controller_values, p.scenario.sweep, p.step_s
-    n_up = max(1, math.floor(float(v.get("initialRampTime", 1.0)) / h + 0.5))    # the first tick with the drive up
-    n_down = max(1, math.floor(float(v.get("rampTime", 0.5)) / h + 0.5))
-    settle = math.floor(float(v.get("settleTime", 1.0)) / h + 0.5)
-    total = math.floor(s.duration_s / h + 0.5)
-    n = np.arange(n_rows, dtype=float)
-    sweep_tick = np.clip(n - n_up - settle, 0, total)
-    f = s.frequency_at(sweep_tick * h)
-    f[0] = s.start_Hz
-    ended = np.flatnonzero(sweep_tick >= total)
-    stop = int(ended[0]) if len(ended) else n_rows - 1
-    stop = min(stop, n_rows - 1 - n_down)      # an earlier stop (an abort): the run ends after its ramp down
-    dtheta = TWO_PI * f * h
-    dtheta[0] = 0.0
-    cum = np.cumsum(dtheta)
-    turns = np.floor(cum / TWO_PI)
-    wraps = np.flatnonzero(np.diff(turns) > 0) + 1         # ticks at which theta wrapped
-    min_ticks = max(1, math.floor(float(v.get("blockTime", 0.05)) / h + 0.5))
-    ends, last = [], -1                                     # a block: whole periods, at least min_ticks
-    for w in wraps.tolist():
-        if w - last >= min_ticks:
-            ends.append(w)
-            last = w
-    block = np.searchsorted(np.asarray(ends, dtype=np.int64), np.arange(n_rows), side="left")
-    full = (n >= n_up + 1) & (n <= stop)
-    return SweepClock(frequency_Hz=f, phase=np.mod(cum, TWO_PI), block=block, full=full,
-                      sweeping=sweep_tick > 0, stop_tick=stop)
-
-
-@dataclass
 class BlockAnalysis:
     """Per evaluated block of the sweep (m blocks, after the hold at start_Hz): centre frequency,
     the profile there, and per DOF the measured and true phasors and errors."""
@@ -186,42 +146,39 @@ def _fit(block: np.ndarray, s: np.ndarray, c: np.ndarray, a: np.ndarray, m: int)
     return out
 
 
-def analyse(p: Plan, series: Series, hold: bool = False) -> BlockAnalysis:
-    """The per-block analysis of a sweep's logged ``series`` (module docstring); ``hold``: with the
-    blocks of the hold at start_Hz before the sweep."""
-    rows = len(series)
-    ck = clock(p, rows)
-    lag = 1 if p.jacobi else 0
+def analyse(p: Plan, series: Series) -> BlockAnalysis:
+    """The per-block analysis of a sweep's logged ``series`` (module docstring): the blocks the FMU
+    judged against its bands, from the clock it logged (``series.sweep_clock``)."""
+    if series.sweep_clock is None:
+        raise ValueError("the series holds no sweep clock (contract.SWEEP_CLOCK): not a SweepController's log")
+    freq, theta, block_col, judged = (series.sweep_clock[:, i] for i in range(len(contract.SWEEP_CLOCK)))
+    block = block_col.astype(np.int64)                  # whole numbers: the FMU's count, exact in float32
+    lag = 1 if p.jacobi else 0                          # tick n fits the sample of log row n - lag
+    ids = block[judged > 0.5]                           # one judged tick per block: the block's last
+    m = len(ids)
+    starts = np.searchsorted(block, ids, side="left")   # the FMU's block index never decreases
+    ends = np.searchsorted(block, ids, side="right") - 1
     v = p.controller_values
     layout = {k: x for k, x in v.items() if k == "nSensors" or k.startswith(("sensorPosition[", "sensorDirection["))}
     to_dof = model.sensor_to_dof(model.load_platform(p.controller_fmu, **layout))      # 6 x channels in use
-    ticks = np.arange(1 + lag, ck.stop_tick + 1)
-    block = ck.block[ticks]
-    # blocks wholly with the drive fully up and the sweep's clock running (the FMU's guard)
-    first, last = block.min(initial=0), block.max(initial=-1)
-    ids = np.arange(first, last + 1)
-    m = len(ids)
-    local = block - first
-    counts = np.bincount(local, minlength=m)
-    full_counts = np.bincount(local, weights=(ck.full[ticks] & (ck.sweeping[ticks] | hold)).astype(float), minlength=m)
-    ends = np.zeros(m, dtype=np.int64)
-    np.maximum.at(ends, local, ticks)
-    starts = np.full(m, rows, dtype=np.int64)
-    np.minimum.at(starts, local, ticks)
-    complete = ends <= ck.stop_tick                     # the block ended by the stop (the drive still up)
-    keep = (counts > 0) & (full_counts == counts) & complete
-    s, c = np.sin(ck.phase[ticks]), np.cos(ck.phase[ticks])
-    measured_rows = series.controller_input[ticks - lag][:, :to_dof.shape[1]] @ to_dof.T
-    true_rows = series.platform_accel[ticks - lag]
-    measured, true = _fit(local, s, c, measured_rows, m)[keep], _fit(local, s, c, true_rows, m)[keep]
-    f = 0.5 * (ck.frequency_Hz[starts[keep]] + ck.frequency_Hz[ends[keep]])
+    # ticks 1 + lag .. the last row, as slices (no copy of the log); ticks outside a judged block go to bin m
+    ticks = slice(1 + lag, len(series))
+    rows = slice(1, len(series) - lag)
+    b = block[ticks]
+    local = np.searchsorted(ids, b)
+    inside = local < m
+    inside[inside] = ids[local[inside]] == b[inside]
+    local[~inside] = m
+    s, c = np.sin(theta[ticks]), np.cos(theta[ticks])
+    measured_rows = series.controller_input[rows, :to_dof.shape[1]] @ to_dof.T
+    measured = _fit(local, s, c, measured_rows, m)
+    true = _fit(local, s, c, series.platform_accel[rows], m)
+    f = 0.5 * (freq[starts] + freq[ends])               # the block's centre frequency, as the FMU's fBlock
     amp, phase = p.scenario.sweep.profile(f)
     amp, phase = np.atleast_2d(amp), np.atleast_2d(phase)
-    return BlockAnalysis(frequency_Hz=f, time_s=ends[keep] * p.step_s, target_amplitude=amp, target_phase_deg=phase,
+    return BlockAnalysis(frequency_Hz=f, time_s=ends * p.step_s, target_amplitude=amp, target_phase_deg=phase,
                          measured=measured, true=true,
                          errors={"measured": block_errors(measured, amp, phase), "true": block_errors(true, amp, phase)})
-
-
 
 
 class SweepWriter(RunWriter):
