@@ -4,10 +4,11 @@
   ``InstrumentOnIsolator``: Rumoca's ``fmi2`` target on ``modelica/MVP`` (run in
   the FMI-enabled Rumoca of :mod:`mvp.fmu.rumoca`), post-processed here: units in
   modelDescription.xml, a reproducible GUID and model identifier, and a log
-  message for every call the generated C refuses (:func:`_log_refused_calls`), and for
-  the models of ``EXPONENTIAL_STEP_MODELS`` the exponential Co-Simulation step of
-  ``fmus/runtime/exponential/exponential_step.c`` instead of Rumoca's DOPRI5
-  (:func:`_use_exponential_step`);
+  message for every call the generated C refuses (:func:`_log_refused_calls`), outputs
+  settled once per Co-Simulation step instead of once per value read
+  (:func:`_settle_outputs_once`), and for the models of ``EXPONENTIAL_STEP_MODELS`` the
+  exponential Co-Simulation step of ``fmus/runtime/exponential/exponential_step.c`` instead of
+  Rumoca's DOPRI5 (:func:`_use_exponential_step`);
 - ``Controller``: :mod:`mvp.fmu.controller_export` (Rumoca's GALEC C and the
   project's FMI runtime in ``fmus/runtime``);
 - ``HardwareAdapter``: :mod:`mvp.fmu.adapter_export` (C only, no Modelica).
@@ -85,6 +86,7 @@ def export_plant(model: str) -> Path:
         _name_identity(fmu_root, model, plant_sources(model))
         _add_units(fmu_root / "modelDescription.xml", {**json.loads(units), **_array_units(modelica_sources(model))})
         _log_refused_calls(fmu_root)
+        _settle_outputs_once(fmu_root)
         if model in EXPONENTIAL_STEP_MODELS:
             _use_exponential_step(fmu_root)
         target = FMUS_DIR / f"{model}.fmu"
@@ -308,36 +310,23 @@ def _log_refused_calls(fmu_root: Path) -> None:
     source.write_text(code)
 
 
-# ---- the exponential Co-Simulation step (fmus/runtime/README.md) ------------------------
+# ---- outputs settled once per step (every Rumoca plant) ---------------------------------
 #
-# For EXPONENTIAL_STEP_MODELS: the instance gets a pointer to the step's data, model.c gets
-# exponential_step.c (after the log helpers, whose MVP_LOG_ERROR it uses), fmi2DoStep calls it
-# instead of integrate_dopri5, a Co-Simulation instance linearises at the end of
-# fmi2ExitInitializationMode, and fmi2FreeInstance frees the data. Model Exchange is untouched.
+# Rumoca's getters settle the algebraic variables for every value they return: 8 us per value in
+# the prototype (its 18 outputs cost more than its step), 0.2 us in the simplified plant (the
+# largest part of a trial2 step's get/set). After a completed Co-Simulation step the values are
+# settled already (the step ends with settle_assertion_event): they stand until a setter, a
+# reset or the next step. Model Exchange never sets the flag, so its getters settle as before.
 
 #: (what, Rumoca's code, its replacement) in model.h
-_EXPONENTIAL_MODEL_H = (
+_SETTLED_MODEL_H = (
     ("the instance's callbacks member",
      "    fmi2CallbackFunctions callbacks;\n",
      "    fmi2CallbackFunctions callbacks;\n"
-     "    struct MvpExponentialStep* exponential_step; /* mvp.fmu.export: the exponential CS step */\n"
      "    bool outputs_settled; /* mvp.fmu.export: the step's settled values stand until a set */\n"),
 )
 #: (what, Rumoca's code, its replacement) in model.c
-_EXPONENTIAL_MODEL_C = (
-    ("fmi2DoStep's call of integrate_dopri5",
-     "    fmi2Status advanced = integrate_dopri5(m, current, step);\n",
-     "    fmi2Status advanced = mvp_exponential_step(m, current, step);\n"),
-    ("fmi2ExitInitializationMode's end",
-     "m->state = m->type == fmi2ModelExchange ? MODEL_EVENT : MODEL_STEP; return fmi2OK; }",
-     "if (m->type == fmi2CoSimulation && (mvp_etd_allocate(m) != fmi2OK || mvp_etd_linearise(m) != fmi2OK))"
-     " return fmi2Error; m->state = m->type == fmi2ModelExchange ? MODEL_EVENT : MODEL_STEP; return fmi2OK; }"),
-    ("fmi2FreeInstance's release",
-     "rmc_release_text(m); m->callbacks.freeMemory(m); } }",
-     "rmc_release_text(m); mvp_etd_free(m); m->callbacks.freeMemory(m); } }"),
-    # A getter settles the algebraic variables for every value it returns (8 us each in the
-    # prototype: reading its 18 outputs cost more than the step). After a completed
-    # exponential step they are settled already: they stand until a setter, a reset or the next step.
+_SETTLED_MODEL_C = (
     ("the getters' settle",
      "static fmi2Status rmc_get_numeric(ModelInstance* m, const RmcValueReference* ref, double* value) {\n"
      "    if (settle_values(m) != fmi2OK) return fmi2Error;\n",
@@ -353,23 +342,67 @@ _EXPONENTIAL_MODEL_C = (
     ("initialize_values' flags",
      "m->assertions_initialized=false; m->assertion_failed=false; m->parameters_dirty=true;",
      "m->assertions_initialized=false; m->assertion_failed=false; m->parameters_dirty=true; m->outputs_settled=false;"),
+    ("fmi2DoStep's success",
+     "        return advanced == fmi2Discard ? fmi2Discard : fmi2Error;\n    }\n    return fmi2OK;\n}\n",
+     "        return advanced == fmi2Discard ? fmi2Discard : fmi2Error;\n    }\n"
+     "    m->outputs_settled = true; /* mvp.fmu.export: the step ended settled */\n    return fmi2OK;\n}\n"),
+)
+
+
+def _patch(fmu_root: Path, patches_h: tuple, patches_c: tuple, insert_c: str = "") -> None:
+    """Apply (what, old, new) patches to model.h and model.c, each ``old`` found exactly once
+    first; ``insert_c`` goes before the getters' macro of model.c."""
+    header, source = fmu_root / "sources" / "model.h", fmu_root / "sources" / "model.c"
+    for path, patches in ((header, patches_h), (source, patches_c)):
+        code = path.read_text()
+        for what, old, _ in patches:
+            _require_once(code, old, path, what)
+        if path == source and insert_c:
+            _require_once(code, _HELPERS_ANCHOR, path, "the getters' macro")
+            code = code.replace(_HELPERS_ANCHOR, insert_c + _HELPERS_ANCHOR)
+        for _, old, new in patches:
+            code = code.replace(old, new)
+        path.write_text(code)
+
+
+def _settle_outputs_once(fmu_root: Path) -> None:
+    """Let a completed Co-Simulation step's settled values stand (see the comment above)."""
+    _patch(fmu_root, _SETTLED_MODEL_H, _SETTLED_MODEL_C)
+
+
+# ---- the exponential Co-Simulation step (fmus/runtime/README.md) ------------------------
+#
+# For EXPONENTIAL_STEP_MODELS: the instance gets a pointer to the step's data, model.c gets
+# exponential_step.c (after the log helpers, whose MVP_LOG_ERROR it uses), fmi2DoStep calls it
+# instead of integrate_dopri5, a Co-Simulation instance linearises at the end of
+# fmi2ExitInitializationMode, and fmi2FreeInstance frees the data. Model Exchange is untouched.
+
+#: (what, Rumoca's code, its replacement) in model.h
+_EXPONENTIAL_MODEL_H = (
+    ("the instance's callbacks member",
+     "    fmi2CallbackFunctions callbacks;\n",
+     "    fmi2CallbackFunctions callbacks;\n"
+     "    struct MvpExponentialStep* exponential_step; /* mvp.fmu.export: the exponential CS step */\n"),
+)
+#: (what, Rumoca's code, its replacement) in model.c
+_EXPONENTIAL_MODEL_C = (
+    ("fmi2DoStep's call of integrate_dopri5",
+     "    fmi2Status advanced = integrate_dopri5(m, current, step);\n",
+     "    fmi2Status advanced = mvp_exponential_step(m, current, step);\n"),
+    ("fmi2ExitInitializationMode's end",
+     "m->state = m->type == fmi2ModelExchange ? MODEL_EVENT : MODEL_STEP; return fmi2OK; }",
+     "if (m->type == fmi2CoSimulation && (mvp_etd_allocate(m) != fmi2OK || mvp_etd_linearise(m) != fmi2OK))"
+     " return fmi2Error; m->state = m->type == fmi2ModelExchange ? MODEL_EVENT : MODEL_STEP; return fmi2OK; }"),
+    ("fmi2FreeInstance's release",
+     "rmc_release_text(m); m->callbacks.freeMemory(m); } }",
+     "rmc_release_text(m); mvp_etd_free(m); m->callbacks.freeMemory(m); } }"),
 )
 
 
 def _use_exponential_step(fmu_root: Path) -> None:
     """Replace the generated Co-Simulation step with the exponential step (see the comment above)."""
-    header, source = fmu_root / "sources" / "model.h", fmu_root / "sources" / "model.c"
-    for path, patches in ((header, _EXPONENTIAL_MODEL_H), (source, _EXPONENTIAL_MODEL_C)):
-        code = path.read_text()
-        for what, old, _ in patches:
-            _require_once(code, old, path, what)
-        if path == source:
-            _require_once(code, _HELPERS_ANCHOR, path, "the getters' macro")
-            code = code.replace(_HELPERS_ANCHOR, f"/* {EXPONENTIAL_STEP_C.name}, inserted by mvp.fmu.export */\n"
-                                + EXPONENTIAL_STEP_C.read_text() + "\n" + _HELPERS_ANCHOR)
-        for _, old, new in patches:
-            code = code.replace(old, new)
-        path.write_text(code)
+    _patch(fmu_root, _EXPONENTIAL_MODEL_H, _EXPONENTIAL_MODEL_C,
+           f"/* {EXPONENTIAL_STEP_C.name}, inserted by mvp.fmu.export */\n" + EXPONENTIAL_STEP_C.read_text() + "\n")
 
 
 def _fmu_root(out: Path) -> Path:
