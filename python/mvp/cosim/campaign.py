@@ -308,8 +308,10 @@ class Log:
     steps actually taken, so a time limit of a day costs nothing until a campaign runs that long.
     A master writes row k at :meth:`row_address` (allocating chunks as it goes)."""
 
-    #: rows per chunk (a class attribute, so a test can make chunks small)
-    CHUNK_ROWS = 1 << 16
+    #: rows per chunk (a class attribute, so a test can make chunks small): 26 s at 100 us, so a
+    #: campaign like trial2 fits one chunk and :meth:`array` hands it over without a copy (np.zeros
+    #: maps the pages lazily: an unused part costs address space only)
+    CHUNK_ROWS = 1 << 18
 
     def __init__(self, width: int, chunk_rows: int | None = None):
         self.width, self.chunk_rows = width, chunk_rows or self.CHUNK_ROWS
@@ -328,6 +330,11 @@ class Log:
     def rows(self, index: np.ndarray) -> np.ndarray:
         """Rows ``index`` (an integer array) as one array."""
         index = np.asarray(index)
+        if len(index) and index[-1] - index[0] == len(index) - 1 and (np.diff(index) == 1).all():
+            first, last = divmod(int(index[0]), self.chunk_rows), divmod(int(index[-1]), self.chunk_rows)
+            if first[0] == last[0]:           # a window in one chunk (the usual case): a slice
+                self.ensure(int(index[-1]) + 1)
+                return self.chunks[first[0]][first[1]:last[1] + 1].copy()
         c, r = np.divmod(index, self.chunk_rows)
         out = np.empty((len(index), self.width))
         for ci in np.unique(c):
@@ -336,11 +343,12 @@ class Log:
         return out
 
     def array(self, n_rows: int) -> np.ndarray:
-        """Rows 0 .. n_rows - 1 as one array (a copy)."""
+        """Rows 0 .. n_rows - 1 as one array: the first chunk itself (a view) when they fit in it,
+        else a copy. The log is handed over: a master does not write to it afterwards."""
         if n_rows <= 0:
             return np.zeros((0, self.width))
         self.ensure(n_rows)
-        return np.concatenate(self.chunks)[:n_rows] if len(self.chunks) > 1 else self.chunks[0][:n_rows].copy()
+        return np.concatenate(self.chunks)[:n_rows] if len(self.chunks) > 1 else self.chunks[0][:n_rows]
 
 
 # ---------------------------------------------------------------------------
