@@ -58,7 +58,7 @@ Parameters of the law worth knowing (all documented in the modelDescription.xml)
   every tick and acted on from the next one (one sample of latency). A stop (states
   6, 7) is not left by enabling again. GALEC's startup leaves inputs at zero, so the
   export adds the inputs' non-zero start values to ``Controller_startup``
-  (``_apply_input_starts``).
+  (:func:`apply_input_starts`).
 - ``noiseWindows`` (default 0), ``identification`` (default 0) and the guards and finishing
   (``warnErrPct``, ``abortErrPct``, ``growthTolPct``, ``stallIterations``, ``windowMaxFactor``):
   the noise check with the drive off, the identification of H at the lines before F_0, the
@@ -143,7 +143,7 @@ def generate_block(out_dir: Path) -> tuple[Path, Path]:
     _, model = _load_model()
     model.codegen("galec-production").save_all(str(out_dir))
     code_dir, manifest = out_dir / "ProductionCode", out_dir / "AlgorithmCode" / "manifest.xml"
-    _apply_input_starts(code_dir / "MVP_Controller.c", manifest)
+    apply_input_starts(code_dir / "MVP_Controller.c", manifest)
     _inline_copies(code_dir / "MVP_Controller.c")
     return code_dir, manifest
 
@@ -185,13 +185,16 @@ _ROW_COPY = re.compile(
     r"self->previous_(?P<name>\w+)\[rumoca_galec_copy_0\], self->(?P=name)\[rumoca_galec_copy_0\]\);\s*\}")
 
 
-#: the first statement of the generated ``Controller_startup`` (the input starts go after it)
-_STARTUP_ANCHOR = "void Controller_startup(ControllerState *self) {\n    (void)self;\n" \
-                  "    self->rumoca_galec_error_signal_status = UINT32_C(0);\n"
+def _startup_anchor(block: str) -> str:
+    """The first statement of the generated ``<block>_startup`` (the input starts go after it)."""
+    return (f"void {block}_startup({block}State *self) {{\n    (void)self;\n"
+            "    self->rumoca_galec_error_signal_status = UINT32_C(0);\n")
 
 
-def _apply_input_starts(block_c: Path, manifest: Path) -> None:
-    """Make ``Controller_startup`` give every input with a non-zero start value that value.
+def apply_input_starts(block_c: Path, manifest: Path, block: str = MODEL_IDENTIFIER,
+                       exporter: str = "mvp.fmu.controller_export") -> None:
+    """Make ``<block>_startup`` (the Controller's, or another block's of the same export) give every
+    input with a non-zero start value that value; ``exporter`` is named in the added lines' comment.
 
     GALEC's startup sets parameters and states but leaves the inputs as they are (zero in a
     fresh instance), while modelDescription.xml declares the inputs' start values, which a
@@ -208,26 +211,22 @@ def _apply_input_starts(block_c: Path, manifest: Path) -> None:
         name = var.get("name")
         targets = [f"self->{name}"] if not list(var.iter("Dimension")) else \
             [f"self->{name}[{k}]" for k in range(len(starts))]
-        lines += [f"    {t} = {x!r}f; /* input start (mvp.fmu.controller_export) */\n" for t, x in zip(targets, starts)]
+        lines += [f"    {t} = {x!r}f; /* input start ({exporter}) */\n" for t, x in zip(targets, starts)]
     if not lines:
         return
-    code = block_c.read_text()
-    if code.count(_STARTUP_ANCHOR) != 1:
-        raise ValueError(f"{block_c.name}: Controller_startup is not as expected; cannot set the input starts")
-    block_c.write_text(code.replace(_STARTUP_ANCHOR, _STARTUP_ANCHOR + "".join(lines)))
+    code, anchor = block_c.read_text(), _startup_anchor(block)
+    if code.count(anchor) != 1:
+        raise ValueError(f"{block_c.name}: {block}_startup is not as expected; cannot set the input starts")
+    block_c.write_text(code.replace(anchor, anchor + "".join(lines)))
 
 
 # ---- 2.-3. the FMU's variables --------------------------------------------------------
 
-def _units_and_descriptions() -> dict[str, tuple[str | None, str | None]]:
-    _, model = _load_model()
-    flat = model.to_dict("flat")["variables"]
-    return {name: (v.get("unit"), v.get("description")) for name, v in flat.items()}
-
-
-def fmu_variables(manifest: Path) -> list[Scalar]:
-    """The block's inputs, outputs and tunable parameters, scalarised, in manifest order."""
-    meta = _units_and_descriptions()
+def fmu_variables(manifest: Path, model=None) -> list[Scalar]:
+    """The block's inputs, outputs and tunable parameters, scalarised, in manifest order, with the
+    units and descriptions of ``model`` (the loaded Rumoca model; the Controller's by default)."""
+    flat = (model if model is not None else _load_model()[1]).to_dict("flat")["variables"]
+    meta = {name: (v.get("unit"), v.get("description")) for name, v in flat.items()}
     scalars: list[Scalar] = []
     for var in ET.parse(manifest).getroot().find("Variables"):
         causality = FMI_CAUSALITY.get(var.get("blockCausality"))
@@ -253,13 +252,14 @@ def fmu_variables(manifest: Path) -> list[Scalar]:
     return scalars
 
 
-def problem_texts() -> list[str]:
-    """Texts of ControlFunctions' problem codes 1..N ('name: what is required')."""
-    source = (PACKAGE_DIR / "ControlFunctions.mo").read_text()
+def problem_texts(functions: str = "ControlFunctions") -> list[str]:
+    """Texts of the problem codes 1..N ('name: what is required') of the package ``functions``
+    (MVP.ControlFunctions for the Controller, MVP.SweepFunctions for the SweepController)."""
+    source = (PACKAGE_DIR / f"{functions}.mo").read_text()
     found = {int(code): text for code, text in
              re.findall(r'constant Integer problem\w+ = (\d+) "([^"]*)";', source)}
     if sorted(found) != list(range(1, len(found) + 1)):
-        raise ValueError(f"ControlFunctions problem codes are not 1..N: {sorted(found)}")
+        raise ValueError(f"{functions} problem codes are not 1..N: {sorted(found)}")
     return [found[k] for k in sorted(found)]
 
 
