@@ -10,6 +10,8 @@
 - :func:`spectrum`: amplitude spectrum of the achieved accelerations over the
   last acquisition window, like Figs. 9-10, and each line's amplitude against
   its target with the verdict's tolerance bands.
+- :func:`profile_grid`: the frame a stepped or a swept sine's figure is drawn in
+  (:func:`mvp.stepped_report.profile_figure`, :func:`mvp.swept_plots.profile_figure`).
 
 Each function takes data and returns a ``matplotlib.figure.Figure``;
 :func:`write_all` saves them atomically next to summary.json.
@@ -266,6 +268,45 @@ def spectrum(scenario: Scenario, series: Series, records: list[IterationRecord],
                  f"against the verdict's tolerance bands", fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def profile_grid(f_Hz: np.ndarray, amplitude: np.ndarray, phase_deg: np.ndarray, tol_pct: float, tol_deg: float,
+                 band_label: str):
+    """The frame of a stepped or swept sine's figure: per DOF (columns) the amplitude with the
+    profile (``amplitude``, ``phase_deg``: n x 6 at ``f_Hz``, n >= 2, increasing) and its band of
+    ± ``tol_pct`` (``band_label`` in the legend), the amplitude error, the phase with the profile and
+    its band of ± ``tol_deg``, the phase error (rows), each error row with its band around 0; a log
+    frequency axis ticked at round numbers. Returns (fig, axes); the caller plots what was achieved."""
+    import matplotlib.ticker
+    fig, axes = plt.subplots(4, 6, figsize=(20, 11), sharex=True)
+    fig.subplots_adjust(left=0.05, right=0.99, top=0.92, bottom=0.1, hspace=0.12, wspace=0.35)
+    for d, dof in enumerate(DOF_NAMES):
+        unit = DOF_UNITS[d]
+        ax = axes[0, d]
+        ax.fill_between(f_Hz, amplitude[:, d] * (1 - tol_pct / 100), amplitude[:, d] * (1 + tol_pct / 100),
+                        color="0.85", label=band_label)
+        ax.plot(f_Hz, amplitude[:, d], "k-", lw=1, label="profile")
+        ax.set_title(dof)
+        ax.set_ylabel(f"amplitude [{unit}]" if d == 0 else f"[{unit}]")
+        ax = axes[2, d]
+        ax.fill_between(f_Hz, phase_deg[:, d] - tol_deg, phase_deg[:, d] + tol_deg, color="0.85")
+        ax.plot(f_Hz, phase_deg[:, d], "k-", lw=1)
+        ax.set_ylabel("phase [deg]" if d == 0 else "[deg]")
+        for row, band in ((1, tol_pct), (3, tol_deg)):
+            axes[row, d].axhspan(-band, band, color="0.85")
+            axes[row, d].axhline(0.0, color="k", lw=0.8)
+        axes[1, d].set_ylabel("amplitude error [%]" if d == 0 else "[%]")
+        axes[3, d].set_ylabel("phase error [deg]" if d == 0 else "[deg]")
+        axes[3, d].set_xlabel("frequency [Hz]")
+    lo, hi = float(f_Hz[0]), float(f_Hz[-1])
+    ticks = sorted({lo, hi} | {t for t in (10, 20, 50, 100, 200, 500, 1000, 2000) if lo * 1.15 < t < hi / 1.15})
+    for ax in axes.ravel():
+        ax.set_xscale("log")
+        ax.set_xticks(ticks)
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.grid(True, which="both", alpha=0.3)
+    return fig, axes
 
 
 def save(fig, path: Path) -> None:

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from mvp.contract import DOF_NAMES, DOF_UNITS
+from mvp.contract import DOF_NAMES
 from mvp.records import IterationRecord
 from mvp.report import _num, iteration_entry, max_abs, record_errors, targets, verdict_sentence
 from mvp.scenario import Scenario
@@ -157,10 +157,7 @@ def profile_figure(scenario: Scenario, steps: list[dict]):
     """Per DOF (columns) against frequency: amplitude with the profile and its band, the amplitude
     error, the phase with the profile and its band, the phase error; the true motion (dots) and the
     controller's measurement (crosses) at each step's last acquisition."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import matplotlib.ticker  # noqa: F401  (matplotlib.ticker below)
+    from mvp.plots import profile_grid
     s = scenario.stepped
     tol_a, tol_p = s.amplitude_tolerance_pct, s.phase_tolerance_deg
     f_dense = np.geomspace(s.frequencies_Hz[0], s.frequencies_Hz[-1], 400)
@@ -171,26 +168,8 @@ def profile_figure(scenario: Scenario, steps: list[dict]):
     def col(key):
         return _stack(done, key) if done and all(key in e for e in done) else None
 
-    fig, axes = plt.subplots(4, 6, figsize=(20, 11), sharex=True)
-    fig.subplots_adjust(left=0.05, right=0.99, top=0.92, bottom=0.1, hspace=0.12, wspace=0.35)
-    for d, dof in enumerate(DOF_NAMES):
-        unit = DOF_UNITS[d]
-        ax = axes[0, d]
-        ax.fill_between(f_dense, pa[:, d] * (1 - tol_a / 100), pa[:, d] * (1 + tol_a / 100), color="0.85",
-                        label=f"±{tol_a:g} %")
-        ax.plot(f_dense, pa[:, d], "k-", lw=1, label="profile")
-        ax.set_title(dof)
-        ax.set_ylabel(f"amplitude [{unit}]" if d == 0 else f"[{unit}]")
-        ax = axes[2, d]
-        ax.fill_between(f_dense, pp[:, d] - tol_p, pp[:, d] + tol_p, color="0.85", label=f"±{tol_p:g} deg")
-        ax.plot(f_dense, pp[:, d], "k-", lw=1, label="profile")
-        ax.set_ylabel("phase [deg]" if d == 0 else "[deg]")
-        for row, band in ((1, tol_a), (3, tol_p)):
-            axes[row, d].axhspan(-band, band, color="0.85")
-            axes[row, d].axhline(0.0, color="k", lw=0.8)
-        axes[1, d].set_ylabel("amplitude error [%]" if d == 0 else "[%]")
-        axes[3, d].set_ylabel("phase error [deg]" if d == 0 else "[deg]")
-        axes[3, d].set_xlabel("frequency [Hz]")
+    fig, axes = profile_grid(f_dense, pa, pp, tol_a, tol_p, f"±{tol_a:g} %")
+    for d in range(len(DOF_NAMES)):
         for key, row, marker, label in (("true_amplitude", 0, "o", "true"), ("amplitude", 0, "x", "measured"),
                                         ("true_amplitude_error_pct", 1, "o", "true"),
                                         ("amplitude_error_pct", 1, "x", "measured"),
@@ -201,14 +180,6 @@ def profile_figure(scenario: Scenario, steps: list[dict]):
             if values is not None:
                 axes[row, d].plot(f, values[:, d], marker, ms=4, ls="none", mfc="none" if marker == "o" else None,
                                   color="C0" if marker == "o" else "C3", label=label)
-    lo, hi = s.frequencies_Hz[0], s.frequencies_Hz[-1]
-    ticks = sorted({lo, hi} | {t for t in (10, 20, 50, 100, 200, 500, 1000, 2000) if lo * 1.15 < t < hi / 1.15})
-    for ax in axes.ravel():
-        ax.set_xscale("log")
-        ax.set_xticks(ticks)
-        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-        ax.grid(True, which="both", alpha=0.3)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=4, frameon=False)
     fig.suptitle(f"{scenario.name}: achieved against the profile at each step's last acquisition, "

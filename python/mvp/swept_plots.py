@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mvp.contract import DOF_NAMES, DOF_UNITS
+from mvp.contract import DOF_NAMES
 from mvp.scenario import Scenario
 
 __all__ = ["profile_figure", "comparison_figure"]
@@ -15,34 +15,17 @@ def profile_figure(sc: Scenario, arrays: dict):
     the amplitude error, the phase with the profile and its band, the phase error; the true motion
     (blue) and the controller's measurement (red) per block; the warning (dashed) and abort
     (dotted) bands on the errors. ``arrays``: :func:`mvp.swept_report.series_arrays`."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import matplotlib.ticker  # noqa: F401  (matplotlib.ticker below)
+    from mvp.plots import profile_grid
     s = sc.sweep
     tol_a, tol_p = s.amplitude_tolerance_pct, s.phase_tolerance_deg
     f_dense = np.geomspace(s.start_Hz, s.stop_Hz, 400)
     pa, pp = s.profile(f_dense)
     f = arrays["frequency_Hz"]
-    fig, axes = plt.subplots(4, 6, figsize=(20, 11), sharex=True)
-    fig.subplots_adjust(left=0.05, right=0.99, top=0.92, bottom=0.1, hspace=0.12, wspace=0.35)
-    for d, dof in enumerate(DOF_NAMES):
-        unit = DOF_UNITS[d]
-        ax = axes[0, d]
-        ax.fill_between(f_dense, pa[:, d] * (1 - tol_a / 100), pa[:, d] * (1 + tol_a / 100), color="0.85",
-                        label=f"acceptance ±{tol_a:g} % / ±{tol_p:g} deg")
-        ax.plot(f_dense, pa[:, d], "k-", lw=1, label="profile")
-        ax.set_title(dof)
-        ax.set_ylabel(f"amplitude [{unit}]" if d == 0 else f"[{unit}]")
-        ax = axes[2, d]
-        ax.fill_between(f_dense, pp[:, d] - tol_p, pp[:, d] + tol_p, color="0.85")
-        ax.plot(f_dense, pp[:, d], "k-", lw=1)
-        ax.set_ylabel("phase [deg]" if d == 0 else "[deg]")
+    fig, axes = profile_grid(f_dense, pa, pp, tol_a, tol_p, f"acceptance ±{tol_a:g} % / ±{tol_p:g} deg")
+    for d in range(len(DOF_NAMES)):
         for row, tol, warn, abort in ((1, tol_a, s.warning_amplitude_pct[d], s.abort_amplitude_pct[d]),
                                       (3, tol_p, s.warning_phase_deg[d], s.abort_phase_deg[d])):
             ax = axes[row, d]
-            ax.axhspan(-tol, tol, color="0.85")
-            ax.axhline(0.0, color="k", lw=0.8)
             for level, style, label in ((warn, "--", "warning band"), (abort, ":", "abort band")):
                 ax.axhline(level, color="0.4", ls=style, lw=0.8, label=label)
                 ax.axhline(-level, color="0.4", ls=style, lw=0.8)
@@ -50,9 +33,6 @@ def profile_figure(sc: Scenario, arrays: dict):
             seen = max(float(np.abs(arrays[f"{w}_{key}"][:, d]).max(initial=0.0)) for w in ("measured", "true"))
             limit = 1.3 * min(max(tol, warn, seen), 1.15 * abort)
             ax.set_ylim(-limit, limit)
-        axes[1, d].set_ylabel("amplitude error [%]" if d == 0 else "[%]")
-        axes[3, d].set_ylabel("phase error [deg]" if d == 0 else "[deg]")
-        axes[3, d].set_xlabel("frequency [Hz]")
         for which, color in (("measured", "C3"), ("true", "C0")):
             axes[0, d].plot(f, arrays[f"{which}_amplitude"][:, d], ".", ms=1.5, color=color, label=which)
             axes[1, d].plot(f, arrays[f"{which}_amplitude_error_pct"][:, d], ".", ms=1.5, color=color)
@@ -60,14 +40,6 @@ def profile_figure(sc: Scenario, arrays: dict):
             axes[3, d].plot(f, arrays[f"{which}_phase_error_deg"][:, d], ".", ms=1.5, color=color)
     for ax in axes[1:2].ravel():
         ax.axvline(s.judged_from_Hz, color="0.6", lw=0.6)
-    ticks = sorted({s.start_Hz, s.stop_Hz} | {t for t in (10, 20, 50, 100, 200, 500, 1000, 2000)
-                                              if s.start_Hz * 1.15 < t < s.stop_Hz / 1.15})
-    for ax in axes.ravel():
-        ax.set_xscale("log")
-        ax.set_xticks(ticks)
-        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-        ax.grid(True, which="both", alpha=0.3)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     more_h, more_l = axes[1, 0].get_legend_handles_labels()
     fig.legend(handles + more_h, labels + more_l, loc="lower center", ncol=6, frameon=False, markerscale=6)
