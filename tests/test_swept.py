@@ -83,7 +83,8 @@ def test_a_short_sweep_through_the_modes_meets_its_bands_through_the_command_lin
     assert {p.name for p in run.iterdir()} >= {"summary.json", "table.txt", "series.npz", "sweep_profile.png"}
     s = json.loads((run / "summary.json").read_text())
     sw, spec = s["sweep"], scen.load(path).sweep
-    assert s["status"] in ("converged", "max-iterations")
+    # the sweep's own ending (the SweepController's state table, not the Controller's), exit code 0
+    assert s["status"] in ("completed", "completed-with-warnings") and "controller state completed" in s["message"]
     assert (sw["start_Hz"], sw["stop_Hz"], sw["rate_oct_per_min"]) == (14.0, 24.0, 8.0)
     # the acceptance (5 % / 3 deg) on the plant's true motion, and no block beyond the abort band
     assert sw["true_max_amplitude_error_pct"] < spec.amplitude_tolerance_pct
@@ -100,6 +101,23 @@ def test_a_short_sweep_through_the_modes_meets_its_bands_through_the_command_lin
     judged = f >= 14.0 * 2 ** 0.1
     assert sw["true_max_amplitude_error_pct"] == pytest.approx(np.abs(true_amp_err[judged]).max())
     assert "true: 5 % / 3 deg MET" in (run / "table.txt").read_text()
+
+
+def test_a_sweeps_endings_are_read_from_its_own_model(sweep_fmu):
+    """SweepController.mo's state table gives a sweep's endings (4, 5: completed; both good endings),
+    the Controller's its own; a plan takes the table of its controller FMU's modelName."""
+    from mvp import contract
+    t = contract.SWEEP_STATES
+    assert t.terminal == {4: "completed", 5: "completed-with-warnings", 6: "force-limit", 7: "stopped",
+                          11: "aborted"}
+    assert t.states[3].name == "sweeping" and t.states[8].name == "disabled" and 8 not in t.terminal
+    assert contract.CONTROLLER_STATES.terminal[4] == "converged"
+    assert {"completed", "completed-with-warnings"} <= set(campaign.GOOD_ENDINGS)
+    assert "aborted" not in campaign.GOOD_ENDINGS
+    assert campaign.plan(scen.load(SWEEP)).states is t
+    assert campaign.plan(scen.load(SCENARIOS_DIR / "trial2.toml")).states is contract.CONTROLLER_STATES
+    with pytest.raises(ValueError, match="MVP_SimplifiedPlant"):
+        contract.controller_states("MVP_SimplifiedPlant")
 
 
 def test_a_sweep_beyond_its_abort_band_ramps_down_and_ends_aborted(tmp_path, simplified_fmu, sweep_fmu):
@@ -161,7 +179,7 @@ def test_the_fmus_single_precision_clock_follows_the_masters_float64_one(sweep_f
             f_fmu.append(inst.get_reals(["sweepFreq"])[0])
             theta_fmu.append(inst.get_reals(["sweepPhase"])[0])
             states.append(inst.get_integers(["state"])[0])
-    assert 3 in states and states[-1] == 4                 # it swept and completed
+    assert 3 in states and p.states.terminal[states[-1]] == "completed"      # it swept and completed
     np.testing.assert_allclose(f_fmu, ck.frequency_Hz[reads], rtol=1e-6)
     dphase = np.angle(np.exp(1j * (np.array(theta_fmu) - ck.phase[reads])))
     assert np.abs(dphase).max() < 2e-3, np.abs(dphase).max()

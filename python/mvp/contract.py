@@ -3,9 +3,10 @@
 - DOF order, names and units (x, y, z in m/s2; rx, ry, rz in rad/s2, frame {B});
 - the plant's and the controller's FMU variable names (plant interface:
   ``legForce[1..6]`` in, ``platformAccel[1..6]`` and ``sensorAccel[1..MAX_SENSORS]`` out);
-- the controller's state codes, read from the ``constant Integer`` table of
-  ``modelica/MVP/Controller.mo`` (the one place they are written; the C code is
-  generated from that model), and which of them end a campaign;
+- each controller's state codes, read from the ``constant Integer`` table of its model
+  (``modelica/MVP/Controller.mo``, ``modelica/MVP/SweepController.mo``: the one place they are
+  written; the C code is generated from that model), and which of them end a run with which
+  status (:class:`StateTable`, :func:`controller_states`);
 - the hardware adapter's link counters;
 - the scalariser: ``name[i]`` (1-based) for an array, and parameter dicts to
   FMI start values.
@@ -17,6 +18,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 from mvp.paths import MODELICA_DIR
@@ -24,7 +26,8 @@ from mvp.paths import MODELICA_DIR
 __all__ = ["DOF_NAMES", "DOF_UNITS", "MAX_LINES", "LEG_FORCE", "PLATFORM_ACCEL", "SENSOR_ACCEL", "MAX_SENSORS",
            "MIN_SENSORS", "SENSOR_IN_USE", "SENSOR_REPORT_REALS", "SENSOR_STATUS",
            "SENSOR_NOT_IN_USE",
-           "CONTROLLER_STATUS", "ControllerState", "STATES", "TERMINAL_STATES", "state_name",
+           "CONTROLLER_STATUS", "ControllerState", "StateTable", "CONTROLLER_STATES", "SWEEP_STATES",
+           "controller_states", "STATES", "TERMINAL_STATES", "state_name",
            "LINK_COUNTERS", "vector", "start_values", "PLANT_INPUTS", "PLANT_OUTPUTS", "plant_outputs_read",
            "CONTROLLER_INPUTS", "CONTROLLER_OUTPUTS", "SWEEP_CLOCK"]
 
@@ -71,34 +74,76 @@ LINK_COUNTERS = ("framesSent", "framesReceived", "framesLost", "framesLate", "fr
 
 @dataclass(frozen=True)
 class ControllerState:
-    """One value of the controller's ``state`` output, as Controller.mo declares it."""
+    """One value of a controller's ``state`` output, as its Modelica model declares it."""
     code: int
     name: str              # the Modelica constant's name, e.g. "stoppedForceLimit"
     description: str
-    outcome: str | None    # the campaign's status when this state ends it, None if it does not
+    outcome: str | None    # the run's status when this state ends it, None if it does not
 
-
-#: which states end a campaign, and the outcome status each gives (summary.json "status")
-_OUTCOMES = {"converged": "converged", "finishedIterations": "max-iterations",
-             "stoppedForceLimit": "force-limit", "stoppedOther": "stopped",
-             "stoppedIdentification": "identification-failed", "aborted": "aborted"}
 
 _CONSTANT = re.compile(r'^\s*constant\s+Integer\s+(\w+)\s*=\s*(\d+)\s*"([^"]*)"\s*;', re.M)
 
 
-def _read_states(source: str) -> dict[int, ControllerState]:
-    """The ``constant Integer`` state codes between the header comment's "state codes" marker
-    and the next section of Controller.mo."""
+def _read_states(source: str, outcomes: Mapping[str, str]) -> dict[int, ControllerState]:
+    """The ``constant Integer`` state codes between the "state codes" section marker of a
+    controller's model and its next section; ``outcomes``: the status each ending state gives."""
     start = source.index("state codes")
     end = source.index("// ----", start + 1)
     out = {}
     for name, code, desc in _CONSTANT.findall(source[start:end]):
-        out[int(code)] = ControllerState(int(code), name, desc, _OUTCOMES.get(name))
+        out[int(code)] = ControllerState(int(code), name, desc, outcomes.get(name))
+    missing = set(outcomes) - {s.name for s in out.values()}
+    if missing:
+        raise ValueError(f"the state codes of the model have no {sorted(missing)}")
     return dict(sorted(out.items()))
 
 
-_CONTROLLER_SOURCE = (MODELICA_DIR / "MVP" / "Controller.mo").read_text()
-STATES: dict[int, ControllerState] = _read_states(_CONTROLLER_SOURCE)
+class StateTable:
+    """A controller's ``state`` codes, read from its model's state-code section, and which of
+    them end a run with which status (summary.json "status"): the one table every master, the
+    progress lines and the files read for the controller in use (:func:`controller_states`)."""
+
+    def __init__(self, model: str, source: str, outcomes: Mapping[str, str]):
+        self.model = model                 # the FMU's modelName, e.g. "MVP.SweepController"
+        self.states: dict[int, ControllerState] = _read_states(source, outcomes)
+        #: state code -> outcome status, for the states that end a run
+        self.terminal: dict[int, str] = {s.code: s.outcome for s in self.states.values() if s.outcome}
+
+    def name(self, code: int) -> str:
+        """``"stoppedForceLimit (6)"`` for a known code, ``"unknown (n)"`` otherwise."""
+        s = self.states.get(code)
+        return f"{s.name if s else 'unknown'} ({code})"
+
+
+def _model_source(model: str) -> str:
+    return (MODELICA_DIR / Path(*model.split("."))).with_suffix(".mo").read_text()
+
+
+_CONTROLLER_SOURCE = _model_source("MVP.Controller")
+#: the fixed-line Controller's states: which end a campaign, with which status
+CONTROLLER_STATES = StateTable("MVP.Controller", _CONTROLLER_SOURCE, {
+    "converged": "converged", "finishedIterations": "max-iterations", "stoppedForceLimit": "force-limit",
+    "stoppedOther": "stopped", "stoppedIdentification": "identification-failed", "aborted": "aborted"})
+#: the SweepController's: its sweep's two completed endings have their own statuses (both good
+#: endings, mvp.cosim.campaign.GOOD_ENDINGS: the warning band only reports), the stops the Controller's
+SWEEP_STATES = StateTable("MVP.SweepController", _model_source("MVP.SweepController"), {
+    "completed": "completed", "completedWithWarnings": "completed-with-warnings",
+    "stoppedForceLimit": "force-limit", "stoppedOther": "stopped", "aborted": "aborted"})
+_STATE_TABLES = {t.model: t for t in (CONTROLLER_STATES, SWEEP_STATES)}
+
+
+def controller_states(model_name: str) -> StateTable:
+    """The state table of the controller FMU whose modelName is ``model_name`` (ValueError for a
+    model whose states the toolkit does not know)."""
+    try:
+        return _STATE_TABLES[model_name]
+    except KeyError:
+        raise ValueError(f"modelName {model_name!r} is not a controller whose state codes are known "
+                         f"({', '.join(_STATE_TABLES)})") from None
+
+
+#: the Controller's (fixed-line campaigns': its progress lines, files and live view)
+STATES: dict[int, ControllerState] = CONTROLLER_STATES.states
 #: sensorStatus codes -> their meaning, read from the output's description in Controller.mo
 #: ("per channel: 0 in use, 1 inconsistent but kept, ..."), the one table of them
 SENSOR_STATUS: dict[int, str] = {int(code): text.strip() for code, text in re.findall(r"(\d+) ([^,]+)", re.search(
@@ -110,14 +155,9 @@ SENSOR_NOT_IN_USE = next(code for code, text in SENSOR_STATUS.items() if text ==
 IDENTIFICATION_NOISE_WINDOWS = int(re.search(r"constant\s+Integer\s+identificationNoiseWindows\s*=\s*(\d+)",
                                              (MODELICA_DIR / "MVP" / "ControlFunctions.mo").read_text()).group(1))
 WINDOW_MAX_FACTOR = int(re.search(r"parameter\s+Integer\s+windowMaxFactor\s*=\s*(\d+)", _CONTROLLER_SOURCE).group(1))
-#: state code -> outcome status, for the states that end a campaign
-TERMINAL_STATES: dict[int, str] = {s.code: s.outcome for s in STATES.values() if s.outcome}
-
-
-def state_name(code: int) -> str:
-    """``"stoppedForceLimit (6)"`` for a known code, ``"unknown (n)"`` otherwise."""
-    s = STATES.get(code)
-    return f"{s.name if s else 'unknown'} ({code})"
+#: the Controller's state code -> outcome status, for the states that end a campaign
+TERMINAL_STATES: dict[int, str] = CONTROLLER_STATES.terminal
+state_name = CONTROLLER_STATES.name
 
 
 # ---- the scalariser -----------------------------------------------------------------

@@ -171,7 +171,7 @@ def python_steps(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: Lo
         ctrl.check(ctrl.get_real(ctrl_comp, record_vr, n_record, record_buf), "fmi2GetReal", k * h)
         cp.record(k, index, state, list(record_buf), log.rows, 1 if jacobi else 0)
 
-    watch = StatusWatch(status, cp.events, acquired)
+    watch = StatusWatch(status, cp.events, acquired, p.states)
     outcome = Outcome(status="time-limit", message=f"reached stop_time_s = {p.scenario.simulation.stop_time_s:g} s")
     t_c, h_c = ctypes.c_double(0.0), ctypes.c_double(h)
     noise_in = functools.partial(noise.apply_at, bus.c_array, sensor_col, bus.c_array, input_col) if noise else None

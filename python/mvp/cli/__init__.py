@@ -136,6 +136,27 @@ def _fail(message: str, code: int = 2) -> int:
     return code
 
 
+def end_of_run(name: str, o, out: Path, interrupts: Interrupts, problem: str | None, notes=()) -> int:
+    """The end of a ``simulate`` (a campaign, a survey, a sweep) once its results are written: the
+    outcome's line and ``notes`` (e.g. a verdict) on stdout, what went wrong on stderr, and the exit
+    code: 0 for a good ending (:data:`mvp.cosim.campaign.GOOD_ENDINGS`), 1 for another ending or
+    results that could not all be written (``problem``), 128 + the signal when interrupted."""
+    from mvp.cosim.campaign import GOOD_ENDINGS
+    print(f"{name}: {o.status} ({o.message}); {o.simulated_time_s:.3f} s simulated in {o.wall_time_s:.2f} s "
+          f"wall; results in {out}")
+    for note in notes:
+        if note:
+            print(note)
+    if o.status == "interrupted":
+        print(f"mvp: {o.message}; results in {out}", file=sys.stderr)
+        return interrupts.exit_code()
+    if problem:                          # a full disk at the end: what went where
+        return _fail(problem, 1)
+    if o.status not in GOOD_ENDINGS:
+        return _fail(f"{name} ended {o.status}: {o.message}", 1)
+    return 0
+
+
 def _load_master(name: str):
     try:
         return importlib.import_module(MASTERS[name])
@@ -191,7 +212,6 @@ def _check_options(args) -> None:
 
 
 def simulate(args: argparse.Namespace) -> int:
-    from mvp.cosim.campaign import GOOD_ENDINGS
     from mvp.records import Outcome
     from mvp.files import check_results_folder, new_run_id
     from mvp.writer import RunWriter
@@ -299,16 +319,7 @@ def simulate(args: argparse.Namespace) -> int:
         print(report.format_verdict(sc, result.run["verdict"]))
     if result.run.get("adc_clipped_samples"):
         print(f"mvp: warning: the ADC clipped {result.run['adc_clipped_samples']} sensor samples", file=sys.stderr)
-    print(f"{sc.name}: {o.status} ({o.message}); {o.simulated_time_s:.3f} s simulated in {o.wall_time_s:.2f} s "
-          f"wall; results in {out}")
-    if o.status == "interrupted":
-        print(f"mvp: {o.message}; results in {out}", file=sys.stderr)
-        return interrupts.exit_code()
-    if writer.problem:                   # a full disk at the end: what went where
-        return _fail(writer.problem, 1)
-    if o.status not in GOOD_ENDINGS:
-        print(f"mvp: {sc.name} ended {o.status}: {o.message}", file=sys.stderr)
-    return 0 if o.status in GOOD_ENDINGS else 1
+    return end_of_run(sc.name, o, out, interrupts, writer.problem)
 
 
 def _fan_out(*callbacks):

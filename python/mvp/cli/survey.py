@@ -4,11 +4,11 @@ called by :func:`mvp.cli.simulate` once the scenario is checked; the survey itse
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 from mvp import report, stepped_report
-from mvp.cosim.campaign import GOOD_ENDINGS, Plan
+from mvp.cli import end_of_run
+from mvp.cosim.campaign import Plan
 from mvp.cosim.stepped import StepResult, SurveyWriter, run_survey, step_plans
 from mvp.records import IterationRecord, Outcome
 
@@ -69,17 +69,5 @@ def simulate_survey(args: argparse.Namespace, p: Plan, master, interrupts, run: 
         raise
     print()
     print(stepped_report.format_steps(sc, writer.steps))
-    print(f"{sc.name}: {o.status} ({o.message}); {o.simulated_time_s:.3f} s simulated in {o.wall_time_s:.2f} s "
-          f"wall; results in {out}")
     verdict = stepped_report.format_verdicts(sc, stepped_report.survey_verdicts(sc, writer.steps), s.n_steps)
-    if verdict:
-        print(verdict)
-    if o.status == "interrupted":
-        print(f"mvp: {o.message}; results in {out}", file=sys.stderr)
-        return interrupts.exit_code()
-    if writer.problem:
-        print(f"mvp: {writer.problem}", file=sys.stderr)
-        return 1
-    if o.status not in GOOD_ENDINGS:
-        print(f"mvp: {sc.name} ended {o.status}: {o.message}", file=sys.stderr)
-    return 0 if o.status in GOOD_ENDINGS else 1
+    return end_of_run(sc.name, o, out, interrupts, writer.problem, notes=(verdict,))

@@ -4,11 +4,11 @@ called by :func:`mvp.cli.simulate` once the scenario is checked; the sweep itsel
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 from mvp import swept_report
-from mvp.cosim.campaign import GOOD_ENDINGS, Plan
+from mvp.cli import end_of_run
+from mvp.cosim.campaign import Plan
 from mvp.cosim.swept import SweepWriter, analyse, prepare
 from mvp.records import Outcome
 
@@ -52,9 +52,6 @@ def simulate_sweep(args: argparse.Namespace, p: Plan, master, interrupts, run: d
         beyond = writer.entry.get("first_beyond_abort")
         if o.status == "aborted" and beyond:
             o.message += f": the block at {beyond['frequency_Hz']:.4g} Hz was beyond the abort band"
-        if o.status in ("converged", "max-iterations"):
-            o.message = ("the sweep completed" + (", no block beyond a warning band" if o.status == "converged" else
-                                                  ", some blocks beyond a warning band") + f" ({o.message})")
         out = writer.finish(o, None, plots=not args.no_plots)
     except BaseException as exc:
         if not writer.finished:
@@ -65,14 +62,4 @@ def simulate_sweep(args: argparse.Namespace, p: Plan, master, interrupts, run: d
     print()
     if writer.entry is not None:
         print(swept_report.format_sweep(sc, writer.entry))
-    print(f"{sc.name}: {o.status} ({o.message}); {o.simulated_time_s:.3f} s simulated in {o.wall_time_s:.2f} s "
-          f"wall; results in {out}")
-    if o.status == "interrupted":
-        print(f"mvp: {o.message}; results in {out}", file=sys.stderr)
-        return interrupts.exit_code()
-    if writer.problem:
-        print(f"mvp: {writer.problem}", file=sys.stderr)
-        return 1
-    if o.status not in GOOD_ENDINGS:
-        print(f"mvp: {sc.name} ended {o.status}: {o.message}", file=sys.stderr)
-    return 0 if o.status in GOOD_ENDINGS else 1
+    return end_of_run(sc.name, o, out, interrupts, writer.problem)

@@ -54,8 +54,10 @@ from mvp.rig import emulator_for
 __all__ = ["PlantChoice", "resolve_plant", "Plan", "plan", "preflight", "Campaign", "StatusWatch", "RunResult",
            "Log", "GOOD_ENDINGS"]
 
-#: outcome statuses of a campaign that did what the controller intended (exit code 0)
-GOOD_ENDINGS = ("converged", "max-iterations")
+#: outcome statuses of a run that did what the controller intended (exit code 0): the Controller's
+#: converged or every iteration done, the SweepController's sweep completed (with or without blocks
+#: beyond its warning band: the warning band reports, the abort band stops)
+GOOD_ENDINGS = ("converged", "max-iterations", "completed", "completed-with-warnings")
 
 # ---------------------------------------------------------------------------
 # which FMU is the plant
@@ -138,6 +140,8 @@ class Plan:
     #: forces, and for the SweepController its clock (contract.SWEEP_CLOCK: the analysis uses what the
     #: FMU did, not a copy of its clock)
     controller_logged: tuple[str, ...] = contract.CONTROLLER_OUTPUTS
+    #: the controller's state codes and which end the run (read from its model, by the FMU's modelName)
+    states: contract.StateTable = contract.CONTROLLER_STATES
 
     @property
     def log_width(self) -> int:
@@ -170,7 +174,7 @@ def plan(scenario: Scenario, plant: PlantChoice | None = None) -> Plan:
                             plant.fmu.stem if plant.fmu.stem in NOT_PLANTS else physics.stem)
     ctrl = controller_fmu(scenario)
     plant_values = plant_start_values(scenario)
-    n_sensors = 6
+    n_sensors, states = 6, contract.CONTROLLER_STATES
     for field_name, fmu, section in (("plant.fmu", plant.fmu, None), ("controller.fmu", ctrl, "controller.model"),
                                      ("plant.fmu", physics, "plant.parameters")):
         if not fmu.is_file():
@@ -181,6 +185,11 @@ def plan(scenario: Scenario, plant: PlantChoice | None = None) -> Plan:
             raise ScenarioError(scenario.path, field_name, "a readable FMU", f"{fmu}: {exc}") from None
         if section:
             check_parameter_names(scenario, section, md)
+        if section == "controller.model":
+            try:
+                states = contract.controller_states(md.modelName)
+            except ValueError as exc:
+                raise ScenarioError(scenario.path, "controller.fmu", "a controller FMU", str(exc)) from None
         if field_name == "plant.fmu":
             _check_plant_interface(scenario, fmu, md)
         if section == "plant.parameters":
@@ -197,7 +206,8 @@ def plan(scenario: Scenario, plant: PlantChoice | None = None) -> Plan:
              controller_values=controller_values, plant_values=plant_values,
              frequency_Hz=freq, target_amplitude=amp, target_phase_deg=phase,
              window_samples=int(round(scenario.controller.window_s / h)), n_sensors=n_sensors,
-             controller_logged=contract.CONTROLLER_OUTPUTS + (contract.SWEEP_CLOCK if scenario.sweep else ()))
+             controller_logged=contract.CONTROLLER_OUTPUTS + (contract.SWEEP_CLOCK if scenario.sweep else ()),
+             states=states)
     try:
         p.calibration = sensor_calibration.calibration_for(p)
     except ValueError as exc:
@@ -362,9 +372,12 @@ class StatusWatch:
     ``changed`` only when they differ). ``changed`` calls ``on_acquisition(index, state)`` when
     the acquisitions count moved (index: the completed acquisition, from 0), records a
     (time, iteration, state) event in ``events`` when iteration or state moved, and returns the
-    campaign's :class:`Outcome` once the state is terminal (None before)."""
+    campaign's :class:`Outcome` once the state is terminal in ``states``, the controller's own
+    table (:attr:`Plan.states`; None before)."""
 
-    def __init__(self, status, events: list, on_acquisition: Callable[[int, int], None], time_s: float = 0.0):
+    def __init__(self, status, events: list, on_acquisition: Callable[[int, int], None],
+                 states: contract.StateTable, time_s: float = 0.0):
+        self.states = states
         self.last = list(status[:])
         self.events = events
         self.on_acquisition = on_acquisition
@@ -378,9 +391,8 @@ class StatusWatch:
         if (iteration, state) == (previous[0], previous[1]):
             return None
         self.events.append((time_s, iteration, state))
-        if state in contract.TERMINAL_STATES:
-            return Outcome(status=contract.TERMINAL_STATES[state],
-                           message=f"controller state {contract.state_name(state)}")
+        if state in self.states.terminal:
+            return Outcome(status=self.states.terminal[state], message=f"controller state {self.states.name(state)}")
         return None
 
 

@@ -373,7 +373,7 @@ def _loop(p: Plan, cp: Campaign, raw: "_Raw", ctrl: Slave, plnt: Slave, noise, l
 
     # the configuration tick (at initialisation) leaves iteration 0, state 0 (configured) and no
     # acquisition, as the fmpy master reads them
-    watch = StatusWatch([0, 0, 0], cp.events, acquired)
+    watch = StatusWatch([0, 0, 0], cp.events, acquired, p.states)
     outcome = Outcome(status="time-limit",
                       message=f"reached stop_time_s = {p.scenario.simulation.stop_time_s:g} s (libcosim, Jacobi)")
     step_time = 0.0

@@ -130,7 +130,7 @@ def step_with_core(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: 
             return kf, OverflowError("cannot convert float infinity to integer")
         return k1, None
 
-    watch = StatusWatch(status, cp.events, acquired)
+    watch = StatusWatch(status, cp.events, acquired, p.states)
     outcome = Outcome(status="time-limit", message=f"reached stop_time_s = {p.scenario.simulation.stop_time_s:g} s")
     block = stepping_core.BLOCK_STEPS
     handling = StatusChanges(watch.changed, noise)
@@ -164,7 +164,7 @@ def step_with_core(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: 
                     ctrl.check(ctrl.get_real(ctrl_comp, record_vr, n_record, record_buf), "fmi2GetReal", k * h)
                     values = list(record_buf)
                 last = list(snap)
-                if overlap and snap[1] not in contract.TERMINAL_STATES and k < p.n_steps:
+                if overlap and snap[1] not in p.states.terminal and k < p.n_steps:
                     # Paced, or paced by a real-time rig, and the campaign goes on: the status change
                     # (the record: the master's phasors, on_record, summary.json) is handled by a
                     # thread, in order, while the core steps on (in C, without the GIL), so that the
