@@ -157,6 +157,17 @@ def end_of_run(name: str, o, out: Path, interrupts: Interrupts, problem: str | N
     return 0
 
 
+def record_failure(writer, exc: BaseException, interrupts: Interrupts) -> None:
+    """A survey's or a sweep's run that raised ``exc`` before its writer finished: its summary says
+    ``interrupted`` (Ctrl-C and the handled signals) or ``error`` with the exception's text."""
+    from mvp.records import Outcome
+    if writer.finished:
+        return
+    status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "error"
+    writer.finish(Outcome(status=status, message=interrupts.describe() if status == "interrupted" else str(exc)),
+                  None, plots=False)
+
+
 def _load_master(name: str):
     try:
         return importlib.import_module(MASTERS[name])

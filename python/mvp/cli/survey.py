@@ -7,10 +7,10 @@ import argparse
 from typing import Any
 
 from mvp import report, stepped_report
-from mvp.cli import end_of_run
+from mvp.cli import end_of_run, record_failure
 from mvp.cosim.campaign import Plan
 from mvp.cosim.stepped import StepResult, SurveyWriter, run_survey, step_plans
-from mvp.records import IterationRecord, Outcome
+from mvp.records import IterationRecord
 
 __all__ = ["simulate_survey"]
 
@@ -62,10 +62,7 @@ def simulate_survey(args: argparse.Namespace, p: Plan, master, interrupts, run: 
             o.message = interrupts.describe()
         out = writer.finish(o, None, plots=not args.no_plots)
     except BaseException as exc:
-        if not writer.finished:
-            status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "error"
-            writer.finish(Outcome(status=status, message=interrupts.describe() if status == "interrupted"
-                                  else str(exc)), None, plots=False)
+        record_failure(writer, exc, interrupts)
         raise
     print()
     print(stepped_report.format_steps(sc, writer.steps))

@@ -7,10 +7,9 @@ import argparse
 from typing import Any
 
 from mvp import swept_report
-from mvp.cli import end_of_run
+from mvp.cli import end_of_run, record_failure
 from mvp.cosim.campaign import Plan
 from mvp.cosim.swept import SweepWriter, analyse, prepare
-from mvp.records import Outcome
 
 __all__ = ["simulate_sweep"]
 
@@ -54,10 +53,7 @@ def simulate_sweep(args: argparse.Namespace, p: Plan, master, interrupts, run: d
             o.message += f": the block at {beyond['frequency_Hz']:.4g} Hz was beyond the abort band"
         out = writer.finish(o, None, plots=not args.no_plots)
     except BaseException as exc:
-        if not writer.finished:
-            status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "error"
-            writer.finish(Outcome(status=status, message=interrupts.describe() if status == "interrupted"
-                                  else str(exc)), None, plots=False)
+        record_failure(writer, exc, interrupts)
         raise
     print()
     if writer.entry is not None:

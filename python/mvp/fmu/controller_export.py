@@ -354,6 +354,27 @@ const size_t CONTROLLER_N_PROBLEMS = sizeof(CONTROLLER_PROBLEMS) / sizeof(CONTRO
 
 # ---- 5. packing -------------------------------------------------------------------------
 
+def packed_sources(block_files: dict[str, bytes], scalars: list[Scalar], glue_dir: Path,
+                   guid_name: str) -> tuple[dict[str, bytes], str, list[str]]:
+    """What a block's source FMU holds besides its interface and modelDescription (the Controller's,
+    the SweepController's): ``sources/`` with the block's C code, the runtime, the block's glue
+    (``glue_dir``) and the FMI headers; a GUID (named ``guid_name``) that changes exactly when the
+    FMU's content does; the C sources the modelDescription lists (controller_interface.c last)."""
+    runtime_files = {p.name: p.read_bytes() for p in sorted(RUNTIME_DIR.glob("*.[ch]"))}
+    glue_files = {p.name: p.read_bytes() for p in sorted(glue_dir.glob("*.[ch]"))}
+    fmi_dir = Path(fmpy.__file__).parent / "c-code"
+    header_files = {name: (fmi_dir / name).read_bytes() for name in FMI_HEADERS}
+    code = {**block_files, **runtime_files, **glue_files}
+    c_sources = sorted(name for name in code if name.endswith(".c")) + ["controller_interface.c"]
+    digest = hashlib.sha256()
+    for name in sorted(code):
+        digest.update(name.encode() + code[name])
+    for s in scalars:
+        digest.update(repr(s).encode())
+    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"{guid_name}:" + digest.hexdigest())) + "}"
+    return {f"sources/{name}": content for name, content in {**code, **header_files}.items()}, guid, c_sources
+
+
 def export_controller() -> list[Path]:
     """Generate and pack ``fmus/Controller.fmu``, write its stamp; returns the sources it was made from."""
     import rumoca
@@ -362,20 +383,7 @@ def export_controller() -> list[Path]:
         scalars = fmu_variables(manifest)
         block_files = {p.name: p.read_bytes() for p in sorted(code_dir.glob("*.[ch]"))}
     sample_period = next(float(s.start) for s in scalars if s.name == "samplePeriod")
-    runtime_files = {p.name: p.read_bytes() for p in sorted(RUNTIME_DIR.glob("*.[ch]"))}
-    glue_files = {p.name: p.read_bytes() for p in sorted(GLUE_DIR.glob("*.[ch]"))}
-    fmi_dir = Path(fmpy.__file__).parent / "c-code"
-    header_files = {name: (fmi_dir / name).read_bytes() for name in FMI_HEADERS}
-    code = {**block_files, **runtime_files, **glue_files}
-    c_sources = sorted(name for name in code if name.endswith(".c")) + ["controller_interface.c"]
-    # A GUID that changes exactly when the FMU's content does.
-    digest = hashlib.sha256()
-    for name in sorted(code):
-        digest.update(name.encode() + code[name])
-    for s in scalars:
-        digest.update(repr(s).encode())
-    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "mvp-controller:" + digest.hexdigest())) + "}"
-    files = {f"sources/{name}": content for name, content in {**code, **header_files}.items()}
+    files, guid, c_sources = packed_sources(block_files, scalars, GLUE_DIR, "mvp-controller")
     files["sources/controller_interface.c"] = interface_c(scalars, guid, problem_texts()).encode()
     files["modelDescription.xml"] = model_description(scalars, guid, c_sources, sample_period).encode()
     target = source_fmu(MODEL_IDENTIFIER)

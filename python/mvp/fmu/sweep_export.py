@@ -6,20 +6,16 @@ block's inputs, outputs and tunable parameters scalarised, one list for both
 ``modelDescription.xml`` and the runtime's variable table, a byte-reproducible source FMU with
 the runtime ``fmus/runtime`` and its own glue ``fmus/sweep_controller``, and the stamp); the
 generic pieces are that module's (its :class:`~mvp.fmu.controller_export.Scalar`, the input
-starts, the manifest's variables scalarised, the problem texts, the modelDescription and the
-variable table), the block-specific ones are here: the model's name, its Modelica files, its glue
-and which package's parameter problems (``MVP.SweepFunctions``).
+starts, the manifest's variables scalarised, the problem texts, the packed sources and GUID, the
+modelDescription and the variable table), the block-specific ones are here: the model's name,
+its Modelica files, its glue and which package's parameter problems (``MVP.SweepFunctions``).
 ``python -m mvp export SweepController`` (or ``python -m mvp.fmu.sweep_export``) runs it.
 """
 from __future__ import annotations
 
-import hashlib
 import sys
 import tempfile
-import uuid
 from pathlib import Path
-
-import fmpy
 
 from mvp.fmu import controller_export as ce
 from mvp.fmu.packaging import write_fmu
@@ -74,19 +70,7 @@ def export_sweep_controller() -> list[Path]:
         scalars = ce.fmu_variables(manifest, _load_model())
         block_files = {p.name: p.read_bytes() for p in sorted(code_dir.glob("*.[ch]"))}
     sample_period = next(float(s.start) for s in scalars if s.name == "samplePeriod")
-    runtime_files = {p.name: p.read_bytes() for p in sorted(ce.RUNTIME_DIR.glob("*.[ch]"))}
-    glue_files = {p.name: p.read_bytes() for p in sorted(GLUE_DIR.glob("*.[ch]"))}
-    fmi_dir = Path(fmpy.__file__).parent / "c-code"
-    header_files = {name: (fmi_dir / name).read_bytes() for name in ce.FMI_HEADERS}
-    code = {**block_files, **runtime_files, **glue_files}
-    c_sources = sorted(name for name in code if name.endswith(".c")) + ["controller_interface.c"]
-    digest = hashlib.sha256()
-    for name in sorted(code):
-        digest.update(name.encode() + code[name])
-    for s in scalars:
-        digest.update(repr(s).encode())
-    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "mvp-sweep-controller:" + digest.hexdigest())) + "}"
-    files = {f"sources/{name}": content for name, content in {**code, **header_files}.items()}
+    files, guid, c_sources = ce.packed_sources(block_files, scalars, GLUE_DIR, "mvp-sweep-controller")
     interface = _retarget(ce.interface_c(scalars, guid, ce.problem_texts("SweepFunctions")), (
         ('#include "controller_model.h"', '#include "sweep_model.h"'),
         ("The Controller FMU's variables", "The SweepController FMU's variables"),
