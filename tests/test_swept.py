@@ -18,6 +18,7 @@ from mvp.cosim import campaign, swept
 from mvp.cosim.instance import Instance
 from mvp.paths import SCENARIOS_DIR, built_fmu
 from oracles import sweep_clock
+from test_scenario import _dumps
 
 SWEEP = SCENARIOS_DIR / "sweep-2oct.toml"
 
@@ -40,37 +41,8 @@ def _short_sweep(tmp_path: Path, name: str = "short-sweep", **sweep) -> Path:
     data["controller"]["model"]["legDamping"] = 300.0
     data["simulation"]["stop_time_s"] = 8.0
     path = tmp_path / f"{name}.toml"
-    path.write_text(_toml(data))
+    path.write_text(_dumps(data))
     return path
-
-
-def _toml(data: dict, prefix: str = "") -> str:
-    """A small TOML writer for the scenario's tables (numbers, strings, lists, tables, arrays of tables)."""
-    def value(v):
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, list):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        return repr(v)
-    lines, tables = [], []
-    for k, v in data.items():
-        if isinstance(v, dict):
-            tables.append((k, v))
-        elif isinstance(v, list) and v and isinstance(v[0], dict):
-            tables.append((k, v))
-        else:
-            lines.append(f"{k} = {value(v)}")
-    out = "\n".join(lines) + "\n"
-    for k, v in tables:
-        name = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out += f"\n[{name}]\n" + _toml(v, name + ".")
-        else:
-            for row in v:
-                out += f"\n[[{name}]]\n" + _toml(row, name + ".")
-    return out
 
 
 def test_a_short_sweep_through_the_modes_meets_its_bands_through_the_command_line(tmp_path, simplified_fmu,
@@ -165,7 +137,7 @@ def test_the_fmus_single_precision_clock_follows_the_masters_float64_one(sweep_f
                           "warning_phase_deg": 1e5})
     data["simulation"]["stop_time_s"] = 7.0
     path = tmp_path / "clock-sweep.toml"
-    path.write_text(_toml(data))
+    path.write_text(_dumps(data))
     p = campaign.plan(scen.load(path))
     n_rows = int(round(6.5 / p.step_s))
     ck = sweep_clock.clock(p, n_rows)
