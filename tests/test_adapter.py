@@ -13,11 +13,9 @@ import time
 import numpy as np
 import pytest
 from fmpy import read_model_description
-from fmpy.validation import validate_fmu
 
 from mvp.contract import LINK_COUNTERS, MAX_SENSORS, PLATFORM_ACCEL, SENSOR_ACCEL, vector
 from mvp.cosim.instance import FMULog, Instance
-from mvp.paths import source_fmu
 from mvp.rig import Faults, start_emulator
 
 TS = 1e-4                                   # s, the campaign's sample period
@@ -88,9 +86,8 @@ def direct(plant_fmu, forces: np.ndarray, feedback_gain: float = 0.0, params: di
 
 # ---- the FMU itself -----------------------------------------------------------------------
 
-def test_adapter_fmu_is_valid_and_has_the_plant_interface(adapter_fmu, simplified_fmu):
-    assert validate_fmu(str(source_fmu("HardwareAdapter"))) == []
-    assert validate_fmu(str(adapter_fmu)) == []
+def test_adapter_fmu_has_the_plant_interface(adapter_fmu, simplified_fmu):
+    # fmpy's validation of the source and the build: tests/test_fmus.py, as for every FMU
     ours = {v.name: v for v in read_model_description(str(adapter_fmu)).modelVariables}
     plant = {v.name: v for v in read_model_description(str(simplified_fmu)).modelVariables}
     for name in FORCES + OUTPUTS:

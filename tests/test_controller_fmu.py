@@ -10,7 +10,6 @@ import re
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
-from fmpy.validation import validate_fmu
 
 from mvp import model
 from mvp.fmu import controller_export
@@ -52,10 +51,6 @@ def controller_fmu():
     if not path.exists():
         pytest.fail(f"{path} is missing: run `make fmus` (make test does)")
     return path
-
-
-def test_fmpy_validation_finds_no_problem(controller_fmu):
-    assert validate_fmu(str(controller_fmu)) == []
 
 
 def test_interface_is_the_documented_contract(controller_fmu):
