@@ -78,7 +78,10 @@ class Series:
 @dataclass
 class Outcome:
     """How a run ended."""
-    status: str                 # converged | max-iterations | force-limit | stopped | time-limit | error | running
+    # the controller's endings (mvp.contract's state tables: converged, max-iterations, force-limit,
+    # stopped, identification-failed, aborted; a sweep's completed, completed-with-warnings), or
+    # the master's: diverged, time-limit, interrupted, error, starting, running
+    status: str
     message: str = ""
     simulated_time_s: float = 0.0
     wall_time_s: float = 0.0
