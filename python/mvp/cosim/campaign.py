@@ -354,11 +354,22 @@ class Log:
 
     def array(self, n_rows: int) -> np.ndarray:
         """Rows 0 .. n_rows - 1 as one array: the first chunk itself (a view) when they fit in it,
-        else a copy. The log is handed over: a master does not write to it afterwards."""
+        else a copy into which the chunks move one by one, each freed once copied (a 130 s sweep's
+        log, 420 MB, then needs one chunk more, not twice its size). The log is handed over: a
+        master does not read or write it afterwards."""
         if n_rows <= 0:
             return np.zeros((0, self.width))
         self.ensure(n_rows)
-        return np.concatenate(self.chunks)[:n_rows] if len(self.chunks) > 1 else self.chunks[0][:n_rows]
+        if n_rows <= self.chunk_rows:
+            return self.chunks[0][:n_rows]
+        out = np.empty((n_rows, self.width))
+        for i in range(len(self.chunks)):
+            start = i * self.chunk_rows
+            if start < n_rows:
+                out[start:start + self.chunk_rows] = self.chunks[i][:n_rows - start]
+            self.chunks[i] = None
+        self.chunks = []
+        return out
 
 
 # ---------------------------------------------------------------------------
