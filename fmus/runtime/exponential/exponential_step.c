@@ -298,7 +298,6 @@ static fmi2Status mvp_etd_prepare(ModelInstance* m, double h) {
 static fmi2Status mvp_exponential_step(ModelInstance* m, double start, double step) {
     struct MvpExponentialStep* e = m->exponential_step;
     const size_t n = STATE_LEN;
-    m->outputs_settled = false;
     m->time = start;
     if (m->parameters_dirty && mvp_etd_linearise(m) != fmi2OK) return fmi2Error;
     /* one cached step size: fmpy's summed times and libcosim's integer nanoseconds share it */
@@ -336,7 +335,6 @@ static fmi2Status mvp_exponential_step(ModelInstance* m, double start, double st
     if (settled != fmi2OK) return settled;
     memcpy(e->g_previous, g, n * sizeof(double));
     e->have_history = 1;
-    m->outputs_settled = true;             /* the getters need not settle again (mvp.fmu.export) */
     return fmi2OK;
 }
 

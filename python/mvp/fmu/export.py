@@ -316,7 +316,9 @@ def _log_refused_calls(fmu_root: Path) -> None:
 # the prototype (its 18 outputs cost more than its step), 0.2 us in the simplified plant (the
 # largest part of a trial2 step's get/set). After a completed Co-Simulation step the values are
 # settled already (the step ends with settle_assertion_event): they stand until a setter, a
-# reset or the next step. Model Exchange never sets the flag, so its getters settle as before.
+# reset or the next step, which clears the flag before its stages run (a failed step, its state
+# restored, is settled again on the next read). Model Exchange never sets the flag, so its
+# getters settle as before.
 
 #: (what, Rumoca's code, its replacement) in model.h
 _SETTLED_MODEL_H = (
@@ -342,6 +344,10 @@ _SETTLED_MODEL_C = (
     ("initialize_values' flags",
      "m->assertions_initialized=false; m->assertion_failed=false; m->parameters_dirty=true;",
      "m->assertions_initialized=false; m->assertion_failed=false; m->parameters_dirty=true; m->outputs_settled=false;"),
+    ("fmi2DoStep's integration",
+     "    fmi2Status advanced = integrate_dopri5(m, current, step);\n",
+     "    m->outputs_settled = false; /* mvp.fmu.export: the step's stages overwrite the settled values */\n"
+     "    fmi2Status advanced = integrate_dopri5(m, current, step);\n"),
     ("fmi2DoStep's success",
      "        return advanced == fmi2Discard ? fmi2Discard : fmi2Error;\n    }\n    return fmi2OK;\n}\n",
      "        return advanced == fmi2Discard ? fmi2Discard : fmi2Error;\n    }\n"
