@@ -22,7 +22,7 @@ from scipy.io import savemat
 
 from mvp.records import Series
 
-__all__ = ["atomic_write", "write_json", "write_text", "write_series", "write_mat", "read_series", "new_run_id",
+__all__ = ["atomic_write", "write_json", "write_text", "write_npz", "write_series", "write_mat", "read_series", "new_run_id",
            "link_latest", "check_results_folder", "fallback_folder", "no_room", "RESULTS_ROOM_BYTES"]
 
 
@@ -74,6 +74,14 @@ def _json_safe(o: Any) -> Any:
     if hasattr(o, "__dataclass_fields__"):
         return _json_safe({k: getattr(o, k) for k in o.__dataclass_fields__})
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def write_npz(path: Path, arrays: dict) -> None:
+    """``arrays`` as a compressed .npz, atomically."""
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+    atomic_write(Path(path), write)
 
 
 def write_series(path: Path, series: Series) -> None:

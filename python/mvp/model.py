@@ -268,6 +268,15 @@ def state_space(p: Platform):
     return control.ss(A, B, Cout, D)
 
 
+def controller_sensor_map(fmu: str | Path | None, controller_values: dict) -> np.ndarray:
+    """The controller's least-squares map (:func:`sensor_to_dof`, 6 x the channels in use) for the
+    layout its start values give (``nSensors``, ``sensorPosition[..]``, ``sensorDirection[..]``:
+    the channel count and calibration a scenario gives the controller), over ``fmu``'s defaults."""
+    layout = {k: v for k, v in controller_values.items()
+              if k == "nSensors" or k.startswith(("sensorPosition[", "sensorDirection["))}
+    return sensor_to_dof(load_platform(fmu, **layout))
+
+
 def load_platform(fmu: str | Path | None = None, **overrides) -> Platform:
     """The platform as defined in Modelica, with scenario ``overrides`` (SI units).
 

@@ -181,10 +181,7 @@ def _sensor_to_dof(p):
     built."""
     try:
         from mvp import model
-        values = p.controller_values
-        layout = {k: v for k, v in values.items() if k == "nSensors" or k.startswith(("sensorPosition[",
-                                                                                        "sensorDirection["))}
-        return model.sensor_to_dof(model.load_platform(p.physics_fmu, **layout))
+        return model.controller_sensor_map(p.physics_fmu, p.controller_values)
     except Exception:          # the figure then shows the true acceleration only
         return None
 
@@ -398,7 +395,7 @@ def measure_frf(args: argparse.Namespace) -> int:
     import numpy as np
     from mvp import frf, model
     from mvp.cosim.openloop import measure_frf as run
-    from mvp.files import atomic_write, check_results_folder, new_run_id, write_json
+    from mvp.files import check_results_folder, new_run_id, write_json, write_npz
     interrupts = Interrupts().install()
     try:
         if args.out.exists() and not args.out.is_dir():
@@ -433,11 +430,7 @@ def measure_frf(args: argparse.Namespace) -> int:
         arrays = dict(frequency_Hz=result.frequency_Hz, accel_per_force=result.accel_per_force,
                       coherence=result.coherence, condition=result.condition,
                       true_accel_per_force=result.true_accel_per_force)
-
-        def savez(tmp: Path) -> None:
-            with open(tmp, "wb") as fh:
-                np.savez_compressed(fh, **arrays)
-        atomic_write(out / "frf.npz", savez)
+        write_npz(out / "frf.npz", arrays)
         write_json(out / "summary.json", {"scenario": sc.name, "plant_fmu": str(p.plant.fmu),
                                           "status": "clipped" if result.adc_clipped else "measured",
                                           "adc_clipped": result.adc_clipped,

@@ -48,7 +48,7 @@ import numpy as np
 
 from mvp import contract, model, sweep_values
 from mvp.cosim.campaign import Plan, preflight
-from mvp.files import atomic_write, write_text
+from mvp.files import write_npz, write_text
 from mvp.records import Series
 from mvp.scenario import ScenarioError
 from mvp.writer import RunWriter
@@ -158,9 +158,7 @@ def analyse(p: Plan, series: Series) -> BlockAnalysis:
     m = len(ids)
     starts = np.searchsorted(block, ids, side="left")   # the FMU's block index never decreases
     ends = np.searchsorted(block, ids, side="right") - 1
-    v = p.controller_values
-    layout = {k: x for k, x in v.items() if k == "nSensors" or k.startswith(("sensorPosition[", "sensorDirection["))}
-    to_dof = model.sensor_to_dof(model.load_platform(p.controller_fmu, **layout))      # 6 x channels in use
+    to_dof = model.controller_sensor_map(p.controller_fmu, p.controller_values)      # 6 x channels in use
     # ticks 1 + lag .. the last row, as slices (no copy of the log); ticks outside a judged block go to bin m
     ticks = slice(1 + lag, len(series))
     rows = slice(1, len(series) - lag)
@@ -216,13 +214,8 @@ class SweepWriter(RunWriter):
         text = swept_report.format_sweep(self.scenario, self.entry) + "\n"
         arrays = self.arrays
 
-        def savez(d: Path) -> None:
-            def write(tmp: Path) -> None:
-                with open(tmp, "wb") as fh:
-                    np.savez_compressed(fh, **arrays)
-            atomic_write(d / "series.npz", write)
-
-        files: list = [("table.txt", lambda d: write_text(d / "table.txt", text)), ("series.npz", savez)]
+        files: list = [("table.txt", lambda d: write_text(d / "table.txt", text)),
+                       ("series.npz", lambda d: write_npz(d / "series.npz", arrays))]
         if plots and len(arrays["frequency_Hz"]):
             def figure(d: Path) -> list[Path]:
                 from mvp import plots as _plots, swept_plots
