@@ -8,26 +8,28 @@ process:
 1. plain runs through the compiled stepping core (the master's one loop, what
    ``make simulate`` uses), ``--repeat`` times; the fastest is reported (the
    machine is shared: timings are noisy); wall time split into setup (loading
-   and initialising the FMUs) and stepping;
-2. profiled runs of the core (``profile=True``), in the same rounds: the
-   core's own clock around every FMI call, less the cost of a clock read,
-   gives the FMUs' own work in the loop itself: each ``fmi2DoStep`` and the
-   data exchange (``fmi2SetReal``, ``fmi2GetReal``, ``fmi2GetInteger``); the
-   rest of that run's stepping time (without the clocks' cost) is the master's
-   overhead, measured in the same run, under the same load. The fastest
-   profiled run is taken, and the fastest plain core run's stepping time is
-   split in its proportions (the per-step line);
-3. the core alone: the same number of steps with FMI functions that do nothing
-   (``mvp_core_null_*``), the noise and ADC included: the loop's own cost;
+   and initialising the FMUs), the time inside the core's C calls
+   (``SteppingCore.in_core_s``: the FMUs and the C loop) and the rest, the
+   master's Python (between the core's blocks, at each acquisition: the noise's
+   draws, the records and their phasors; the end of the run);
+2. the core alone: the same number of steps with FMI functions that do nothing
+   (``mvp_core_null_*``), the noise and ADC included, writing a log as large:
+   the C loop's own cost. The master's overhead is (1)'s Python plus this,
+   both measured without a clock inside the loop;
+3. profiled runs of the core (``profile=True``), in the same rounds: the
+   core's own clock around every FMI call, less the clock read each interval
+   holds, gives each ``fmi2DoStep`` and the data exchange (``fmi2SetReal``,
+   ``fmi2GetReal``, ``fmi2GetInteger``); the FMUs' work in the plain run (its
+   time inside the core less the C loop) is split in these proportions. The
+   profiled run's own residual (its stepping time less the timed calls and the
+   two clock reads each timed call adds) is printed as a cross-check of the
+   master's overhead, with the clock reads profiling measurably added;
 4. the FMUs' work behind the data exchange measured from outside: each call as
-   the loop makes it minus the same call with no variables (the bare ctypes
-   call), on fresh instances.
+   the loop makes it (setters before a step, getters after it) minus the same
+   call with no variables (the bare ctypes call), on fresh instances.
 
-The master's overhead is the rest of the stepping time: the loop in C (a row
-copy, the noise and ADC, the status check per step), the Python between blocks
-and at each acquisition (the master's own phasors). The Python loop earlier
-benchmarks timed beside the core is no longer product: it is the tests'
-reference (``tests/oracles/python_loop.py``), not timed here.
+The Python loop earlier benchmarks timed beside the core is no longer product:
+it is the tests' reference (``tests/oracles/python_loop.py``), not timed here.
 
 ``--realtime F`` also runs the campaign paced at F simulated seconds per wall
 second (F = 1: true real time, 11 s for trial2) and prints the core's timing
@@ -76,22 +78,22 @@ _EXCHANGE_CALLS_PER_STEP = 5
 
 def exchange_work_s(scenario, choice, calls: int = 20000) -> float:
     """The FMUs' own work, per step (s), in serving one step's exchange calls: each call as the
-    loop makes it minus the same call with zero variables (the bare ctypes call)."""
+    loop makes it minus the same call with zero variables (the bare ctypes call). In the loop's
+    order: the setters before a step, the getters after a completed one (a plant's outputs stand
+    settled from its step until a setter)."""
     plant = Instance("plant", choice.fmu, scenario_values.plant_start_values(scenario))
     ctrl = Instance("controller", controller_fmu(scenario), scenario_values.controller_start_values(scenario))
     try:
         buf = (ctypes.c_double * len(contract.PLANT_OUTPUTS))()
         ibuf = (ctypes.c_int * len(contract.CONTROLLER_STATUS))()
-        for inst in (plant, ctrl):
-            inst.do_step(inst.c, ctypes.c_double(0.0), ctypes.c_double(scenario.simulation.step_s), ctypes.c_int(1))
-        loop_calls = [(f, inst.c, inst.refs(names), len(names), b) for f, inst, names, b in (
-            (plant.set_real, plant, contract.PLANT_INPUTS, buf),
-            (plant.get_real, plant, contract.plant_outputs_read(campaign.plan(scenario, choice).n_sensors), buf),
-            (ctrl.set_real, ctrl, contract.CONTROLLER_INPUTS, buf),
-            (ctrl.get_real, ctrl, contract.CONTROLLER_OUTPUTS, buf),
-            (ctrl.get_integer, ctrl, contract.CONTROLLER_STATUS, ibuf))]
-        total = 0.0
-        for f, c, vr, n, b in loop_calls:
+        setters = [(plant.set_real, plant, contract.PLANT_INPUTS, buf),
+                   (ctrl.set_real, ctrl, contract.CONTROLLER_INPUTS, buf)]
+        getters = [(plant.get_real, plant, contract.plant_outputs_read(campaign.plan(scenario, choice).n_sensors), buf),
+                   (ctrl.get_real, ctrl, contract.CONTROLLER_OUTPUTS, buf),
+                   (ctrl.get_integer, ctrl, contract.CONTROLLER_STATUS, ibuf)]
+
+        def work(f, inst, names, b) -> float:
+            c, vr, n = inst.c, inst.refs(names), len(names)
             times = []
             for size in (ctypes.c_size_t(n), ctypes.c_size_t(0)):
                 best = float("inf")
@@ -101,8 +103,12 @@ def exchange_work_s(scenario, choice, calls: int = 20000) -> float:
                         f(c, vr, size, b)
                     best = min(best, (time.perf_counter() - t0) / calls)
                 times.append(best)
-            total += max(0.0, times[0] - times[1])
-        return total
+            return max(0.0, times[0] - times[1])
+
+        total = sum(work(*call) for call in setters)
+        for inst in (plant, ctrl):
+            inst.do_step(inst.c, ctypes.c_double(0.0), ctypes.c_double(scenario.simulation.step_s), ctypes.c_int(1))
+        return total + sum(work(*call) for call in getters)
     finally:
         plant.close()
         ctrl.close()
@@ -129,48 +135,57 @@ def run(name: str = "trial2", plant: str | None = None, repeat: int = 3, realtim
             wall, r = _timed_run(sc, choice, profile=profiled)
             if loop not in best or wall < best[loop][0]:
                 best[loop] = (wall, r)
-    # the FMUs' own work, timed inside the core (the clock's own cost taken off each timed call), and
-    # the master's overhead, both from the same profiled run: a load change between runs cannot move
-    # work from one to the other. The plain runs' stepping time is split in the same proportions.
-    wall_p, prof = best.pop("core-profiled")
-    steps_p = max(1, prof.outcome.steps)
-    timer = clock * (_EXCHANGE_CALLS_PER_STEP + 2) * steps_p          # what the clocks added to the run
-    fmu_p = {k: max(0.0, v - clock * steps_p) for k, v in prof.outcome.fmu_time_s.items()}
-    exchange_p = max(0.0, prof.outcome.exchange_time_s - _EXCHANGE_CALLS_PER_STEP * clock * steps_p)
-    stepping_p = max(1e-9, wall_p - timer - prof.outcome.setup_time_s)
-    overhead_p = max(0.0, stepping_p - sum(fmu_p.values()) - exchange_p)
-    differential = exchange_work_s(sc, choice) * steps_p if not choice.rig else 0.0
-    loop_alone = min(stepping_core.loop_alone_s(steps_p, campaign.plan(sc, choice).noise(),
+    # The master's overhead, measured directly in the plain run (no clock inside its loop): the Python
+    # between the core's blocks and at the end (its stepping time outside the core's C calls), plus the
+    # C loop's own cost (the same steps with FMI functions that do nothing, writing a log as large).
+    # The rest of the time inside the core is the FMUs' work, split in the profiled run's proportions.
+    ref = best["core"][1]
+    steps = max(1, ref.outcome.steps)
+    loop_alone = min(stepping_core.loop_alone_s(steps, campaign.plan(sc, choice).noise(),
                                                 jacobi=sc.simulation.coupling == "jacobi")
                      for _ in range(3))
+    # profiled: each timed call's interval holds about one clock read (the end of the first, the start
+    # of the second), the other read of its pair lies outside it: 2 reads a timed call added to the run
+    wall_p, prof = best.pop("core-profiled")
+    steps_p = max(1, prof.outcome.steps)
+    timed_calls = (_EXCHANGE_CALLS_PER_STEP + 2) * steps_p
+    fmu_p = {k: max(0.0, v - clock * steps_p) for k, v in prof.outcome.fmu_time_s.items()}
+    exchange_p = max(0.0, prof.outcome.exchange_time_s - _EXCHANGE_CALLS_PER_STEP * clock * steps_p)
+    stepping_p = max(1e-9, wall_p - prof.outcome.setup_time_s - 2 * clock * timed_calls)
+    residual_p = max(0.0, stepping_p - sum(fmu_p.values()) - exchange_p)     # the cross-check
+    differential = exchange_work_s(sc, choice) * steps_p if not choice.rig else 0.0
 
-    wall_c, ref = best["core"]
-    scale = max(1e-9, wall_c - ref.outcome.setup_time_s) / stepping_p      # the plain core run's load
-    fmu = {k: v * scale for k, v in fmu_p.items()}
-    exchange = exchange_p * scale
+    in_fmus = max(0.0, ref.outcome.core_time_s - loop_alone)        # the plain run's FMU work
+    share = in_fmus / max(1e-9, sum(fmu_p.values()) + exchange_p)
+    fmu = {k: v * share for k, v in fmu_p.items()}
+    exchange = exchange_p * share
     loops = {}
     for loop, (wall, r) in best.items():
-        steps = r.outcome.steps
         setup = r.outcome.setup_time_s
         stepping = wall - setup
-        overhead = overhead_p * scale          # the profiled run's overhead at the plain run's load
-        loops[loop] = {"status": r.outcome.status, "iterations": len(r.records), "steps": steps,
+        python = max(0.0, stepping - r.outcome.core_time_s)
+        overhead = python + loop_alone * r.outcome.steps / steps
+        loops[loop] = {"status": r.outcome.status, "iterations": len(r.records), "steps": r.outcome.steps,
                        "simulated_s": r.outcome.simulated_time_s, "wall_s": wall, "setup_s": setup,
                        "stepping_s": stepping, "sim_s_per_wall_s": r.outcome.simulated_time_s / wall,
+                       "in_core_s": r.outcome.core_time_s, "master_python_s": python,
                        "master_overhead_s": overhead, "master_overhead_fraction": overhead / wall}
-    loops["core"]["profiled"] = {"wall_s": wall_p, "clock_cost_s": timer, "stepping_s": stepping_p,
-                                 "fmu_dostep_s": fmu_p, "fmu_exchange_s": exchange_p, "master_overhead_s": overhead_p,
-                                 "master_overhead_fraction_of_stepping": overhead_p / stepping_p}
-    ref = best["core"][1]
+    loops["core"]["profiled"] = {"wall_s": wall_p, "clock_cost_s": 2 * clock * timed_calls, "stepping_s": stepping_p,
+                                 "fmu_dostep_s": fmu_p, "fmu_exchange_s": exchange_p, "master_residual_s": residual_p,
+                                 "master_residual_fraction_of_stepping": residual_p / stepping_p,
+                                 # what profiling added, in clock reads a step (2 a timed call: 14 expected)
+                                 "added_clock_reads_per_step": (wall_p - prof.outcome.setup_time_s
+                                                                - loops["core"]["stepping_s"] * steps_p / steps)
+                                 / (clock * steps_p)}
     out = {
         "scenario": sc.name, "plant": choice.fmu.name, "coupling": sc.simulation.coupling,
         "step_s": sc.simulation.step_s, "noise": sc.noise.enabled, "repeat": repeat,
         "status": ref.outcome.status, "iterations": len(ref.records), "steps": ref.outcome.steps,
         "simulated_s": ref.outcome.simulated_time_s,
         "fmu_dostep_s": fmu, "fmu_exchange_work_s": exchange,
-        "fmu_exchange_work_differential_s": differential * ref.outcome.steps / steps_p,
+        "fmu_exchange_work_differential_s": differential * steps / steps_p,
         "clock_read_s": clock,
-        "core_loop_alone_s": loop_alone * ref.outcome.steps / steps_p,
+        "core_loop_alone_s": loop_alone,
         "loops": loops,
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
     }
@@ -225,14 +240,17 @@ def _per_step(r: dict, loop: str, label: str) -> str:
     scale = lp["steps"] / max(1, r["steps"])
     split = ", ".join(f"{k} doStep {v * scale * us:.1f} us" for k, v in r["fmu_dostep_s"].items())
     fmus = (sum(r["fmu_dostep_s"].values()) + r["fmu_exchange_work_s"]) * scale * us
-    what = "the C loop, the Python between blocks and at the end; split as in the profiled run"
+    python, c_loop = lp["master_python_s"] * us, r["core_loop_alone_s"] * scale * us
     return (f"  {label:<18s}{lp['wall_s'] * us:.1f} us = FMUs {fmus:.1f} us ({split}, serving get/set "
-            f"{r['fmu_exchange_work_s'] * scale * us:.1f} us) + master {lp['master_overhead_s'] * us:.1f} us "
-            f"({100 * lp['master_overhead_fraction']:.0f} % of the wall time: {what})")
+            f"{r['fmu_exchange_work_s'] * scale * us:.1f} us) + master {lp['master_overhead_s'] * us:.2f} us "
+            f"({100 * lp['master_overhead_fraction']:.1f} % of the wall time: the Python between the core's blocks "
+            f"and at the end {python:.2f} us, the C loop {c_loop:.2f} us) + setup "
+            f"{lp['setup_s'] * us:.2f} us")
 
 
 def format_figures(r: dict) -> str:
     core = r["loops"]["core"]
+    prof = core["profiled"]
     us = 1e6 / max(1, r["steps"])
     ok_wall = "yes" if core["wall_s"] < GOAL_WALL_S else "NO"
     ok_over = "yes" if core["master_overhead_fraction"] <= GOAL_OVERHEAD else "NO"
@@ -250,9 +268,11 @@ def format_figures(r: dict) -> str:
         f"  FMUs, outside     serving get/set as call(n) - call(0): "
         f"{r['fmu_exchange_work_differential_s'] * us:.1f} us (inside the core: "
         f"{r['fmu_exchange_work_s'] * us:.1f} us, clock read {r['clock_read_s'] * 1e9:.0f} ns taken off)",
-        f"  the core alone    {r['core_loop_alone_s'] * us * 1e3:.0f} ns per step with FMUs that do nothing (row copy, noise "
-        f"and ADC, 7 calls through pointers, status check, blocks): the rest of its master overhead is the "
-        f"campaign's Python (records, the end of the run)",
+        f"  the core alone    {r['core_loop_alone_s'] * us * 1e3:.0f} ns per step in C with FMUs that do nothing (row "
+        f"copy into a fresh log, noise and ADC, 7 calls through pointers, status check): the master's C loop",
+        f"  cross-check       the profiled run's residual (its stepping time less the timed FMI calls and 2 clock "
+        f"reads a timed call): {100 * prof['master_residual_fraction_of_stepping']:.1f} % of its stepping time; "
+        f"profiling added {prof['added_clock_reads_per_step']:.0f} clock reads a step",
         f"  goals             wall < {GOAL_WALL_S:g} s: {ok_wall}; master overhead <= {100 * GOAL_OVERHEAD:.0f} %: "
         f"{ok_over}; speed >= {GOAL_SPEED:g}x: {ok_speed}",
     ]
@@ -279,21 +299,25 @@ def composite_host_row(name: str = "trial2", steps: int = 5000) -> str:
             f"step; libcosim / fmpy = {b / a:.2f} (goal <= 2)")
 
 
-def prototype_row(name: str = "trial2", prototype: str = "trial2-prototype") -> str:
+def prototype_row(name: str = "trial2", prototype: str = "trial2-prototype", repeat: int = 2) -> str:
     """The trial2 campaign on the virtual prototype (its default effects: scenarios/trial2-prototype.toml)
-    beside the same campaign on the simplified plant, one run each through the stepping core, one after
-    the other in this process, with the load average (issue 24's goal: prototype / simplified <= 3 per
-    step; the prototype's exponential Co-Simulation step evaluates the model once per step)."""
-    walls = {}
-    for label, scenario_name in (("simplified", name), ("prototype", prototype)):
-        sc = scen.load(scenario_name)
-        wall, r = _timed_run(sc, resolve_plant(sc.plant.fmu))
-        walls[label] = (wall, r.outcome.simulated_time_s, r.outcome.steps)
+    beside the same campaign on the simplified plant through the stepping core, alternating, the
+    fastest of ``repeat`` runs each, in this process, with the load average (issue 24's goal:
+    prototype / simplified <= 3 per step; the prototype's exponential Co-Simulation step evaluates
+    the model once per step)."""
+    walls: dict[str, tuple[float, float, int]] = {}
+    for _ in range(max(1, repeat)):           # alternating: both see about the same load
+        for label, scenario_name in (("simplified", name), ("prototype", prototype)):
+            sc = scen.load(scenario_name)
+            wall, r = _timed_run(sc, resolve_plant(sc.plant.fmu))
+            if label not in walls or wall < walls[label][0]:
+                walls[label] = (wall, r.outcome.simulated_time_s, r.outcome.steps)
     (ws, ss, ns), (wp, sp, npr) = walls["simplified"], walls["prototype"]
-    return (f"{name} campaign: SimplifiedPlant {ws:.2f} s wall for {ss:.2f} s simulated ({1e6 * ws / max(1, ns):.1f} us "
-            f"per step), VirtualPrototype ({prototype}, every effect on) {wp:.2f} s wall for {sp:.2f} s simulated "
-            f"({1e6 * wp / max(1, npr):.1f} us per step); prototype / simplified = {wp / ws:.1f} in wall time, "
-            f"{(wp / max(1, npr)) / (ws / max(1, ns)):.1f} per step (goal <= 3); load {os.getloadavg()[0]:.1f}")
+    return (f"{name} campaign (fastest of {max(1, repeat)} each): SimplifiedPlant {ws:.2f} s wall for {ss:.2f} s "
+            f"simulated ({1e6 * ws / max(1, ns):.1f} us per step), VirtualPrototype ({prototype}, every effect on) "
+            f"{wp:.2f} s wall for {sp:.2f} s simulated ({1e6 * wp / max(1, npr):.1f} us per step); prototype / "
+            f"simplified = {wp / ws:.1f} in wall time, {(wp / max(1, npr)) / (ws / max(1, ns)):.1f} per step "
+            f"(goal <= 3); load {os.getloadavg()[0]:.1f}")
 
 
 def command(scenario="trial2", plant=None, repeat=3, realtime=None, rig_runs=0, lead=None, factor=None, json_path=None, no_libcosim=False, no_live=False, no_prototype=False) -> int:

@@ -89,5 +89,6 @@ class Outcome:
     setup_time_s: float = 0.0   # loading and initialising the FMUs
     fmu_time_s: dict[str, float] = field(default_factory=dict)   # doStep wall time per FMU, if measured
     exchange_time_s: float = 0.0   # fmi2Get/SetReal/Integer wall time (inside the FMUs + ctypes), if measured
+    core_time_s: float = 0.0   # wall time inside the stepping core's C calls (the FMUs and the C loop)
 
 

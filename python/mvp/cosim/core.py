@@ -41,7 +41,7 @@ import numpy as np
 
 from mvp.contract import MAX_SENSORS
 from mvp.interrupts import Interrupts
-from mvp.cosim.campaign import LOG_COLUMNS
+from mvp.cosim.campaign import LOG_COLUMNS, Log
 from mvp.paths import BUILD_DIR
 from mvp.noise import AccelerometerNoise
 
@@ -163,9 +163,11 @@ def clock_cost_s(reads: int = 200_000) -> float:
 
 
 def loop_alone_s(steps: int, noise: AccelerometerNoise | None, jacobi: bool = False, width: int = 0) -> float:
-    """Wall time (s) of ``steps`` steps of the core with FMI functions that do nothing: the loop's
-    own cost (the row copy, the noise and ADC, seven calls through pointers, the status check,
-    the blocks' Python), for the benchmark."""
+    """Seconds spent in the core's C calls over ``steps`` steps with FMI functions that do nothing:
+    the C loop's own cost (the row copy into a campaign's :class:`~mvp.cosim.campaign.Log` of that
+    many rows, fresh memory as in a run; the noise and ADC; seven calls through pointers; the status
+    check), for the benchmark. The Python between the blocks (the noise's draws among it) is not
+    in it: a campaign's own Python is timed in the campaign itself (:attr:`SteppingCore.in_core_s`)."""
     lib = library()
 
     class _Null:                                 # an "instance" whose FMI functions do nothing
@@ -183,13 +185,13 @@ def loop_alone_s(steps: int, noise: AccelerometerNoise | None, jacobi: bool = Fa
                       (_Null, vr_in, input_col if noise else sensor_col, vr6, force_col),
                       jacobi=jacobi, h=1e-4, status=status, status_vr=status_vr, noise=noise, sensor_col=sensor_col,
                       input_col=input_col)
-    rows = np.zeros((BLOCK_STEPS, width))
-    t0 = time.perf_counter()
+    log = Log(width)
     k = 0
     while k < steps:
-        k = sc.run(k, min(steps, k + BLOCK_STEPS), rows.ctypes.data, [0, 0, 0])
+        chunk, j = log.chunk(k)
+        k = sc.run(k, min(steps, k + BLOCK_STEPS, k + len(chunk) - j), chunk.ctypes.data + 8 * width * j, [0, 0, 0])
     sc.close()
-    return time.perf_counter() - t0
+    return sc.in_core_s
 
 
 def _address(f) -> int:
@@ -284,6 +286,7 @@ class SteppingCore:
             c.lateness_us = self.lateness.ctypes.data_as(ctypes.POINTER(ctypes.c_float))
             c.lateness_len = steps
         self._ptr = ctypes.byref(c)
+        self.in_core_s = 0.0     # wall time inside mvp_core_run (the FMUs and the C loop), for the benchmark
 
     # ---- stepping ----------------------------------------------------------------
 
@@ -300,7 +303,9 @@ class SteppingCore:
             c.noise_values = ctypes.cast(feed.values.ctypes.data, _f64p)
             c.noise_len, c.noise_next = len(feed.values), feed.next
             before = c.clipped
+        t0 = time.perf_counter()
         k = self.lib.mvp_core_run(self._ptr, k0, k1, rows_address)
+        self.in_core_s += time.perf_counter() - t0
         if feed is not None:
             feed.next = c.noise_next
             self.noise.clipped += c.clipped - before

@@ -193,6 +193,7 @@ def step_with_core(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: 
             handling.stop()
         chunk, j = log.chunk(k)                                 # row k = outputs at t_k
         ctypes.memmove(chunk.ctypes.data + j * row_bytes, bus_addr, row_bytes)
+        outcome.core_time_s = core.in_core_s
         if profile:
             outcome.fmu_time_s, outcome.exchange_time_s = core.profile_times()
         return outcome, k + 1, k, core.timing()
