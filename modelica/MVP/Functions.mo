@@ -124,33 +124,6 @@ package Functions "Geometry, Jacobian and matrices of the platform at a given po
     end for;
   end legMassMatrix;
 
-  function legCentripetal "Generalised force of the legs' inertia from the centripetal acceleration of the upper joints"
-    // sum_i [E, -skew(r_i)]' m_leg,i (omega x (omega x r_i)), the last term of eq. (4)
-    input Real r[6, 3] "upper joints relative to O, in {B} (m)";
-    input Real b[6, 3] "base joints relative to O, in {B} (m)";
-    input Real omega[3](each unit = "rad/s");
-    input Real rodMass(unit = "kg");
-    input Real actuatorMass(unit = "kg");
-    input Real rodCentreDistance(unit = "m");
-    input Real actuatorCentreDistance(unit = "m");
-    input Real rodInertia(unit = "kg.m2");
-    input Real actuatorInertia(unit = "kg.m2");
-    output Real h[6];
-  protected
-    Real ri[3];
-    Real Jq[3, 6];
-    Real mLeg[3, 3];
-  algorithm
-    h := zeros(6);
-    for i in 1:6 loop
-      ri := row3(r, i);
-      Jq := jointJacobian(ri);
-      mLeg := legEffectiveMass(ri - row3(b, i), rodMass, actuatorMass, rodCentreDistance,
-        actuatorCentreDistance, rodInertia, actuatorInertia);
-      h := h + transpose(Jq)*(mLeg*cross(omega, cross(omega, ri)));
-    end for;
-  end legCentripetal;
-
   function legSpringMatrix "Generalised stiffness (or damping) of six identical axial legs: k*J'*J (eqs. 5-6)"
     input Real k "axial stiffness (N/m) or damping (N.s/m) of one leg";
     input Real J[6, 6] "actuator Jacobian";
@@ -342,10 +315,13 @@ package Functions "Geometry, Jacobian and matrices of the platform at a given po
   annotation(Documentation(info = "<html>
 <p>The platform's geometry and matrices at a given pose, shared by the plants and the
 controller's own model: joint points, the actuator Jacobian J (eq. 2, leg length rates = J q'),
-the rigid-body and leg mass matrices (eq. 3), the legs' centripetal terms (eq. 4), K and C
-(eqs. 5&ndash;6), rotations for X-Y-Z fixed angles, the accelerometer positions, directions and
-sensor matrix, and a 6x6 inverse (Gauss&ndash;Jordan with partial pivoting). SI units throughout
-(m, rad, kg, kg.m2, N/m, N.s/m); vectors and points in the frames each function names.</p>
+the rigid-body and leg mass matrices (eq. 3), K and C (eqs. 5&ndash;6), rotations for X-Y-Z
+fixed angles, the accelerometer positions, directions and sensor matrix, and a 6x6 inverse
+(Gauss&ndash;Jordan with partial pivoting). SI units throughout (m, rad, kg, kg.m2, N/m, N.s/m);
+vectors and points in the frames each function names.</p>
+<p>What is evaluated at every step of a plant is written as equations there instead (the
+virtual prototype's J, leg lengths, leg mass matrix and the legs' centripetal terms of eq. 4):
+the generated C of a function copies its whole result at every element it assigns.</p>
 <p>Written for both Rumoca C targets: element loops instead of array slices, outputs assigned
 whole before any element, Real literals in Real arrays, qualified calls (Functions.skew).</p>
 </html>"));

@@ -136,6 +136,23 @@ protected
   Real inertiaCom[3, 3](each unit = "kg.m2") "body inertia about its centre of mass, in {B}";
   Real inertiaO[3, 3](each unit = "kg.m2") "body inertia about O, in {B}";
   Real massCurrent[6, 6] "mass matrix at the current pose";
+  // The legs' inertia (eqs. 3-4) leg by leg as scalar equations (the generated C of a function
+  // that sums 6x6 matrices over the legs copies them at every step of the sum). Leg i's effective
+  // mass at its upper joint is mT_i (E - n n') + mA_i n n' (Functions.legEffectiveMass), so its
+  // share of M, Jq' m_leg Jq with Jq = [E, -skew(r_i)], is mT_i Jq'Jq + (mA_i - mT_i) j_i j_i',
+  // j_i = row i of J: summed, M_legs = [T E, -skew(w); skew(w), tr(Q) E - Q] + J' diag(mA - mT) J
+  // with T = sum mT_i, w = sum mT_i r_i, Q = sum mT_i r_i r_i'.
+  Real legTransverseMass[6](each unit = "kg") "mT_i, with the leg's mass deviation";
+  Real legMassExcess[6](each unit = "kg") "mA_i - mT_i: axial (the rod's share) less transverse";
+  Real weightedJacobian[6, 6] "row i of J times legMassExcess[i]";
+  Real weightedArm[6, 3] "row i of arm times legTransverseMass[i] (kg.m)";
+  Real armMoment[3, 3](each unit = "kg.m2") "Q = sum mT_i r_i r_i'";
+  Real armCentre[3] "w = sum mT_i r_i (kg.m)";
+  // the legs' centripetal term (the last of eq. 4, with the nominal leg masses and the rods moving
+  // with the upper joints): sum_i Jq_i' v_i = sum_i [v_i; r_i x v_i], v_i = m_leg,i (omega x (omega x r_i))
+  Real jointCentripetal[6, 3](each unit = "m/s2") "omega x (omega x r_i), in {B}";
+  Real legCentripetalForce[6, 3](each unit = "N") "v_i";
+  Real legCentripetalMoment[6, 3](each unit = "N.m") "r_i x v_i";
   Real velocityTerms[6] "gyroscopic, centripetal and leg centripetal terms";
   Real generalisedForce[6] "right-hand side of M(q)*accel = generalisedForce";
   Real accelFirst[6] "M0^-1 * generalisedForce";
@@ -153,8 +170,20 @@ equation
   R = Functions.rotationXYZ(angles);
   arm = Functions.rotateRows(R, upperJoint);
   base = PrototypeEffects.movedBaseJoints(baseJoint, height, seismicBase.displacement, position);
-  J = Functions.jacobian(arm, base);
-  legLength = Functions.legLengths(arm, base);
+  // J (eq. 2: row i = [n_i', (r_i x n_i)'], n_i the unit vector of leg i from its base joint to its
+  // upper joint) and the leg lengths, as scalar equations: the generated C of Functions.jacobian
+  // and legLengths copies the whole result at every element it assigns, which cost more than the
+  // rest of the mechanics
+  for i in 1:6 loop
+    legLength[i] = sqrt((arm[i, 1] - base[i, 1])*(arm[i, 1] - base[i, 1]) + (arm[i, 2] - base[i, 2])
+      *(arm[i, 2] - base[i, 2]) + (arm[i, 3] - base[i, 3])*(arm[i, 3] - base[i, 3]));
+    J[i, 1] = (arm[i, 1] - base[i, 1])*(1/legLength[i]);
+    J[i, 2] = (arm[i, 2] - base[i, 2])*(1/legLength[i]);
+    J[i, 3] = (arm[i, 3] - base[i, 3])*(1/legLength[i]);
+    J[i, 4] = arm[i, 2]*J[i, 3] - arm[i, 3]*J[i, 2];
+    J[i, 5] = arm[i, 3]*J[i, 1] - arm[i, 1]*J[i, 3];
+    J[i, 6] = arm[i, 1]*J[i, 2] - arm[i, 2]*J[i, 1];
+  end for;
   legRate = J*cat(1, velocity, omega) - baseLegJacobian*seismicBase.rate;
   // the legs push the block away from the platform (small base motion: the Jacobian at rest)
   seismicBase.force = -transpose(baseLegJacobian)*legs.legAxialForce;
@@ -167,12 +196,30 @@ equation
   com = R*{0, 0, bodyComHeight};
   inertiaCom = R*bodyInertia*transpose(R);
   inertiaO = inertiaCom + bodyMass*transpose(Functions.skew(com))*Functions.skew(com);
-  massCurrent = Functions.bodyMassMatrix(bodyMass, com, inertiaCom) + PrototypeEffects.legMassMatrixPerLeg(arm,
-    base, rodMass, actuatorMass, rodCentreDistance, actuatorCentreDistance, rodInertia, actuatorInertia,
-    mDeviation, rodAxialShare);
+  for i in 1:6 loop
+    legTransverseMass[i] = (1 + mDeviation[i])*(rodMass*((legLength[i] - rodCentreDistance)/legLength[i])^2
+      + actuatorMass*(actuatorCentreDistance/legLength[i])^2 + (rodInertia + actuatorInertia)/legLength[i]^2);
+    legMassExcess[i] = rodAxialShare*(1 + mDeviation[i])*rodMass - legTransverseMass[i];
+    for k in 1:6 loop
+      weightedJacobian[i, k] = legMassExcess[i]*J[i, k];
+    end for;
+    for k in 1:3 loop
+      weightedArm[i, k] = legTransverseMass[i]*arm[i, k];
+    end for;
+    jointCentripetal[i, :] = cross(omega, cross(omega, arm[i, :]));
+    legCentripetalForce[i, :] = legTransverseMass[i]/(1 + mDeviation[i])*jointCentripetal[i, :]
+      + (rodMass - legTransverseMass[i]/(1 + mDeviation[i]))*(J[i, 1]*jointCentripetal[i, 1]
+      + J[i, 2]*jointCentripetal[i, 2] + J[i, 3]*jointCentripetal[i, 3])*{J[i, 1], J[i, 2], J[i, 3]};
+    legCentripetalMoment[i, :] = cross(arm[i, :], legCentripetalForce[i, :]);
+  end for;
+  armMoment = transpose(weightedArm)*arm;
+  armCentre = {sum(weightedArm[:, 1]), sum(weightedArm[:, 2]), sum(weightedArm[:, 3])};
+  massCurrent = Functions.bodyMassMatrix(bodyMass, com, inertiaCom) + transpose(J)*weightedJacobian
+    + [sum(legTransverseMass)*identity(3), -Functions.skew(armCentre); Functions.skew(armCentre),
+      (armMoment[1, 1] + armMoment[2, 2] + armMoment[3, 3])*identity(3) - armMoment];
   velocityTerms = cat(1, bodyMass*cross(omega, cross(omega, com)), cross(omega, inertiaO*omega))
-    + Functions.legCentripetal(arm, base, omega, rodMass, actuatorMass, rodCentreDistance,
-      actuatorCentreDistance, rodInertia, actuatorInertia);
+    + {sum(legCentripetalForce[:, 1]), sum(legCentripetalForce[:, 2]), sum(legCentripetalForce[:, 3]),
+      sum(legCentripetalMoment[:, 1]), sum(legCentripetalMoment[:, 2]), sum(legCentripetalMoment[:, 3])};
   // the flexures' bending is linear in q at these amplitudes (micrometres, microradians)
   generalisedForce = transpose(J)*legs.legAxialForce - velocityTerms - bendingMatrix*cat(1, position, angles);
   accelFirst = massMatrixInverse*generalisedForce;

@@ -133,8 +133,10 @@ MVP_ETD_API int mvp_etd_matrices(size_t n, const double* a, double h, double* ph
 
 /* A matrix's nonzero entries column by column (compressed sparse columns): the exact zeros of A
    (a state that does not drive another) and of Gamma1, Gamma2 (one that does not reach it: the
-   products of the series and the doublings keep those zeros exact) are skipped. For the virtual
-   prototype A has 762 nonzeros of 14400 and the Gammas 3756. */
+   products of the series and the doublings keep those zeros exact) are skipped, and so is, in a
+   step, a column whose factor is exactly 0 (a channel not in use, a switched-off effect: its
+   states and derivatives stay 0). For the virtual prototype [A B] has 774 nonzeros and the Gammas
+   3756 of 14400, of which about a quarter are in such columns with 6 of 12 channels in use. */
 struct MvpEtdJacobianEntry { double value; size_t row; };
 struct MvpEtdGammaEntry { double gamma1, gamma2_over_h; size_t row; };
 
@@ -316,15 +318,18 @@ static fmi2Status mvp_exponential_step(ModelInstance* m, double start, double st
         for (size_t q = e->jacobian_start[j]; q < e->jacobian_start[j + 1]; ++q)
             g[e->jacobian_entries[q].row] -= e->jacobian_entries[q].value * xj;
     }
-    /* y+ = y + Gamma1 f + (Gamma2 / h) (g - g_previous) */
+    /* y+ = y + Gamma1 f + (Gamma2 / h) (g - g_previous), column by column (each state's sum in the
+       order of the columns); a term whose factor is exactly 0 adds exactly 0 and is skipped */
     double* next = m->y;
     for (size_t j = 0; j < n; ++j) {
         const double fj = f[j];
         const double dgj = e->have_history ? g[j] - e->g_previous[j] : 0.0;
-        for (size_t q = e->gamma_start[j]; q < e->gamma_start[j + 1]; ++q) {
-            const struct MvpEtdGammaEntry* entry = &e->gamma_entries[q];
-            next[entry->row] += entry->gamma1 * fj + entry->gamma2_over_h * dgj;
-        }
+        const struct MvpEtdGammaEntry* entry = &e->gamma_entries[e->gamma_start[j]];
+        const struct MvpEtdGammaEntry* end = &e->gamma_entries[e->gamma_start[j + 1]];
+        if (dgj != 0.0)
+            for (; entry < end; ++entry) next[entry->row] += entry->gamma1 * fj + entry->gamma2_over_h * dgj;
+        else if (fj != 0.0)
+            for (; entry < end; ++entry) next[entry->row] += entry->gamma1 * fj;
     }
     for (size_t i = 0; i < n; ++i) if (!isfinite(next[i])) {
         MVP_LOG_ERROR(m, "exponential step: state %u is not finite after the step from %.15g s", (unsigned) i, start);
