@@ -8,6 +8,7 @@ iteration, while writing figures), from a wrapper that sends the child its own S
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -259,3 +260,37 @@ def test_a_path_is_a_path_and_a_name_is_a_name(tmp_path):
     bad = quick_toml(tmp_path, edit=lambda d: d.update(name=".."))
     r = mvp("check", bad)
     assert r.returncode == 2 and "name" in one_line_error(r)
+
+
+def _record(p, iteration, amplitude_error_pct, phase_error_deg, phase_ci_deg):
+    """An acquisition whose first nonzero line-DOF is off by the given errors (the rest on target),
+    with the given 95 % phase interval everywhere (and 0.5 % on the amplitudes)."""
+    import numpy as np
+    from mvp.records import IterationRecord
+    amp, ph = p.target_amplitude.astype(float).copy(), p.target_phase_deg.astype(float).copy()
+    k = np.flatnonzero(amp.ravel() > 0)[1]              # not line 1's Ax, the phases' reference
+    amp.flat[k] *= 1 + amplitude_error_pct / 100
+    ph.flat[k] += phase_error_deg
+    return IterationRecord(iteration, 1.0 + iteration, 3, amp, ph, amplitude_ci_pct=np.full(amp.shape, 0.5),
+                           phase_ci_deg=np.full(amp.shape, phase_ci_deg))
+
+
+def test_an_error_that_moves_within_the_noise_is_not_divergence(simplified_fmu, controller_fmu):
+    # iteration 2's phase error 1.6 deg against the best before, 0.5 deg: diverged by 1.5 x and the
+    # paper's 1 deg, but only if the noise (+-u, 95 %, on each) cannot explain the 1.1 deg
+    # between them, i.e. if sqrt(2) u < 1.1 deg
+    from mvp import scenario as scen
+    from mvp.cosim import campaign
+    from mvp.records import Outcome
+    p = campaign.plan(scen.load("trial2"), campaign.resolve_plant("simplified"))
+    ended = Outcome(status="max-iterations", message="controller state finishedIterations (5)")
+    for u, status in ((1.0, "max-iterations"), (0.7, "diverged")):
+        records = [_record(p, 0, 20.0, 10.0, u), _record(p, 1, 1.0, 0.5, u), _record(p, 2, 1.2, 1.6, u)]
+        assert campaign.judge(ended, records, p).status == status, u
+    # without intervals on the records the scenario's noise model gives them: trial2's 1 s windows
+    # are known to well under 1 deg, so the same 1.1 deg is divergence there
+    bare = [dataclasses.replace(r, amplitude_ci_pct=None, phase_ci_deg=None)
+            for r in (_record(p, 0, 20.0, 10.0, 0), _record(p, 1, 1.0, 0.5, 0), _record(p, 2, 1.2, 1.6, 0))]
+    margin = campaign.noise_margins(bare[-1], p)[1]
+    assert 0.1 < margin.max() < 1.0
+    assert campaign.judge(ended, bare, p).status == "diverged"

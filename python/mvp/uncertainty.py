@@ -44,7 +44,7 @@ from mvp.contract import DOF_NAMES
 from mvp.scenario import Scenario
 
 __all__ = ["Budget", "budget", "sensor_class", "target_phasors", "noise_sigma_dof", "verdict", "Z95",
-           "K_SYSTEMATIC", "TOLERANCES", "verdict_tolerances", "format_capability"]
+           "K_SYSTEMATIC", "TOLERANCES", "verdict_tolerances", "format_capability", "window_noise_ci"]
 
 #: the normal distribution's two-sided 95 % factor
 Z95 = 1.959963984540054
@@ -145,19 +145,25 @@ class Budget:
 def noise_sigma_dof(scenario: Scenario, calibration: cal.Calibration,
                     in_use: tuple[int, ...] | None = None) -> tuple[np.ndarray, np.ndarray] | None:
     """95 % half-widths (amplitude %, relative phase deg) of one window's noise as the scenario's
-    noise model predicts it: white noise of density D over the Nyquist band, sigma = D sqrt(0.5/step)
-    per sample, a phasor component sigma sqrt(2/N) over N samples, through the map ``T``. None
-    without noise."""
+    noise model predicts it, through the least-squares map of the calibration's channels in use
+    (:func:`window_noise_ci`). None without noise."""
+    use = [k - 1 for k in (in_use or calibration.in_use)]
+    S = cal.sensor_rows(calibration.position_m, calibration.direction)[use]
+    return window_noise_ci(scenario, np.linalg.pinv(S))
+
+
+def window_noise_ci(scenario: Scenario, sensor_to_dof: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """95 % half-widths (amplitude %, relative phase deg; (n_lines, 6)) of one window's noise as the
+    scenario's noise model predicts it: white noise of density D over the Nyquist band, sigma =
+    D sqrt(0.5/step) per sample, a phasor component sigma sqrt(2/N) over N samples, through
+    ``sensor_to_dof`` (6 x the channels in use). None without noise."""
     n = scenario.noise
     if not n.density > 0:
         return None
     h = scenario.simulation.step_s
     samples = max(1, int(round(scenario.controller.window_s / h)))
     sigma = n.density * math.sqrt(0.5 / h) * math.sqrt(2.0 / samples)
-    use = [k - 1 for k in (in_use or calibration.in_use)]
-    S = cal.sensor_rows(calibration.position_m, calibration.direction)[use]
-    T = np.linalg.pinv(S)
-    dof_sigma = sigma * np.sqrt(np.sum(T ** 2, axis=1))            # (6,) per component
+    dof_sigma = sigma * np.sqrt(np.sum(np.asarray(sensor_to_dof) ** 2, axis=1))      # (6,) per component
     x = np.abs(target_phasors(scenario))
     with np.errstate(divide="ignore", invalid="ignore"):
         amp = np.where(x > 0, 100.0 * Z95 * dof_sigma / x, np.nan)

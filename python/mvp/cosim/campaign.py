@@ -772,29 +772,58 @@ def _controller_report(controller: Instance | None, n_lines: int) -> dict:
 
 #: how much larger than the best earlier acquisition the last one's error must be to call a run diverged
 DIVERGENCE_FACTOR = 1.5
+#: and by how many of the last acquisition's noise intervals (95 %): the difference of two errors each
+#: known to +-u (95 %) is known to +-sqrt(2) u
+NOISE_GROWTH = 2.0 ** 0.5
+
+
+def noise_margins(record: IterationRecord, p: Plan) -> tuple[np.ndarray, np.ndarray]:
+    """The 95 % half-widths (amplitude %, phase deg; (n_lines, 6)) the measurement noise gives each
+    error of ``record``: its own intervals (the controller's noise check, and a budget's terms), else
+    one window's noise as the scenario's noise model predicts it through the controller's sensor
+    map; zeros without noise. The true errors carry it too: the drive was corrected from the
+    measurement."""
+    shape = p.target_amplitude.shape
+    if record.amplitude_ci_pct is not None:
+        a, ph = record.amplitude_ci_pct, record.phase_ci_deg
+    else:
+        from mvp import model
+        from mvp.uncertainty import window_noise_ci
+        predicted = (window_noise_ci(p.scenario, model.controller_sensor_map(p.controller_fmu, p.controller_values))
+                     if p.scenario.noise.density > 0 else None)
+        if predicted is None:
+            return np.zeros(shape), np.zeros(shape)
+        a, ph = predicted
+    return np.nan_to_num(np.asarray(a, float)), np.nan_to_num(np.asarray(ph, float))
 
 
 def judge(outcome: Outcome, records: list[IterationRecord], p: Plan) -> Outcome:
     """A campaign that ended "max-iterations" (or "converged") while its errors grew is
     "diverged": the last acquisition's largest error (measured, and true where the master
-    knows it) is above both :data:`DIVERGENCE_FACTOR` times the best earlier acquisition's and
-    the paper's tolerance of 3 % / 1 deg. (One poor step that the next one repairs, as the
-    secant law's first update can be, is not divergence; a run that keeps growing is.) The true
-    error counts too: a measurement that converges while the motion runs away (a clipping ADC,
-    sensors with their own errors) is what the test engineer must be told about.
-    Anything else is returned unchanged."""
+    knows it) is above :data:`DIVERGENCE_FACTOR` times the best earlier acquisition's, above the
+    paper's tolerance of 3 % / 1 deg, and above the best earlier one by more than the noise can
+    explain (:data:`NOISE_GROWTH` times the last acquisition's 95 % interval where its error is
+    largest, :func:`noise_margins`). (One poor step that the next one repairs, as the secant
+    law's first update can be, is not divergence; nor is a noise-limited error that moves within
+    the noise; a run that keeps growing is.) The true error counts too: a measurement that
+    converges while the motion runs away (a clipping ADC, sensors with their own errors) is what
+    the test engineer must be told about. Anything else is returned unchanged."""
     if outcome.status not in GOOD_ENDINGS or len(records) < 2:
         return outcome
     last = records[-1]
+    margin_a, margin_p = noise_margins(last, p)
     grew = []
     for which in ("measured", "true"):
         if which == "true" and last.true_amplitude is None:
             continue
-        errors = [tuple(max_abs(e) or 0.0 for e in record_errors(r, p.target_amplitude, p.target_phase_deg, which))
-                  for r in records]
-        best_a, best_p = min(e[0] for e in errors[:-1]), min(e[1] for e in errors[:-1])
-        a1, p1 = errors[-1]
-        if a1 > max(DIVERGENCE_FACTOR * best_a, 3.0) or p1 > max(DIVERGENCE_FACTOR * best_p, 1.0):
+        errors = [record_errors(r, p.target_amplitude, p.target_phase_deg, which) for r in records]
+        largest = [tuple(max_abs(e) or 0.0 for e in pair) for pair in errors]
+        best_a, best_p = min(e[0] for e in largest[:-1]), min(e[1] for e in largest[:-1])
+        a1, p1 = largest[-1]
+        ea, ep = (np.nan_to_num(np.abs(np.asarray(e, float)), nan=-1.0) for e in errors[-1])
+        ua, up = margin_a.flat[int(np.argmax(ea))], margin_p.flat[int(np.argmax(ep))]
+        if (a1 > max(DIVERGENCE_FACTOR * best_a, 3.0, best_a + NOISE_GROWTH * ua)
+                or p1 > max(DIVERGENCE_FACTOR * best_p, 1.0, best_p + NOISE_GROWTH * up)):
             grew.append(f"{which}: best {best_a:.3g} % / {best_p:.3g} deg before, {a1:.3g} % / {p1:.3g} deg "
                         f"at iteration {last.iteration}")
     if not grew:
