@@ -251,3 +251,21 @@ def test_the_sweep_s_duration_and_frequency_follow_the_rate():
     assert s.duration_s == pytest.approx(60 * math.log2(20) / 2)
     assert s.frequency_at(30.0) == pytest.approx(20.0)           # one octave in 30 s
     assert s.frequency_at(1e3) == 200.0
+
+
+def test_block_errors_take_the_fixed_lines_conventions():
+    # per block relative to its own Ax; a DOF without a target has no error (NaN, as the fixed
+    # lines' report gives), not 0 %; the phase wraps to (-180, 180]
+    from mvp import report
+    from mvp.cosim.swept import block_errors
+    amplitude = np.array([[1.0, 2.0, 0.0, 1.0, 1.0, 1.0], [1.0, 2.0, 0.0, 1.0, 1.0, 1.0]])
+    phase = np.array([[0.0, 30.0, 0.0, 0.0, 0.0, 0.0], [10.0, 40.0, 0.0, 10.0, 10.0, 10.0]])
+    achieved = amplitude * np.array([1.0, 1.01, 1.0, 0.98, 1.0, 1.0])
+    relative = phase + np.array([0.0, 0.5, 0.0, 180.0, -1.0, 0.0])
+    turn = np.array([[20.0], [-70.0]])                 # each block's own reference phase
+    A = achieved * np.exp(1j * np.radians(relative + turn))
+    amp_err, phase_err = block_errors(A, amplitude, phase)
+    np.testing.assert_allclose(amp_err[:, [0, 1, 3]], [[0.0, 1.0, -2.0]] * 2, atol=1e-12)
+    np.testing.assert_allclose(phase_err[:, [0, 1, 3, 4]], [[0.0, 0.5, 180.0, -1.0]] * 2, atol=1e-9)
+    assert np.isnan(amp_err[:, 2]).all() and np.isnan(phase_err[:, 2]).all()
+    assert report.max_abs(amp_err) == pytest.approx(2.0)

@@ -6,16 +6,18 @@ from __future__ import annotations
 import numpy as np
 
 from mvp.contract import DOF_NAMES
+from mvp.report import max_abs
 from mvp.scenario import Scenario
 
 __all__ = ["sweep_entry", "format_sweep", "series_arrays", "binned_maxima"]
 
 
 def _worst(errors: np.ndarray, frequency_Hz: np.ndarray) -> dict:
-    """The largest |error| of ``errors`` (m, 6), its DOF and block frequency (None without blocks)."""
-    if not errors.size:
+    """The largest |error| of ``errors`` (m, 6; NaN where a DOF has no target), its DOF and block
+    frequency (None without a judged value)."""
+    if max_abs(errors) is None:
         return {"value": None, "dof": None, "frequency_Hz": None}
-    i, d = np.unravel_index(int(np.argmax(np.abs(errors))), errors.shape)
+    i, d = np.unravel_index(int(np.nanargmax(np.abs(errors))), errors.shape)
     return {"value": float(abs(errors[i, d])), "dof": DOF_NAMES[d], "frequency_Hz": float(frequency_Hz[i])}
 
 
@@ -39,8 +41,8 @@ def sweep_entry(sc: Scenario, analysis, h_info: dict | None = None) -> dict:
         entry[f"{prefix}max_phase_error_deg"] = wp["value"]
         entry[f"{prefix}worst_amplitude"] = wa
         entry[f"{prefix}worst_phase"] = wp
-        entry[f"{prefix}per_dof"] = {dof: {"max_amplitude_error_pct": float(np.abs(a[:, d]).max()) if len(a) else None,
-                                           "max_phase_error_deg": float(np.abs(p[:, d]).max()) if len(p) else None}
+        entry[f"{prefix}per_dof"] = {dof: {"max_amplitude_error_pct": max_abs(a[:, d]),
+                                           "max_phase_error_deg": max_abs(p[:, d])}
                                      for d, dof in enumerate(DOF_NAMES)}
     amp, phase = analysis.errors["measured"]
     for band in ("warning", "abort"):
@@ -110,9 +112,10 @@ def series_arrays(analysis) -> dict[str, np.ndarray]:
 
 
 def binned_maxima(frequency_Hz: np.ndarray, errors: np.ndarray, edges_Hz) -> list[float]:
-    """The largest |error| over the DOF in each band [edges[i], edges[i+1]) (NaN for an empty band)."""
+    """The largest |error| over the DOF in each band [edges[i], edges[i+1]) (NaN for a band without a
+    judged value)."""
     out = []
     for a, b in zip(edges_Hz, edges_Hz[1:]):
-        sel = (frequency_Hz >= a) & (frequency_Hz < b)
-        out.append(float(np.abs(errors[sel]).max()) if sel.any() else float("nan"))
+        largest = max_abs(errors[(frequency_Hz >= a) & (frequency_Hz < b)])
+        out.append(float("nan") if largest is None else largest)
     return out

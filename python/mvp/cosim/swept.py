@@ -46,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mvp import contract, model, sweep_values
+from mvp import contract, model, report, sweep_values
 from mvp.cosim.campaign import Plan, preflight
 from mvp.files import write_npz, write_text
 from mvp.records import Series
@@ -123,14 +123,13 @@ class BlockAnalysis:
 
 
 def block_errors(A: np.ndarray, amplitude: np.ndarray, phase_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Amplitude error (%) and phase error relative to Ax (deg, wrapped to [-180, 180)) of
-    phasors ``A`` (m, 6) against the profile (m, 6); 0 where a DOF's target is 0."""
+    """Amplitude error (%) and phase error (deg) of phasors ``A`` (m, 6) against the profile (m, 6),
+    each block's phases relative to its own Ax, with the fixed lines' conventions
+    (:func:`mvp.report.amplitude_error_pct`, :func:`mvp.report.phase_error_deg`: wrapped to
+    (-180, 180], NaN where a DOF's target is 0)."""
     reference = np.degrees(np.angle(A[:, :1])) - phase_deg[:, :1]
     relative = np.degrees(np.angle(A)) - reference
-    with np.errstate(divide="ignore", invalid="ignore"):
-        amp_err = np.where(amplitude > 0, 100.0 * (np.abs(A) / amplitude - 1.0), 0.0)
-    phase_err = np.where(amplitude > 0, np.mod(relative - phase_deg + 180.0, 360.0) - 180.0, 0.0)
-    return amp_err, phase_err
+    return report.amplitude_error_pct(np.abs(A), amplitude), report.phase_error_deg(relative, phase_deg, amplitude)
 
 
 def _fit(block: np.ndarray, s: np.ndarray, c: np.ndarray, a: np.ndarray, m: int) -> np.ndarray:
