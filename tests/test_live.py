@@ -36,11 +36,13 @@ PACE = "3"
 class LiveRun:
     """``python -m mvp simulate quick-trial2 --live`` in a subprocess; :attr:`url` once it serves."""
 
-    def __init__(self, out: Path, pace: str = PACE):
+    def __init__(self, out: Path, pace: str = PACE, scenario: Path | None = None):
         self.out = out
+        self.name = "quick-trial2" if scenario is None else scenario.stem
+        campaign = (["--max-iterations", "40", "--stop-time", "40", "--no-noise"] if scenario is None else [])
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "mvp", "simulate", str(QUICK), "--live", "--port", "0", "--realtime", pace,
-             "--max-iterations", "40", "--stop-time", "40", "--no-noise", "--no-plots", "--out", str(out)],
+            [sys.executable, "-m", "mvp", "simulate", str(scenario or QUICK), "--live", "--port", "0", "--realtime",
+             pace, *campaign, "--no-plots", "--out", str(out)],
             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             env=ENV)
         self.lines: list[str] = []
@@ -93,7 +95,7 @@ class LiveRun:
             self.proc.wait()
 
     def run_dir(self) -> Path:
-        return (self.out / "quick-trial2" / "latest").resolve()
+        return (self.out / self.name / "latest").resolve()
 
 
 def check_drive_ramped_to_zero(operator: dict, time_s: np.ndarray, leg_force_N: np.ndarray) -> None:
@@ -240,3 +242,38 @@ def test_a_refused_port_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"mvp: --port {port}: cannot serve the live view on 127.0.0.1:{port} (Address already in use)"]
     assert not (tmp_path / "quick-trial2").exists() or not any((tmp_path / "quick-trial2").iterdir())
+
+
+def test_a_sweep_is_followed_in_the_browser_and_aborted_from_it(tmp_path):
+    # the swept sine (the SweepController): the page shows the drive's frequency, the blocks the
+    # controller judged against their bands as the sweep goes, and Abort ramps the drive down
+    # through the SweepController's enable input as for a fixed-line campaign
+    from playwright.sync_api import expect, sync_playwright
+    from test_swept import _short_sweep
+    run = LiveRun(tmp_path / "results", pace="1", scenario=_short_sweep(tmp_path))
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=["--headless", "--no-sandbox"])
+        try:
+            run.serving()
+            s = run.wait_for(lambda s: s["sweep_progress"]["blocks"] >= 3, "three blocks seen")
+            assert s["sweep"]["start_Hz"] == 14.0 and s["sweep"]["abort_amplitude_pct"] == [20.0] * 6
+            assert s["controller_state_name"] == "sweeping (3)" and s["table"] == [] and s["last"] is None
+            f = [q["frequency_Hz"] for q in s["sweep_progress"]["points"]]
+            assert f == sorted(f) and 14.0 <= f[0] and f[-1] <= s["sweep_progress"]["frequency_Hz"] < 24.0
+            assert 0 < s["max_errors"]["amplitude_pct"] < 20.0        # within the abort band: still sweeping
+            page = browser.new_page()
+            page.goto(run.url)
+            expect(page.locator("#acquisitionslabel")).to_have_text("blocks seen", timeout=20_000)
+            expect(page.locator("#sweepamp polyline")).to_have_count(6)
+            expect(page.locator("#table")).to_be_hidden()            # the fixed lines' panels are not shown
+            page.click("#abort")
+            expect(page.locator("#state")).to_have_text("finished: interrupted", timeout=30_000)
+            code = run.end()
+        finally:
+            run.kill()
+            browser.close()
+    assert code == 130, "".join(run.lines)
+    summary = json.loads((run.run_dir() / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and "aborted by the operator" in summary["message"]
+    assert [q["request"] for q in summary["operator"]["requests"]] == ["abort"]
+    assert summary["sweep"]["reached_Hz"] < 24.0

@@ -19,7 +19,7 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Mapping
 
 from mvp.paths import MODELICA_DIR
 
@@ -29,7 +29,7 @@ __all__ = ["DOF_NAMES", "DOF_UNITS", "MAX_LINES", "LEG_FORCE", "PLATFORM_ACCEL",
            "CONTROLLER_STATUS", "ControllerState", "StateTable", "CONTROLLER_STATES", "SWEEP_STATES",
            "controller_states", "STATES", "TERMINAL_STATES", "state_name",
            "LINK_COUNTERS", "vector", "start_values", "PLANT_INPUTS", "PLANT_OUTPUTS", "plant_outputs_read",
-           "CONTROLLER_INPUTS", "CONTROLLER_OUTPUTS", "SWEEP_CLOCK"]
+           "CONTROLLER_INPUTS", "CONTROLLER_OUTPUTS", "SWEEP_CLOCK", "SWEEP_PROGRESS"]
 
 #: DOF order everywhere (accelerations of the {P} origin, in {B})
 DOF_NAMES = ("Ax", "Ay", "Az", "Arx", "Ary", "Arz")
@@ -191,6 +191,9 @@ CONTROLLER_OUTPUTS = tuple(vector(LEG_FORCE, 6))
 #: tracking filter's block the tick's sample is fitted in, and 1.0 at the last tick of a block it judged
 #: against its bands (modelica/MVP/SweepController.mo); the master analyses the sweep with these
 SWEEP_CLOCK = ("sweepFreq", "sweepPhase", "sweepBlock", "blockJudged")
+#: ... and what the live view follows between the core's blocks of steps: the drive's frequency
+#: now, the last evaluated block's centre frequency and its errors per DOF (signed, as it judged them)
+SWEEP_PROGRESS = ("sweepFreq", "blockFreq", *vector("ampErrPct", 6), *vector("phaseErrDeg", 6))
 
 
 def start_values(parameters: Mapping[str, Any]) -> dict[str, float]:

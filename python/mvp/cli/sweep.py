@@ -18,10 +18,20 @@ def simulate_sweep(args: argparse.Namespace, p: Plan, master, interrupts, run: d
     """``simulate`` of a scenario with ``[sweep]`` (the checked plan, the master module, the installed
     interrupt handlers and the run's identity): the exit codes of ``simulate`` (1 for a sweep that
     aborted or stopped, as for a campaign a guard stopped)."""
+    live = None
+    if getattr(args, "live", False):   # its port and the controller's enable input, refused before anything is written
+        from mvp.live import LiveView
+        live = LiveView(p, run, port=args.port)
+    try:
+        return _sweep(args, p, master, interrupts, run, live)
+    finally:
+        if live is not None:
+            live.close()
+
+
+def _sweep(args: argparse.Namespace, p: Plan, master, interrupts, run: dict[str, Any], live) -> int:
     sc = p.scenario
     s = sc.sweep
-    if getattr(args, "live", False):
-        raise ValueError("--live follows a fixed-line campaign; a sweep's progress is its blocks (leave --live out)")
     writer = SweepWriter(sc, run, args.out)
     rate = f"{s.rate_oct_per_min:g} oct/min" if s.rate_oct_per_min else f"{s.rate_Hz_per_s:g} Hz/s"
     print(f"{sc.name}: {sc.title}")
@@ -41,6 +51,10 @@ def simulate_sweep(args: argparse.Namespace, p: Plan, master, interrupts, run: d
                   + (f" (coherence >= {h_info['min_coherence']:.4f})" if "min_coherence" in h_info else "")
                   + "; sweeping", flush=True)
         options = {"realtime": args.realtime} if run.get("master") == "fmpy" else {}
+        if live is not None:
+            live.start()
+            print(f"{sc.name}: live view at {live.url} (Abort: POST {live.url}api/abort)", flush=True)
+            options.update(on_progress=live.progress, operator=live.operator)
         result = master.run_closed_loop(sc, q.plant, plan=q, on_start=writer.started, **options)
         writer.run.update({k: v for k, v in result.run.items() if k != "run_id"})
         o = result.outcome
@@ -51,6 +65,9 @@ def simulate_sweep(args: argparse.Namespace, p: Plan, master, interrupts, run: d
         beyond = writer.entry.get("first_beyond_abort")
         if o.status == "aborted" and beyond:
             o.message += f": the block at {beyond['frequency_Hz']:.4g} Hz was beyond the abort band"
+        if live is not None:
+            live.finish(o.status, o.message, swept_report.format_sweep(sc, writer.entry).splitlines()[-2:]
+                        if writer.entry is not None else None)
         out = writer.finish(o, None, plots=not args.no_plots)
     except BaseException as exc:
         record_failure(writer, exc, interrupts)

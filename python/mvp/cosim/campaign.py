@@ -517,17 +517,25 @@ class Campaign:
 
     # ---- between blocks: the heartbeat and the operator --------------------------------
 
-    def between_blocks(self, k: int, status) -> tuple[float | None, bool]:
+    def between_blocks(self, k: int, status, sweep: dict[str, float] | None = None) -> tuple[float | None, bool]:
         """A master calls this after every block of steps (``k`` steps taken, ``status`` the
-        controller's (iteration, state, acquisitions)): publishes the progress and returns (the value
-        the controller's ``enable`` input (:data:`mvp.cosim.operation.ENABLE_INPUT`) must take before
-        step k, or None to leave it; True when an Abort's ramp-down is over and the run ends with
-        :meth:`aborted_outcome`)."""
+        controller's (iteration, state, acquisitions); in a sweep, when :attr:`follows_sweep`, the
+        SweepController's :data:`mvp.contract.SWEEP_PROGRESS` values): publishes the progress and
+        returns (the value the controller's ``enable`` input (:data:`mvp.cosim.operation.ENABLE_INPUT`)
+        must take before step k, or None to leave it; True when an Abort's ramp-down is over and the
+        run ends with :meth:`aborted_outcome`)."""
         if self.on_progress is not None:
-            self.on_progress(Progress(k * self.plan.step_s, int(status[0]), int(status[1]), int(status[2])))
+            self.on_progress(Progress(k * self.plan.step_s, int(status[0]), int(status[1]), int(status[2]),
+                                      sweep=sweep))
         if self.enable_control is None:
             return None, False
         return self.enable_control.after_block(k)
+
+    @property
+    def follows_sweep(self) -> bool:
+        """Whether a master should read the sweep's progress for :meth:`between_blocks` (a sweep
+        whose progress someone follows)."""
+        return self.on_progress is not None and self.plan.scenario.sweep is not None
 
     def aborted_outcome(self, k: int) -> Outcome:
         return self.enable_control.outcome(k)

@@ -30,13 +30,15 @@ ENABLE_INPUT = "enable"
 @dataclass(frozen=True)
 class Progress:
     """What the campaign publishes: the simulated time and the controller's status; at an
-    acquisition also its record and each leg's peak force (N) over the record's window."""
+    acquisition also its record and each leg's peak force (N) over the record's window; in a
+    sweep's heartbeat the SweepController's :data:`mvp.contract.SWEEP_PROGRESS` values by name."""
     time_s: float
     iteration: int
     state: int
     acquisitions: int
     record: IterationRecord | None = None
     leg_force_peak_N: np.ndarray | None = None
+    sweep: dict[str, float] | None = None
 
 
 class Operator:

@@ -135,6 +135,7 @@ def step_with_core(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: 
     block = stepping_core.BLOCK_STEPS
     handling = StatusChanges(watch.changed, noise)
     overlap = pace != stepping_core.PACE_OFF
+    follow_sweep = cp.follows_sweep        # a live view of a sweep: its frequency and last block, per block of steps
     last = list(watch.last)
     restore_scheduling = realtime_scheduling() if pace != stepping_core.PACE_OFF else None
     switch_interval = sys.getswitchinterval()
@@ -149,7 +150,9 @@ def step_with_core(p: Plan, cp: Campaign, plant: Instance, ctrl: Instance, log: 
                     handling.drain()               # the records before the error come first
                     raise err
                 handling.check()                   # a callback that raised ends the run where it did
-                enable, stop = cp.between_blocks(k, status)     # the heartbeat; the operator's requests
+                sweep = (dict(zip(contract.SWEEP_PROGRESS, ctrl.get_reals(list(contract.SWEEP_PROGRESS)).tolist()))
+                         if follow_sweep else None)
+                enable, stop = cp.between_blocks(k, status, sweep)     # the heartbeat; the operator's requests
                 if enable is not None:
                     ctrl.set_reals({ENABLE_INPUT: enable}, k * h)
                 if status[:] == last:

@@ -14,7 +14,7 @@ import numpy as np
 
 from mvp import contract
 from mvp.cosim.operation import Operator, Progress
-from mvp.phases import PhaseTracker
+from mvp.phases import Phase, PhaseTracker
 from mvp.report import max_abs, record_errors
 from mvp.uncertainty import TOLERANCES
 
@@ -25,6 +25,9 @@ __all__ = ["LiveState", "error_level", "LEVELS"]
 LEVELS = ("met", "beyond-tolerance", "warning", "abort")
 #: the controller's defaults for warnErrPct and abortErrPct (Controller.mo)
 _WARN_DEFAULT_PCT, _ABORT_DEFAULT_PCT = 50.0, 100.0
+#: a sweep's blocks kept for the page, per frequency bin of this fraction of an octave (the worst
+#: |error| of each DOF in the bin): a 2-octave sweep is at most 200 points whatever its block length
+SWEEP_BINS_PER_OCTAVE = 100
 
 
 def error_level(amplitude_error_pct: float, phase_error_deg: float, limits: dict) -> str:
@@ -49,6 +52,27 @@ def _grid(a) -> list | None:
     return None if a is None else [[_num(v) for v in row] for row in np.asarray(a, dtype=float)]
 
 
+def _sweep_static(sweep) -> dict | None:
+    """What the page needs of a sweep's [sweep] table (None for a fixed-line campaign)."""
+    if sweep is None:
+        return None
+
+    def six(x):
+        return [float(v) for v in np.broadcast_to(np.asarray(x, float), (6,))]
+    return {"start_Hz": float(sweep.start_Hz), "stop_Hz": float(sweep.stop_Hz), "duration_s": float(sweep.duration_s),
+            "law": sweep.law, "tolerance_pct": float(sweep.amplitude_tolerance_pct),
+            "tolerance_deg": float(sweep.phase_tolerance_deg),
+            "warning_amplitude_pct": six(sweep.warning_amplitude_pct), "warning_phase_deg": six(sweep.warning_phase_deg),
+            "abort_amplitude_pct": six(sweep.abort_amplitude_pct), "abort_phase_deg": six(sweep.abort_phase_deg)}
+
+
+def _sweep_phase(states, state: int):
+    """The page's phase of a SweepController state: its description in its model."""
+    s = states.states.get(state)
+    text = s.description if s else f"state {state}"
+    return Phase("finished" if state in states.terminal else "sweep", text, False)
+
+
 class LiveState:
     """The live view's data for one campaign (plan ``p``, run metadata ``run``)."""
 
@@ -69,7 +93,7 @@ class LiveState:
             "dofs": list(contract.DOF_NAMES), "units": list(contract.DOF_UNITS), "limits": self.limits,
             "targets": {"amplitude": _grid(p.target_amplitude), "phase_deg": _grid(p.target_phase_deg)},
             "step_s": p.step_s, "stop_time_s": sc.simulation.stop_time_s,
-            "sensors_configured": int(p.n_sensors)}
+            "sensors_configured": int(p.n_sensors), "sweep": _sweep_static(sc.sweep)}
         self._lock = threading.Lock()
         self._tracker = PhaseTracker(bool(c.get("identification")))
         self._wall0 = time.monotonic()
@@ -82,6 +106,10 @@ class LiveState:
         self._table: list[dict] = []
         self._history: list[dict] = []
         self._outcome: dict | None = None
+        self._sweep_now: dict | None = None           # the drive's frequency and the last block's errors
+        self._sweep_bins: dict[int, dict] = {}        # frequency bin -> the worst block errors in it
+        self._sweep_blocks = 0
+        self._sweep_block_Hz = None
 
     # ---- writers -----------------------------------------------------------------------
 
@@ -93,9 +121,14 @@ class LiveState:
             if pr.record is None:
                 self._time_s = max(self._time_s, pr.time_s)
                 self._status = (pr.iteration, pr.state, pr.acquisitions)
-                phase = self._tracker.update(pr.iteration, pr.state, pr.acquisitions)
-                if phase is not None:
-                    self._phase = phase
+                if self._static["sweep"] is None:
+                    phase = self._tracker.update(pr.iteration, pr.state, pr.acquisitions)
+                    if phase is not None:
+                        self._phase = phase
+                else:
+                    self._phase = _sweep_phase(self.plan.states, pr.state)
+                if pr.sweep is not None:
+                    self._add_sweep(pr.sweep)
             else:
                 self._add_record(pr)
             self.version += 1
@@ -119,6 +152,26 @@ class LiveState:
         self._history.append({"iteration": rec.iteration, "time_s": rec.time_s,
                               "max_amplitude_error_pct": max_abs(ea), "max_phase_error_deg": max_abs(ep),
                               "peak_leg_force_N": rec.peak_leg_force_N, "worst_level": LEVELS[worst]})
+
+    def _add_sweep(self, values: dict) -> None:
+        """A sweep's heartbeat: the drive's frequency now and, when the SweepController has judged a
+        new block since, its errors, folded into their frequency bin (the worst |error| per DOF)."""
+        amp = [float(values[f"ampErrPct[{d}]"]) for d in range(1, 7)]
+        ph = [float(values[f"phaseErrDeg[{d}]"]) for d in range(1, 7)]
+        f_now, f_block = float(values["sweepFreq"]), float(values["blockFreq"])
+        self._sweep_now = {"frequency_Hz": _num(f_now)}
+        if not (f_block > 0) or f_block == self._sweep_block_Hz:
+            return
+        self._sweep_block_Hz = f_block
+        self._sweep_blocks += 1
+        start = self._static["sweep"]["start_Hz"]
+        key = int(round(SWEEP_BINS_PER_OCTAVE * math.log2(f_block / start)))
+        point = self._sweep_bins.setdefault(key, {"frequency_Hz": f_block, "amplitude_error_pct": [0.0] * 6,
+                                                  "phase_error_deg": [0.0] * 6})
+        for name, new in (("amplitude_error_pct", amp), ("phase_error_deg", ph)):
+            point[name] = [n if math.isfinite(n) and abs(n) > abs(o) else o for o, n in zip(point[name], new)]
+        self._sweep_now.update(block_frequency_Hz=f_block, amplitude_error_pct=[_num(v) for v in amp],
+                               phase_error_deg=[_num(v) for v in ph])
 
     def finish(self, status: str, message: str, verdict: list[str] | None = None,
                sensor_report: dict | None = None) -> None:
@@ -148,11 +201,25 @@ class LiveState:
             it, cstate, _ = self._status
             acq = len(self._history)     # the records received (the controller's count may lead by one)
             return {**self._static, "state": state, "phase": self._phase.text, "phase_kind": self._phase.kind,
-                    "controller_state": cstate, "controller_state_name": contract.state_name(cstate),
+                    "controller_state": cstate, "controller_state_name": self.plan.states.name(cstate),
                     "iteration": it, "acquisitions": acq, "time_s": self._time_s,
                     "wall_s": time.monotonic() - self._wall0, "version": self.version,
                     "operator": {"abort": self.operator.aborted, "hold": self.operator.held},
-                    "max_errors": None if last is None else {
-                        "amplitude_pct": self._history[-1]["max_amplitude_error_pct"],
-                        "phase_deg": self._history[-1]["max_phase_error_deg"]},
-                    "table": list(self._table), "last": last, "history": list(self._history), "outcome": self._outcome}
+                    "max_errors": self._max_errors(),
+                    "table": list(self._table), "last": last, "history": list(self._history), "outcome": self._outcome,
+                    "sweep_progress": None if self._static["sweep"] is None else {
+                        **(self._sweep_now or {}), "blocks": self._sweep_blocks,
+                        "points": [dict(v) for _, v in sorted(self._sweep_bins.items())]}}
+
+    def _max_errors(self) -> dict | None:
+        """The last acquisition's largest errors; in a sweep the largest over its blocks so far."""
+        if self._static["sweep"] is not None:
+            if not self._sweep_bins:
+                return None
+            pts = self._sweep_bins.values()
+            return {"amplitude_pct": max(max(abs(v) for v in q["amplitude_error_pct"]) for q in pts),
+                    "phase_deg": max(max(abs(v) for v in q["phase_error_deg"]) for q in pts)}
+        if self._last is None:
+            return None
+        return {"amplitude_pct": self._history[-1]["max_amplitude_error_pct"],
+                "phase_deg": self._history[-1]["max_phase_error_deg"]}
