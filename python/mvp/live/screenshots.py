@@ -3,8 +3,10 @@ report.html, photographed by headless Chromium, as the PNGs the README shows.
 
 It runs ``simulate <scenario> --live --realtime 1`` in a subprocess (quick-trial2 with six
 iterations by default: about ten seconds), photographs the live page once ``--at`` acquisitions
-have arrived, lets the run finish, then photographs the top of its report.html. Needs Debian's
-chromium (``apt-get install -y chromium``) and the pinned Playwright, which drives it.
+have arrived, lets the run finish, then photographs the top of its report.html; then the live page
+of the swept sine (``sweep-2oct`` at 8x real time, once 250 blocks are seen, about 25 s with its
+pretest FRF). Needs Debian's chromium (``apt-get install -y chromium``) and the pinned Playwright,
+which drives it.
 """
 from __future__ import annotations
 
@@ -23,9 +25,9 @@ OUT_DIR = Path(__file__).with_name("screenshots")
 CHROMIUM = Path("/usr/bin/chromium")
 
 
-def _serve(scenario: str, iterations: int, out: Path) -> tuple[subprocess.Popen, str]:
-    proc = subprocess.Popen([sys.executable, "-m", "mvp", "simulate", scenario, "--live", "--realtime", "1",
-                             "--max-iterations", str(iterations), "--out", str(out)],
+def _serve(scenario: str, out: Path, *options: str, realtime: str = "1") -> tuple[subprocess.Popen, str]:
+    proc = subprocess.Popen([sys.executable, "-m", "mvp", "simulate", scenario, "--live", "--realtime", realtime,
+                             *options, "--out", str(out)],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=dict(os.environ, PYTHONPATH=str(REPO / "python")))
     for line in proc.stdout:
@@ -44,7 +46,7 @@ def command(scenario=str(SCENARIOS_DIR / "studies" / "bases" / "quick-trial2.tom
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=str(chromium), args=["--headless", "--no-sandbox"])
-        proc, url = _serve(scenario, iterations, Path(tmp))
+        proc, url = _serve(scenario, Path(tmp), "--max-iterations", str(iterations))
         try:
             page = browser.new_page(viewport={"width": 1360, "height": 1080})
             page.goto(url)
@@ -63,7 +65,18 @@ def command(scenario=str(SCENARIOS_DIR / "studies" / "bases" / "quick-trial2.tom
         page = browser.new_page(viewport={"width": 1100, "height": 1500})
         page.goto(report.as_uri())
         page.screenshot(path=str(out / "report.png"))
+        proc, url = _serve(str(SCENARIOS_DIR / "sweep-2oct.toml"), Path(tmp), "--no-plots", realtime="8")
+        try:
+            page = browser.new_page(viewport={"width": 1360, "height": 620})
+            page.goto(url)
+            page.wait_for_function("Number(document.getElementById('acquisitions').textContent) >= 250",
+                                   timeout=120_000)
+            time.sleep(0.3)
+            page.screenshot(path=str(out / "live-sweep.png"))
+        finally:
+            proc.kill()
+            proc.wait()
         browser.close()
-    for png in ("live-view.png", "report.png"):
+    for png in ("live-view.png", "report.png", "live-sweep.png"):
         print(f"screenshots: {out / png}")
     return 0
