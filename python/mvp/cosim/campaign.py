@@ -38,7 +38,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from mvp import contract, paths
+from mvp import contract, model, paths
 from mvp.cosim.instance import FMUError, Instance, model_description
 from mvp.noise import AccelerometerNoise
 from mvp.records import IterationRecord, Outcome, Series
@@ -46,7 +46,7 @@ from mvp.report import line_phasors, max_abs, record_errors, relative_phase_deg,
 from mvp.scenario import Scenario, ScenarioError
 from mvp.scenario_values import check_parameter_names, controller_start_values, plant_start_values
 from mvp import sweep_values
-from mvp.uncertainty import Budget, budget, verdict, verdict_tolerances
+from mvp.uncertainty import Budget, budget, verdict, verdict_tolerances, window_noise_ci
 from mvp.cosim import sensor_calibration
 from mvp.cosim.operation import EnableControl, Operator, Progress
 from mvp.rig import emulator_for
@@ -795,8 +795,6 @@ def noise_margins(record: IterationRecord, p: Plan) -> tuple[np.ndarray, np.ndar
     if record.amplitude_ci_pct is not None:
         a, ph = record.amplitude_ci_pct, record.phase_ci_deg
     else:
-        from mvp import model
-        from mvp.uncertainty import window_noise_ci
         predicted = (window_noise_ci(p.scenario, model.controller_sensor_map(p.controller_fmu, p.controller_values))
                      if p.scenario.noise.density > 0 else None)
         if predicted is None:
