@@ -91,9 +91,9 @@ def resolve_plant(name: str) -> PlantChoice:
         if not zipfile.is_zipfile(path):
             raise PlantError(f"{name}: not an FMU (an FMU is a zip archive)")
         return PlantChoice(label=path.stem, fmu=path, rig=path.stem == "HardwareAdapter")
-    model = PLANT_ALIASES.get(name, name)
-    label = next((k for k, v in PLANT_ALIASES.items() if v == model), model)
-    return PlantChoice(label=label, fmu=paths.built_fmu(model), rig=(model == "HardwareAdapter"))
+    model_name = PLANT_ALIASES.get(name, name)
+    label = next((k for k, v in PLANT_ALIASES.items() if v == model_name), model_name)
+    return PlantChoice(label=label, fmu=paths.built_fmu(model_name), rig=(model_name == "HardwareAdapter"))
 
 
 def controller_fmu(scenario: Scenario) -> Path:
