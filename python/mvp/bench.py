@@ -57,6 +57,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Callable
 
 from mvp import scenario_values
 from mvp import contract, report
@@ -76,19 +77,20 @@ GOAL_SPEED = 15.0
 _EXCHANGE_CALLS_PER_STEP = 5
 
 
-def exchange_work_s(scenario, choice, calls: int = 20000) -> float:
+def exchange_work_s(p, calls: int = 20000) -> float:
     """The FMUs' own work, per step (s), in serving one step's exchange calls: each call as the
     loop makes it minus the same call with zero variables (the bare ctypes call). In the loop's
     order: the setters before a step, the getters after a completed one (a plant's outputs stand
-    settled from its step until a setter)."""
-    plant = Instance("plant", choice.fmu, scenario_values.plant_start_values(scenario))
+    settled from its step until a setter). ``p``: the campaign's plan."""
+    scenario = p.scenario
+    plant = Instance("plant", p.plant.fmu, scenario_values.plant_start_values(scenario))
     ctrl = Instance("controller", controller_fmu(scenario), scenario_values.controller_start_values(scenario))
     try:
         buf = (ctypes.c_double * len(contract.PLANT_OUTPUTS))()
         ibuf = (ctypes.c_int * len(contract.CONTROLLER_STATUS))()
         setters = [(plant.set_real, plant, contract.PLANT_INPUTS, buf),
                    (ctrl.set_real, ctrl, contract.CONTROLLER_INPUTS, buf)]
-        getters = [(plant.get_real, plant, contract.plant_outputs_read(campaign.plan(scenario, choice).n_sensors), buf),
+        getters = [(plant.get_real, plant, contract.plant_outputs_read(p.n_sensors), buf),
                    (ctrl.get_real, ctrl, contract.CONTROLLER_OUTPUTS, buf),
                    (ctrl.get_integer, ctrl, contract.CONTROLLER_STATUS, ibuf)]
 
@@ -114,6 +116,18 @@ def exchange_work_s(scenario, choice, calls: int = 20000) -> float:
         ctrl.close()
 
 
+def _fastest(repeat: int, cases: dict[str, Callable[[], tuple[float, object]]]) -> dict[str, tuple[float, object]]:
+    """Every case ``repeat`` times, the cases alternating (the runs of a round see about the same
+    load: the machine is shared): the fastest (wall time, result) of each."""
+    best: dict[str, tuple[float, object]] = {}
+    for _ in range(max(1, repeat)):
+        for label, timed in cases.items():
+            wall, r = timed()
+            if label not in best or wall < best[label][0]:
+                best[label] = (wall, r)
+    return best
+
+
 def _timed_run(sc, choice, **kw) -> tuple[float, object]:
     """One campaign as ``make simulate`` runs it: the plan made (and the FMUs checked) before, then
     ``run_closed_loop`` timed from its call to its return (setup, stepping, the end of the run)."""
@@ -129,21 +143,16 @@ def run(name: str = "trial2", plant: str | None = None, repeat: int = 3, realtim
     choice = resolve_plant(sc.plant.fmu)
     repeat = max(1, repeat)
     clock = stepping_core.clock_cost_s()
-    best: dict[str, tuple[float, object]] = {}
-    for _ in range(repeat):             # alternate: the two runs of a round see about the same load
-        for loop, profiled in (("core", False), ("core-profiled", True)):
-            wall, r = _timed_run(sc, choice, profile=profiled)
-            if loop not in best or wall < best[loop][0]:
-                best[loop] = (wall, r)
+    best = _fastest(repeat, {"core": lambda: _timed_run(sc, choice, profile=False),
+                             "core-profiled": lambda: _timed_run(sc, choice, profile=True)})
+    p = campaign.plan(sc, choice)
     # The master's overhead, measured directly in the plain run (no clock inside its loop): the Python
     # between the core's blocks and at the end (its stepping time outside the core's C calls), plus the
     # C loop's own cost (the same steps with FMI functions that do nothing, writing a log as large).
     # The rest of the time inside the core is the FMUs' work, split in the profiled run's proportions.
     ref = best["core"][1]
     steps = max(1, ref.outcome.steps)
-    loop_alone = min(stepping_core.loop_alone_s(steps, campaign.plan(sc, choice).noise(),
-                                                jacobi=sc.simulation.coupling == "jacobi")
-                     for _ in range(3))
+    loop_alone = min(stepping_core.loop_alone_s(steps, p.noise(), jacobi=p.jacobi) for _ in range(3))
     # profiled: each timed call's interval holds about one clock read (the end of the first, the start
     # of the second), the other read of its pair lies outside it: 2 reads a timed call added to the run
     wall_p, prof = best.pop("core-profiled")
@@ -153,7 +162,7 @@ def run(name: str = "trial2", plant: str | None = None, repeat: int = 3, realtim
     exchange_p = max(0.0, prof.outcome.exchange_time_s - _EXCHANGE_CALLS_PER_STEP * clock * steps_p)
     stepping_p = max(1e-9, wall_p - prof.outcome.setup_time_s - 2 * clock * timed_calls)
     residual_p = max(0.0, stepping_p - sum(fmu_p.values()) - exchange_p)     # the cross-check
-    differential = exchange_work_s(sc, choice) * steps_p if not choice.rig else 0.0
+    differential = exchange_work_s(p) * steps_p if not choice.rig else 0.0
 
     in_fmus = max(0.0, ref.outcome.core_time_s - loop_alone)        # the plain run's FMU work
     share = in_fmus / max(1e-9, sum(fmu_p.values()) + exchange_p)
@@ -305,13 +314,10 @@ def prototype_row(name: str = "trial2", prototype: str = "trial2-prototype", rep
     fastest of ``repeat`` runs each, in this process, with the load average (issue 24's goal:
     prototype / simplified <= 3 per step; the prototype's exponential Co-Simulation step evaluates
     the model once per step)."""
-    walls: dict[str, tuple[float, float, int]] = {}
-    for _ in range(max(1, repeat)):           # alternating: both see about the same load
-        for label, scenario_name in (("simplified", name), ("prototype", prototype)):
-            sc = scen.load(scenario_name)
-            wall, r = _timed_run(sc, resolve_plant(sc.plant.fmu))
-            if label not in walls or wall < walls[label][0]:
-                walls[label] = (wall, r.outcome.simulated_time_s, r.outcome.steps)
+    scenarios = {"simplified": scen.load(name), "prototype": scen.load(prototype)}
+    best = _fastest(repeat, {label: (lambda sc=sc: _timed_run(sc, resolve_plant(sc.plant.fmu)))
+                             for label, sc in scenarios.items()})
+    walls = {label: (wall, r.outcome.simulated_time_s, r.outcome.steps) for label, (wall, r) in best.items()}
     (ws, ss, ns), (wp, sp, npr) = walls["simplified"], walls["prototype"]
     return (f"{name} campaign (fastest of {max(1, repeat)} each): SimplifiedPlant {ws:.2f} s wall for {ss:.2f} s "
             f"simulated ({1e6 * ws / max(1, ns):.1f} us per step), VirtualPrototype ({prototype}, every effect on) "
