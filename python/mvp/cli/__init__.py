@@ -157,6 +157,12 @@ def end_of_run(name: str, o, out: Path, interrupts: Interrupts, problem: str | N
     return 0
 
 
+def start_live_view(live, name: str) -> None:
+    """Serve the live view (``simulate --live``) and print its address, for a campaign or a sweep."""
+    live.start()
+    print(f"{name}: live view at {live.url} (Abort: POST {live.url}api/abort)", flush=True)
+
+
 def record_failure(writer, exc: BaseException, interrupts: Interrupts) -> None:
     """A survey's or a sweep's run that raised ``exc`` before its writer finished: its summary says
     ``interrupted`` (Ctrl-C and the handled signals) or ``error`` with the exception's text."""
@@ -260,8 +266,7 @@ def simulate(args: argparse.Namespace) -> int:
               + (f"seed {sc.noise.seed}" if sc.noise.enabled else "off") + f"; writing {writer.dir}")
         _print_capability(p)
         if live is not None:
-            live.start()
-            print(f"{sc.name}: live view at {live.url} (Abort: POST {live.url}api/abort)", flush=True)
+            start_live_view(live, sc.name)
         if sc.sensors.calibration == "self":
             print(f"{sc.name}: calibrating the accelerometers in situ (six patterns at every line) before the "
                   f"campaign", flush=True)

@@ -7,7 +7,7 @@ import argparse
 from typing import Any
 
 from mvp import swept_report
-from mvp.cli import end_of_run, record_failure
+from mvp.cli import end_of_run, record_failure, start_live_view
 from mvp.cosim.campaign import Plan
 from mvp.cosim.swept import SweepWriter, analyse, prepare
 
@@ -52,8 +52,7 @@ def _sweep(args: argparse.Namespace, p: Plan, master, interrupts, run: dict[str,
                   + "; sweeping", flush=True)
         options = {"realtime": args.realtime} if run.get("master") == "fmpy" else {}
         if live is not None:
-            live.start()
-            print(f"{sc.name}: live view at {live.url} (Abort: POST {live.url}api/abort)", flush=True)
+            start_live_view(live, sc.name)
             options.update(on_progress=live.progress, operator=live.operator)
         result = master.run_closed_loop(sc, q.plant, plan=q, on_start=writer.started, **options)
         writer.run.update({k: v for k, v in result.run.items() if k != "run_id"})

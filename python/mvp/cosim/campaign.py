@@ -791,15 +791,12 @@ def noise_margins(record: IterationRecord, p: Plan) -> tuple[np.ndarray, np.ndar
     one window's noise as the scenario's noise model predicts it through the controller's sensor
     map; zeros without noise. The true errors carry it too: the drive was corrected from the
     measurement."""
-    shape = p.target_amplitude.shape
     if record.amplitude_ci_pct is not None:
         a, ph = record.amplitude_ci_pct, record.phase_ci_deg
+    elif p.scenario.noise.density > 0:      # (without noise the controller's sensor map is not read)
+        a, ph = window_noise_ci(p.scenario, model.controller_sensor_map(p.controller_fmu, p.controller_values))
     else:
-        predicted = (window_noise_ci(p.scenario, model.controller_sensor_map(p.controller_fmu, p.controller_values))
-                     if p.scenario.noise.density > 0 else None)
-        if predicted is None:
-            return np.zeros(shape), np.zeros(shape)
-        a, ph = predicted
+        a = ph = np.zeros(p.target_amplitude.shape)
     return np.nan_to_num(np.asarray(a, float)), np.nan_to_num(np.asarray(ph, float))
 
 
@@ -817,7 +814,7 @@ def judge(outcome: Outcome, records: list[IterationRecord], p: Plan) -> Outcome:
     if outcome.status not in GOOD_ENDINGS or len(records) < 2:
         return outcome
     last = records[-1]
-    margin_a, margin_p = noise_margins(last, p)
+    margins = None                  # the noise's intervals, read only for an error that grew
     grew = []
     for which in ("measured", "true"):
         if which == "true" and last.true_amplitude is None:
@@ -826,8 +823,11 @@ def judge(outcome: Outcome, records: list[IterationRecord], p: Plan) -> Outcome:
         largest = [tuple(max_abs(e) or 0.0 for e in pair) for pair in errors]
         best_a, best_p = min(e[0] for e in largest[:-1]), min(e[1] for e in largest[:-1])
         a1, p1 = largest[-1]
+        if a1 <= max(DIVERGENCE_FACTOR * best_a, 3.0) and p1 <= max(DIVERGENCE_FACTOR * best_p, 1.0):
+            continue
+        margins = margins or noise_margins(last, p)
         ea, ep = (np.nan_to_num(np.abs(np.asarray(e, float)), nan=-1.0) for e in errors[-1])
-        ua, up = margin_a.flat[int(np.argmax(ea))], margin_p.flat[int(np.argmax(ep))]
+        ua, up = margins[0].flat[int(np.argmax(ea))], margins[1].flat[int(np.argmax(ep))]
         if (a1 > max(DIVERGENCE_FACTOR * best_a, 3.0, best_a + NOISE_GROWTH * ua)
                 or p1 > max(DIVERGENCE_FACTOR * best_p, 1.0, best_p + NOISE_GROWTH * up)):
             grew.append(f"{which}: best {best_a:.3g} % / {best_p:.3g} deg before, {a1:.3g} % / {p1:.3g} deg "

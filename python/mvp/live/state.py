@@ -156,8 +156,8 @@ class LiveState:
     def _add_sweep(self, values: dict) -> None:
         """A sweep's heartbeat: the drive's frequency now and, when the SweepController has judged a
         new block since, its errors, folded into their frequency bin (the worst |error| per DOF)."""
-        amp = [float(values[f"ampErrPct[{d}]"]) for d in range(1, 7)]
-        ph = [float(values[f"phaseErrDeg[{d}]"]) for d in range(1, 7)]
+        amp = [float(values[k]) for k in contract.vector("ampErrPct", 6)]
+        ph = [float(values[k]) for k in contract.vector("phaseErrDeg", 6)]
         f_now, f_block = float(values["sweepFreq"]), float(values["blockFreq"])
         self._sweep_now = {"frequency_Hz": _num(f_now)}
         if not (f_block > 0) or f_block == self._sweep_block_Hz:
