@@ -82,6 +82,13 @@ void runtime_log(const Runtime *rt, fmi2Status status, const char *category, con
     va_end(args);
 }
 
+fmi2Status runtime_parameter_problem(const Runtime *rt, int32_t code, const char *const *texts, size_t n) {
+    if (code == 0) return fmi2OK;
+    const char *text = (code >= 1 && (size_t)code <= n) ? texts[code - 1] : "unknown parameter problem";
+    runtime_log(rt, fmi2Error, "logStatusError", "invalid parameter %s", text);
+    return fmi2Error;
+}
+
 static void log_error(const Instance *inst, const char *format, ...) {
     va_list args;
     va_start(args, format);

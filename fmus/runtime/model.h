@@ -70,6 +70,11 @@ typedef struct Runtime Runtime; /* one FMU instance, as the model sees it */
  * master enabled debug logging for that category. printf-style format. */
 void runtime_log(const Runtime *rt, fmi2Status status, const char *category, const char *format, ...);
 
+/* A model's parameter check at fmi2ExitInitializationMode: fmi2OK for code 0, else the problem's
+ * text (texts[code - 1] of the n the model has, "unknown parameter problem" beyond them) logged as
+ * "invalid parameter <text>" and fmi2Error. */
+fmi2Status runtime_parameter_problem(const Runtime *rt, int32_t code, const char *const *texts, size_t n);
+
 const char *runtime_instance_name(const Runtime *rt);
 const char *runtime_resource_location(const Runtime *rt); /* may be NULL */
 

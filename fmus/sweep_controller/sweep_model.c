@@ -38,13 +38,8 @@ fmi2Status model_exit_initialization(ModelData *data, const Runtime *rt) {
     SweepControllerState *b = &data->block;
     SweepController_recalibrate(b); /* dependent parameters from the values the master set */
     SweepController_dostep(b);      /* the configuration tick at the start time */
-    if (b->parameterProblem != 0) {
-        int32_t code = b->parameterProblem;
-        const char *text = (code >= 1 && (size_t)code <= CONTROLLER_N_PROBLEMS) ? CONTROLLER_PROBLEMS[code - 1]
-                                                                                : "unknown parameter problem";
-        runtime_log(rt, fmi2Error, "logStatusError", "invalid parameter %s", text);
+    if (runtime_parameter_problem(rt, b->parameterProblem, CONTROLLER_PROBLEMS, CONTROLLER_N_PROBLEMS) != fmi2OK)
         return fmi2Error;
-    }
     data->loggedState = b->state;
     return fmi2OK;
 }
